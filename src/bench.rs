@@ -57,6 +57,13 @@ pub enum BenchCmd {
         /// Simulated seconds per measurement.
         #[arg(long, default_value_t = 20.0)]
         seconds: f64,
+        /// In-process and bus measurements alternate this many times; the figure is the median
+        /// of the per-pair ratios.
+        #[arg(long, default_value_t = 1)]
+        repeats: usize,
+        /// How long the simulator polls for each reply before it sleeps on it, µs.
+        #[arg(long, default_value_t = biomim_physics::service::DEFAULT_SPIN_US)]
+        spin_us: u64,
     },
     /// Navigation ticks per second: the pure lockstep loop in-process, and the sonar world
     /// against a SOM navigator in another process over Zenoh.
@@ -218,7 +225,7 @@ pub async fn run(which: BenchCmd) -> Result<u8> {
             eprintln!("wrote {}", out.display());
             Ok(0)
         }
-        BenchCmd::Walk { from, seconds } => bench_walk(&from, seconds).await,
+        BenchCmd::Walk { from, seconds, repeats, spin_us } => bench_walk(&from, seconds, repeats, spin_us).await,
         BenchCmd::Navigate { map, world, steps } => bench_navigate(&map, &world, steps).await,
         BenchCmd::ExportBiped { out } => {
             let b = biomim_sim_biped::Biped::new(biomim_sim_biped::BipedConfig::default())?;
@@ -411,7 +418,7 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
     Ok((last.best_error, fit.evaluations()))
 }
 
-async fn bench_walk(from: &std::path::Path, seconds: f64) -> Result<u8> {
+async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64) -> Result<u8> {
     let setup = crate::walk_cmd::setup_from_run(from)?;
     // Physics alone: the biped standing on PD targets (no fall, so every step is counted).
     let cfg = biomim_sim_biped::BipedConfig::default();
@@ -434,39 +441,56 @@ async fn bench_walk(from: &std::path::Path, seconds: f64) -> Result<u8> {
     let mut trial = setup.trial(Some(seconds));
     trial.biped.initial_speed = setup.tuning.initial_speed;
     let ctl = setup.controller();
-    let t0 = Instant::now();
-    let mut n_in = 0usize;
-    while (n_in as f64) * cfg.tick_s() < seconds {
-        let (_, traj) = biomim_physics::service::in_process_trajectory(&ctl, &trial, "bench")?;
-        n_in += traj.len();
-    }
-    let in_rate = n_in as f64 / t0.elapsed().as_secs_f64();
-    println!("closed loop in-process: {in_rate:.0} control ticks/s");
     // Lockstep over Zenoh with the controller in another process.
     let ep = free_endpoint()?;
     let child = ServiceChild::spawn(args!["service", "cpg-controller", "--from", from, "--listen", &ep, "--instance", "bench-cpg"])?;
-    tokio::time::sleep(Duration::from_millis(300)).await;
     let session = biomim_runtime::open(&SessionOptions { mode: Mode::Peer, listen: vec![], connect: vec![ep], multicast: false }).await?;
     let ctx = ServiceCtx::start(&session, biomim_protocol::physics::PHYSICS, "bench").await?;
-    let t0 = Instant::now();
-    let mut n_bus = 0u64;
     let mut k = 0;
-    while (n_bus as f64) * cfg.tick_s() < seconds {
-        let opts = biomim_physics::service::PhysicsOptions {
-            run_id: format!("bench-{k}"),
-            controller: "bench-cpg".into(),
-            deadline: Duration::from_secs(5),
-            controller_wait: Duration::from_secs(30),
-        };
-        k += 1;
-        n_bus += biomim_physics::service::run_physics(&ctx, &trial, &opts, Shutdown::new()).await?.ticks;
+    let mut ratios = Vec::new();
+    // In-process and bus runs alternate, so that the machine's noise falls on both alike.
+    for _ in 0..repeats.max(1) {
+        let t0 = Instant::now();
+        let mut n_in = 0usize;
+        while (n_in as f64) * cfg.tick_s() < seconds {
+            let (_, traj) = biomim_physics::service::in_process_trajectory(&ctl, &trial, "bench")?;
+            n_in += traj.len();
+        }
+        let in_rate = n_in as f64 / t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let mut n_bus = 0u64;
+        let mut misses = 0;
+        while (n_bus as f64) * cfg.tick_s() < seconds {
+            let opts = biomim_physics::service::PhysicsOptions {
+                run_id: format!("bench-{k}"),
+                controller: "bench-cpg".into(),
+                deadline: Duration::from_secs(5),
+                controller_wait: Duration::from_secs(30),
+                spin: Duration::from_micros(spin_us),
+            };
+            k += 1;
+            let o = biomim_physics::service::run_physics(&ctx, &trial, &opts, Shutdown::new()).await?;
+            n_bus += o.ticks;
+            misses += o.deadline_misses;
+        }
+        let bus_rate = n_bus as f64 / t0.elapsed().as_secs_f64();
+        println!(
+            "closed loop in-process: {in_rate:.0} control ticks/s; controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses); ratio {:.3}",
+            bus_rate / in_rate
+        );
+        ratios.push(bus_rate / in_rate);
     }
-    let bus_rate = n_bus as f64 / t0.elapsed().as_secs_f64();
     drop(child);
     drop(ctx);
     session.close().await.map_err(|e| anyhow!("close: {e}"))?;
-    println!("closed loop, controller in another process over Zenoh: {bus_rate:.0} control ticks/s");
-    println!("ratio (over Zenoh / in-process): {:.3}", bus_rate / in_rate);
+    ratios.sort_by(f64::total_cmp);
+    println!(
+        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs)",
+        ratios.len(),
+        ratios[ratios.len() / 2],
+        ratios[0],
+        ratios[ratios.len() - 1]
+    );
     Ok(0)
 }
 

@@ -104,6 +104,9 @@ enum Cmd {
         seconds: Option<f64>,
         #[arg(long, default_value = "runs")]
         runs_dir: PathBuf,
+        /// Only run the flat trial with feedback and write it tick by tick to this CSV file.
+        #[arg(long)]
+        trace: Option<PathBuf>,
     },
     /// Benchmarks (see the README for the figures).
     Bench {
@@ -150,6 +153,10 @@ enum ServiceCmd {
         /// Per-tick deadline for the controller's reply, ms.
         #[arg(long, default_value_t = 2000)]
         deadline_ms: u64,
+        /// Poll for each reply this long before sleeping on it, µs (0: never poll). Polling saves
+        /// a thread wake-up per tick at the price of a busy core while the controller answers.
+        #[arg(long, default_value_t = biomim_physics::service::DEFAULT_SPIN_US)]
+        spin_us: u64,
         /// Trial length, simulated s (default: the run's walk.trial_s).
         #[arg(long)]
         seconds: Option<f64>,
@@ -411,11 +418,16 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
             };
+            if let Some(p) = trace {
+                let m = walk_cmd::trace(&walk_cmd::setup_from_run(&dir)?, seconds, &p)?;
+                println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
+                return Ok(0);
+            }
             walk(&dir, seconds)?;
             Ok(0)
         }
@@ -819,7 +831,7 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             code
         }
-        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, seconds, out, reference_out, run_id, instance } => {
+        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, seconds, out, reference_out, run_id, instance } => {
             let setup = walk_cmd::setup_from_run(&from)?;
             let trial = setup.trial(seconds);
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));
@@ -842,6 +854,7 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
                 controller,
                 deadline: Duration::from_millis(deadline_ms.max(1)),
                 controller_wait: Duration::from_secs(30),
+                spin: Duration::from_micros(spin_us),
             };
             let res = biomim_physics::service::run_physics(&ctx, &trial, &opts, shutdown.clone()).await;
             shutdown.trigger();

@@ -116,6 +116,28 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     Ok(rows)
 }
 
+/// Writes the flat trial with feedback tick by tick as CSV (for plotting a gait outside the
+/// viewer): time, pelvis position and height, trunk tilt, foot loads in body weights, then every
+/// joint's angle and target.
+pub fn trace(s: &WalkSetup, seconds: Option<f64>, path: &Path) -> Result<TrialMetrics> {
+    let cfg = s.trial(seconds);
+    let mut csv = String::from("time_s,x_m,y_m,trunk_tilt_rad,load_r,load_l");
+    for j in biomim_protocol::physics::JOINTS {
+        write!(csv, ",{j},{j}_target")?;
+    }
+    csv.push('\n');
+    let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, "trace", |st, t| {
+        let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
+        let _ = write!(csv, "{:.3},{:.4},{:.4},{:.4},{:.3},{:.3}", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.trunk_tilt, load(0), load(1));
+        for (a, b) in st.angles.iter().zip(&t.targets) {
+            let _ = write!(csv, ",{a:.4},{b:.4}");
+        }
+        csv.push('\n');
+    })?;
+    std::fs::write(path, csv).map_err(|e| anyhow!("write {}: {e}", path.display()))?;
+    Ok(m)
+}
+
 /// `walk.md` and `walk.json` in the run folder; returns the Markdown.
 pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Result<String> {
     let mode = if s.exp.walk.sagittal {

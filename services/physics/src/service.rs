@@ -20,6 +20,7 @@ use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
 use biomim_runtime::zenoh::sample::SampleKind;
 use biomim_runtime::{ReplyError, ServiceCtx, Shutdown, ZResultExt};
 use serde::Serialize;
+use biomim_runtime::zenoh::Wait;
 use std::time::Duration;
 
 /// What the controller needs: the network and its tuning.
@@ -36,71 +37,77 @@ pub struct ControllerSetup {
 /// Runs the CPG controller service until shutdown. A new run id (or tick 0) starts a fresh
 /// network; ticks of a run must arrive in order.
 /// `crash_after_ticks` is fault injection for tests: abort (like `kill -9`) on tick N + 1.
+///
+/// Ticks are answered in zenoh's receive callback ([`ServiceCtx::serve_with`]): a CPG tick takes
+/// microseconds, and handing each query to a task cost a thread wake-up per round trip.
 pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: Shutdown, crash_after_ticks: Option<u64>) -> Result<()> {
     let key = controller_tick(&ctx.instance);
-    let q = ctx.serve(&key).await?;
+    ctx.counters.set_work("waiting for the simulator");
+    let state = std::sync::Mutex::new(ControllerState { setup, current: None, crash_after_ticks, instance: ctx.instance.clone() });
     let c = ctx.counters.clone();
-    c.set_work("waiting for the simulator");
-    let mut current: Option<(String, u64, WalkController)> = None;
-    loop {
-        let query = tokio::select! {
-            q = q.recv_async() => match q { Ok(q) => q, Err(_) => break },
-            _ = shutdown.wait() => break,
-        };
-        let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-        let state = match decode::<WalkerState>(&bytes) {
-            Ok(s) => s,
-            Err(e) => {
-                c.reject(&key, &e.to_string());
-                let _ = query.reply_err(format!("{key}: {e}")).await;
-                continue;
+    let k = key.clone();
+    let _q = ctx
+        .serve_with(&key, move |query| {
+            let answer = match state.lock() {
+                Ok(mut st) => st.answer(&c, &k, &query),
+                Err(_) => Err("controller state poisoned".to_string()),
+            };
+            let sent = match answer {
+                Ok(payload) => query.reply(k.as_str(), payload).encoding(ENCODING_JSON).express(true).wait(),
+                Err(why) => {
+                    c.reject(&k, &why);
+                    query.reply_err(format!("{k}: {why}")).wait()
+                }
+            };
+            if let Err(e) = sent {
+                tracing::warn!("reply on {k}: {e}");
             }
-        };
-        if crash_after_ticks.is_some_and(|n| state.tick > n) {
-            eprintln!("cpg-controller {}: crashing at tick {} as asked (--crash-after-ticks)", ctx.instance, state.tick);
+        })
+        .await?;
+    shutdown.wait().await;
+    Ok(())
+}
+
+/// The controller service's state between ticks: the network of the run in progress.
+struct ControllerState {
+    setup: ControllerSetup,
+    current: Option<(String, u64, WalkController)>,
+    crash_after_ticks: Option<u64>,
+    instance: String,
+}
+
+impl ControllerState {
+    /// The targets for one state query (encoded), or why there are none.
+    fn answer(&mut self, c: &biomim_runtime::Counters, key: &str, query: &biomim_runtime::zenoh::query::Query) -> Result<Vec<u8>, String> {
+        let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+        let state = decode::<WalkerState>(&bytes).map_err(|e| e.to_string())?;
+        if self.crash_after_ticks.is_some_and(|n| state.tick > n) {
+            eprintln!("cpg-controller {}: crashing at tick {} as asked (--crash-after-ticks)", self.instance, state.tick);
             std::process::abort();
         }
-        let fresh = match &current {
+        let fresh = match &self.current {
             Some((run, last, _)) => *run != state.run_id || state.tick == 0 || state.tick != last + 1,
             None => true,
         };
         if fresh && state.tick != 0 {
-            let why = format!("tick {} of run {} arrived without its predecessors", state.tick, state.run_id);
-            c.reject(&key, &why);
-            let _ = query.reply_err(format!("{key}: {why}")).await;
-            continue;
+            return Err(format!("tick {} of run {} arrived without its predecessors", state.tick, state.run_id));
         }
         if fresh {
-            let ctl = WalkController::new(&setup.params, &setup.structure, &setup.settings, setup.feedback, setup.warm_up_s, setup.ramp_s);
-            match ctl {
-                Ok(ctl) => current = Some((state.run_id.clone(), 0, ctl)),
-                Err(e) => {
-                    c.reject(&key, &e.to_string());
-                    let _ = query.reply_err(format!("{key}: {e}")).await;
-                    continue;
-                }
-            }
+            let s = &self.setup;
+            let ctl = WalkController::new(&s.params, &s.structure, &s.settings, s.feedback, s.warm_up_s, s.ramp_s).map_err(|e| e.to_string())?;
+            self.current = Some((state.run_id.clone(), 0, ctl));
             c.set_run_id(Some(state.run_id.clone()));
         }
-        let Some((_, last, ctl)) = current.as_mut() else { continue };
-        match ctl.on_state(&state) {
-            Ok(t) => {
-                *last = state.tick;
-                c.handled();
-                if state.tick % 100 == 0 {
-                    c.set_work(format!("run {} tick {}", state.run_id, state.tick));
-                }
-                if let Err(e) = query.reply(key.as_str(), encode(&t)).encoding(ENCODING_JSON).express(true).await {
-                    tracing::warn!("reply tick {}: {e}", state.tick);
-                }
-            }
-            Err(e) => {
-                c.reject(&key, &e.to_string());
-                let _ = query.reply_err(format!("{key}: {e}")).await;
-            }
+        let Some((_, last, ctl)) = self.current.as_mut() else { return Err("no network".into()) };
+        let t = ctl.on_state(&state).map_err(|e| e.to_string())?;
+        *last = state.tick;
+        c.handled();
+        if state.tick % 100 == 0 {
+            c.set_work(format!("run {} tick {}", state.run_id, state.tick));
         }
+        let _ = key;
+        Ok(encode(&t))
     }
-    Ok(())
 }
 
 #[derive(Debug, Clone)]
@@ -112,7 +119,13 @@ pub struct PhysicsOptions {
     pub deadline: Duration,
     /// How long to wait for the controller to come up.
     pub controller_wait: Duration,
+    /// How long to poll for each reply before sleeping on it ([`DEFAULT_SPIN_US`]).
+    pub spin: Duration,
 }
+
+/// Reply polling of the simulator, µs: a reply that comes within this is picked up without a
+/// thread wake-up (the round trip is a few hundred µs; `biomim bench walk --spin-us`).
+pub const DEFAULT_SPIN_US: u64 = 300;
 
 /// How a lockstep walk ended.
 #[derive(Debug, Clone, Serialize)]
@@ -168,7 +181,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         let _ = publisher.put(payload.clone()).await;
         let mut targets: Option<Vec<f64>> = None;
         if lost_at.is_none() {
-            match query_tick(&querier, &tick_key, payload).await {
+            match query_tick(&querier, &tick_key, payload, opts.spin).await {
                 Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some(t.targets),
                 Ok(t) => {
                     rejected += 1;
@@ -207,9 +220,9 @@ enum TickError {
     Bad(String),
 }
 
-async fn query_tick(q: &biomim_runtime::zenoh::query::Querier<'_>, key: &str, payload: Vec<u8>) -> Result<JointTargets, TickError> {
+async fn query_tick(q: &biomim_runtime::zenoh::query::Querier<'_>, key: &str, payload: Vec<u8>, spin: Duration) -> Result<JointTargets, TickError> {
     let replies = q.get().payload(payload).encoding(ENCODING_JSON).await.map_err(|e| TickError::Bad(format!("get {key}: {e}")))?;
-    biomim_runtime::first_reply::<JointTargets>(replies).await.map_err(|e| match e {
+    biomim_runtime::first_reply_spinning::<JointTargets>(replies, spin).await.map_err(|e| match e {
         ReplyError::None => TickError::Deadline,
         ReplyError::Error(e) => TickError::Bad(format!("controller error: {e}")),
         ReplyError::Invalid(e) => TickError::Bad(e),

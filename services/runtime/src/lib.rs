@@ -252,6 +252,21 @@ impl ServiceCtx {
     }
 }
 
+impl ServiceCtx {
+    /// Declares the service's work queryable on `key` answered by `handler` in zenoh's receive
+    /// callback, then announces the service. For lockstep loops: the answer goes out from the
+    /// thread that read the query, without a hand-over to a task (one thread wake-up less per
+    /// round trip). `handler` must be quick and must not block.
+    pub async fn serve_with<F>(&self, key: &str, handler: F) -> Result<zenoh::query::Queryable<()>>
+    where
+        F: Fn(zenoh::query::Query) + Send + Sync + 'static,
+    {
+        let q = self.session.declare_queryable(key).callback(handler).await.map_err(|e| anyhow!("declare {key}: {e}"))?;
+        self.announce().await?;
+        Ok(q)
+    }
+}
+
 impl Drop for ServiceCtx {
     fn drop(&mut self) {
         self.status_task.abort();
@@ -430,7 +445,33 @@ impl std::fmt::Display for ReplyError {
 /// The first reply of a query, decoded and checked as `T`: what every lockstep tick, GA batch
 /// and dashboard question waits for.
 pub async fn first_reply<T: Message>(replies: zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>) -> Result<T, ReplyError> {
-    match replies.recv_async().await {
+    first_reply_spinning(replies, std::time::Duration::ZERO).await
+}
+
+/// [`first_reply`], polling the reply channel for up to `spin` before sleeping on it.
+pub async fn first_reply_spinning<T: Message>(replies: zenoh::handlers::FifoChannelHandler<zenoh::query::Reply>, spin: std::time::Duration) -> Result<T, ReplyError> {
+    let mut got = None;
+    if !spin.is_zero() {
+        let t0 = std::time::Instant::now();
+        while t0.elapsed() < spin {
+            match replies.try_recv() {
+                Ok(Some(r)) => {
+                    got = Some(Ok(r));
+                    break;
+                }
+                Ok(None) => std::hint::spin_loop(),
+                Err(_) => {
+                    got = Some(Err(()));
+                    break;
+                }
+            }
+        }
+    }
+    let got = match got {
+        Some(g) => g,
+        None => replies.recv_async().await.map_err(|_| ()),
+    };
+    match got {
         Ok(r) => match r.result() {
             Ok(sample) => decode::<T>(&sample.payload().to_bytes()).map_err(|e| ReplyError::Invalid(e.to_string())),
             Err(e) => Err(ReplyError::Error(String::from_utf8_lossy(&e.payload().to_bytes()).into_owned())),
