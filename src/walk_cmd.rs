@@ -79,7 +79,7 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     };
     let mut rows = Vec::new();
     let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool| -> Result<()> {
-        let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s);
+        let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, s.posture()?);
         cfg.feedback.enabled = feedback;
         cfg.push = push;
         let rec = match (record, rrd) {
@@ -155,6 +155,11 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",
         s.tuning_source, f.hip, f.knee, f.ankle, f.trunk, f.posture, f.amplitude, t.initial_speed, t.ramp_s, t.stiffness_scale, t.tempo
     )?;
+    writeln!(
+        md,
+        "Balance (beyond the paper, SIMBICON-style): torso servo {:.2} rad/rad, damping {:.3} rad·s/rad, lean {:.3} rad; foot placement {:.2} rad/m ahead, {:.3} rad·s/m of speed. The walk starts in the posture of the CPG's pattern.\n",
+        f.torso, f.posture_rate, f.lean, f.place_d, f.place_v
+    )?;
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;
     writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport |")?;
     writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|")?;
@@ -208,6 +213,11 @@ impl WalkSetup {
     pub fn trial(&self, seconds: Option<f64>) -> biomim_physics::walk::TrialConfig {
         let w = &self.exp.walk;
         let p = WalkProblem { trial_s: seconds.unwrap_or(w.trial_s), sagittal: w.sagittal, slope_deg: 0.0, friction: w.friction, warm_up_s: w.warm_up_s };
-        self.tuning.trial(&p, self.exp.cpg.dt_s)
+        self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture().unwrap_or([0.0; 9]))
+    }
+
+    /// The posture the walk starts in: the CPG pattern's first targets.
+    pub fn posture(&self) -> Result<[f64; 9]> {
+        biomim_physics::walk::pattern_posture(&self.params, &self.structure, &self.settings, self.tuning.feedback, self.exp.walk.warm_up_s).map_err(|e| anyhow!(e))
     }
 }

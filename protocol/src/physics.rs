@@ -60,6 +60,9 @@ pub struct WalkerState {
     pub pelvis_rot: [f64; 4],
     pub pelvis_vel: [f64; 3],
     pub trunk_tilt: f64,
+    /// Right and left ankle positions, m (world frame).
+    #[serde(default)]
+    pub ankles: [[f64; 3]; 2],
     /// Body weight, N (the controller normalises loads by it).
     pub weight_n: f64,
     /// Every body's pose, for drawing.

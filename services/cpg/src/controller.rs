@@ -12,6 +12,19 @@
 //! - trunk inclination θ (forward positive) feeds both hips with `g_trunk·θ` toward flexion of the
 //!   stance hip, which rotates the trunk back up (Taga's posture feedback).
 //!
+//! # Balance (beyond the paper; Yin, Loken & van de Panne 2007, SIMBICON)
+//! Playing the fitted human pattern back on position servos falls within one or two steps
+//! (measured: 0.7–1.4 s from standing or from the pattern's posture at walking speed), because
+//! nothing holds the trunk up or puts the feet where they catch the body. On top of the CPG's
+//! targets, with the stance leg's share of the load w_j = c_j / (c_r + c_l):
+//! - torso servo: the stance hip's target is blended (by w_j) toward θ_hip − k_t(φ − φ_lean)
+//!   − k_d φ̇ (φ the pelvis pitch, forward positive), so the hip's servo torque holds the trunk at
+//!   the lean; the swing hip's pattern is taken against the vertical (target − φ);
+//! - foot placement: the unloaded leg's hip flexes by c_d·d + c_v·v (d how far the pelvis is
+//!   ahead of the stance ankle, v its forward speed);
+//! - the posture reflex (older, additive): stance hip target − g·φ·c_j.
+//! Balance is not a feed into the oscillators and stays on when the touch feedback is off.
+//!
 //! Waist: the CPG's waist outputs are pelvis angles in the data; the biped's waist hinges sit
 //! between pelvis and upper body, so they get the oscillating part with the opposite sign
 //! (the upper body counter-rotates to stay upright): target = −(θ − offset).
@@ -35,6 +48,26 @@ pub struct Feedback {
     /// Scales the oscillating part of every target (1: the fitted amplitude).
     #[serde(default = "one")]
     pub amplitude: f64,
+    /// Damping of the posture reflex: rad of stance-hip target per rad/s of forward pitching.
+    #[serde(default)]
+    pub posture_rate: f64,
+    /// Foot placement (SIMBICON, Yin, Loken & van de Panne 2007: θ_swing = θ_d + c_d·d + c_v·v):
+    /// rad of swing-hip flexion per m the pelvis is ahead of the stance ankle, and per m/s of
+    /// forward speed. A body that runs ahead puts its next foot further forward, and catches
+    /// itself. Not in the paper: its walker had no balance beyond the touch feed.
+    #[serde(default)]
+    pub place_d: f64,
+    /// Torso servo in the world frame (SIMBICON): the stance hip's target becomes its measured
+    /// angle − torso·pitch − posture_rate·pitch rate, blended in by the stance leg's share of the
+    /// load; the swing hip's pattern is taken against the vertical instead of the pelvis
+    /// (− pitch). 0: off, the CPG's hip pattern is used as fitted.
+    #[serde(default)]
+    pub torso: f64,
+    /// The pitch the torso servo holds, rad forward (SIMBICON's torso lean: leaning walks on).
+    #[serde(default)]
+    pub lean: f64,
+    #[serde(default)]
+    pub place_v: f64,
 }
 
 fn one() -> f64 {
@@ -43,7 +76,7 @@ fn one() -> f64 {
 
 impl Default for Feedback {
     fn default() -> Self {
-        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0 }
+        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0 }
     }
 }
 
@@ -54,6 +87,12 @@ pub struct Sensors {
     pub load: [f64; 2],
     /// Trunk inclination, rad, forward positive.
     pub trunk_pitch: f64,
+    /// Forward speed of the pelvis, m/s.
+    pub forward_speed: f64,
+    /// How far the pelvis is ahead of the right and the left ankle, m (along the walk).
+    pub ahead: [f64; 2],
+    /// Measured right and left hip flexion, rad.
+    pub hip_angles: [f64; 2],
 }
 
 pub struct CpgController {
@@ -64,6 +103,8 @@ pub struct CpgController {
     gain_sign: [f64; 9],
     offset: [f64; 9],
     out: [f64; 9],
+    /// The previous tick's pitch (for its rate), none before the first tick.
+    last_pitch: Option<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -85,13 +126,23 @@ impl CpgController {
             gain_sign[k] = if params[crate::biped::osc_slot(k, GAIN)] >= 0.0 { 1.0 } else { -1.0 };
             offset[k] = params[crate::biped::osc_slot(k, crate::biped::OFFSET)];
         }
-        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, out: [0.0; 9] })
+        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, out: [0.0; 9], last_pitch: None })
     }
 
     /// Sets feed from the sensors, steps the network by dt, returns the joint targets (rad, the
     /// biped's joint convention).
     pub fn tick(&mut self, s: &Sensors) -> Result<[f64; 9], ControllerError> {
-        for (what, v) in [("load[0]", s.load[0]), ("load[1]", s.load[1]), ("trunk_pitch", s.trunk_pitch)] {
+        let checked = [
+            ("load[0]", s.load[0]),
+            ("load[1]", s.load[1]),
+            ("trunk_pitch", s.trunk_pitch),
+            ("forward_speed", s.forward_speed),
+            ("ahead[0]", s.ahead[0]),
+            ("ahead[1]", s.ahead[1]),
+            ("hip_angles[0]", s.hip_angles[0]),
+            ("hip_angles[1]", s.hip_angles[1]),
+        ];
+        for (what, v) in checked {
             if !v.is_finite() {
                 return Err(ControllerError::Sensor { what, value: v });
             }
@@ -125,9 +176,30 @@ impl CpgController {
         for k in crate::biped::WAIST {
             t[k] = -(t[k] - self.offset[k]);
         }
-        if f.enabled && f.posture != 0.0 {
-            for (leg, hip) in [0usize, 3].iter().enumerate() {
-                t[*hip] -= f.posture * s.trunk_pitch * s.load[leg].clamp(0.0, 1.0);
+        let pitch_rate = self.last_pitch.map_or(0.0, |p| (s.trunk_pitch - p) / self.dt);
+        self.last_pitch = Some(s.trunk_pitch);
+        // Balance (torso servo, posture reflex, foot placement) is not a feed into the
+        // oscillators: it stays on with the touch feedback off, so that "without feedback" means
+        // without the paper's touch feed only.
+        if f.torso != 0.0 {
+            let total = s.load[0].max(0.0) + s.load[1].max(0.0);
+            for (leg, hip) in [0usize, 3].into_iter().enumerate() {
+                let w = if total > 1e-3 { s.load[leg].max(0.0) / total } else { 0.0 };
+                let stance = s.hip_angles[leg] - f.torso * (s.trunk_pitch - f.lean) - f.posture_rate * pitch_rate;
+                let swing = t[hip] - s.trunk_pitch;
+                t[hip] = w * stance + (1.0 - w) * swing;
+            }
+        }
+        {
+            for (leg, hip) in [0usize, 3].into_iter().enumerate() {
+                let load = s.load[leg].clamp(0.0, 1.0);
+                // Stance: the posture reflex holds the trunk up.
+                let rate = if f.torso != 0.0 { 0.0 } else { f.posture_rate * pitch_rate };
+                t[hip] -= (f.posture * s.trunk_pitch + rate) * load;
+                // Swing (fully when unloaded, not at all from half the body weight on): the foot
+                // goes where it catches the body, measured from the other (stance) ankle.
+                let swing = (1.0 - 2.0 * s.load[leg]).clamp(0.0, 1.0);
+                t[hip] += swing * (f.place_d * s.ahead[1 - leg] + f.place_v * s.forward_speed);
             }
         }
         Ok(t)

@@ -27,7 +27,7 @@ fn params() -> Vec<f64> {
 /// 60 % of every `load_period`.
 fn hip_period(feedback: bool, load_period: f64) -> f64 {
     let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
-    let fb = Feedback { enabled: feedback, hip: 0.8, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0 };
+    let fb = Feedback { enabled: feedback, hip: 0.8, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0, ..Feedback::default() };
     let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
     let dt = SETTINGS.dt_s;
     let mut prev = 0.0;
@@ -35,7 +35,7 @@ fn hip_period(feedback: bool, load_period: f64) -> f64 {
     for k in 0..4000 {
         let t = k as f64 * dt;
         let load = if (t / load_period).fract() < 0.6 { 1.0 } else { 0.0 };
-        let out = c.tick(&Sensors { load: [load, 0.0], trunk_pitch: 0.0 }).unwrap();
+        let out = c.tick(&Sensors { load: [load, 0.0], trunk_pitch: 0.0, ..Default::default() }).unwrap();
         let y = out[0];
         if t > 25.0 && prev < 0.0 && y >= 0.0 {
             ups.push(t);
@@ -61,6 +61,30 @@ fn contact_timing_entrains_the_hip() {
 fn non_finite_sensors_are_errors() {
     let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
     let mut c = CpgController::new(&params(), &s, &SETTINGS, Feedback::default()).unwrap();
-    assert!(c.tick(&Sensors { load: [f64::NAN, 0.0], trunk_pitch: 0.0 }).is_err());
-    assert!(c.tick(&Sensors { load: [0.0, 0.0], trunk_pitch: f64::INFINITY }).is_err());
+    assert!(c.tick(&Sensors { load: [f64::NAN, 0.0], trunk_pitch: 0.0, ..Default::default() }).is_err());
+    assert!(c.tick(&Sensors { load: [0.0, 0.0], trunk_pitch: f64::INFINITY, ..Default::default() }).is_err());
+}
+
+/// The balance layer (torso servo, foot placement) acts in the right direction, and stays on when
+/// the touch feed is off: a trunk pitched forward over a loaded right leg makes the right hip's
+/// target extend below its measured angle, and the unloaded left hip flexes more the further the
+/// pelvis is ahead of the stance ankle.
+#[test]
+fn balance_holds_the_trunk_and_places_the_swing_foot() {
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let targets = |enabled: bool, pitch: f64, ahead: f64| {
+        let fb = Feedback { enabled, torso: 2.0, place_d: 0.5, ..Feedback::default() };
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        c.tick(&Sensors { load: [1.0, 0.0], trunk_pitch: pitch, forward_speed: 1.0, ahead: [ahead, 0.0], hip_angles: [0.2, -0.1] }).unwrap()
+    };
+    for enabled in [true, false] {
+        let upright = targets(enabled, 0.0, 0.0);
+        let leaning = targets(enabled, 0.1, 0.0);
+        // Right leg carries all the load: its hip's target is the measured 0.2 − 2·pitch.
+        assert!((upright[0] - 0.2).abs() < 1e-12, "feedback {enabled}: {}", upright[0]);
+        assert!((leaning[0] - (0.2 - 2.0 * 0.1)).abs() < 1e-12, "feedback {enabled}: {}", leaning[0]);
+        // Left leg swings: 0.5 rad per m the pelvis is ahead of the right (stance) ankle.
+        let ahead = targets(enabled, 0.0, 0.2);
+        assert!((ahead[3] - upright[3] - 0.5 * 0.2).abs() < 1e-12, "feedback {enabled}: {} vs {}", ahead[3], upright[3]);
+    }
 }

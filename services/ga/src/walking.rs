@@ -15,17 +15,28 @@
 //! | 7 | ramp-in time, s | |x| / 3 |
 //! | 8 | joint stiffness and damping scale | exp(x / 6) |
 //! | 9 | tempo: every CPG time constant × | exp(x / 12) |
+//! | 10 | torso servo gain (SIMBICON stance hip), rad per rad | |x| / 2 |
+//! | 11 | its damping, rad per rad/s | |x| / 20 |
+//! | 12 | foot placement per m ahead of the stance ankle, rad/m | |x| / 6 |
+//! | 13 | foot placement per m/s of forward speed, rad·s/m | |x| / 12 |
+//! | 14 | torso lean held, rad | x / 30 |
 //!
-//! Error: E = 1 / (1 + d⁺), d⁺ the forward distance (m) at the fall or the trial's end, so the
-//! roulette fitness 1/E² = (1 + d⁺)² grows with the distance walked.
+//! Every trial starts in the posture of the CPG's pattern (its first targets after the warm-up)
+//! at the start speed, so the walk starts inside its gait.
+//!
+//! Error: E = 1 / (1 + d⁺ + 0.5·t), d⁺ the forward distance (m) at the fall or the trial's end,
+//! t the time (s) before the fall. Distance alone rewards a fast fall forward over a walker that
+//! keeps its balance: 2 m fallen in 2 s scored above 20 s of stepping on the spot. With the
+//! survival term a walker that falls at once scores 1 + d⁺, one that only balances 1 + 10 (20 s
+//! trial), one that walks 20 m in 20 s 31. The roulette fitness 1/E² grows with both.
 
 use biomim_cpg::controller::Feedback;
-use biomim_physics::walk::{run_trial, TrialConfig};
-use biomim_protocol::ga::{EvalProblem, WalkProblem};
+use biomim_physics::walk::{pattern_posture, run_trial, TrialConfig};
+use biomim_protocol::ga::{EvalProblem, EvalSettings, WalkProblem};
 use biomim_sim_biped::{BipedConfig, Mode};
 use serde::{Deserialize, Serialize};
 
-pub const GENES: usize = 10;
+pub const GENES: usize = 15;
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WalkTuning {
@@ -50,6 +61,11 @@ impl WalkTuning {
                 trunk: x[3].abs() / 2.0,
                 posture: x[4].abs() / 2.0,
                 amplitude: 0.2 + x[5].abs() / 6.0,
+                torso: x[10].abs() / 2.0,
+                posture_rate: x[11].abs() / 20.0,
+                place_d: x[12].abs() / 6.0,
+                place_v: x[13].abs() / 12.0,
+                lean: x[14] / 30.0,
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -58,13 +74,20 @@ impl WalkTuning {
         })
     }
 
-    /// The trial this tuning runs (also what `biomim walk` replays).
-    pub fn trial(&self, w: &WalkProblem, dt_s: f64) -> TrialConfig {
+    /// The CPG settings under this tuning's tempo.
+    pub fn settings(&self, base: &EvalSettings) -> EvalSettings {
+        EvalSettings { tau_min_s: base.tau_min_s * self.tempo, tau_scale_s: base.tau_scale_s * self.tempo, ..*base }
+    }
+
+    /// The trial this tuning runs (also what `biomim walk` replays), starting in `posture`
+    /// ([`biomim_physics::walk::pattern_posture`]).
+    pub fn trial(&self, w: &WalkProblem, dt_s: f64, posture: [f64; 9]) -> TrialConfig {
         let mut biped = BipedConfig {
             mode: if w.sagittal { Mode::Sagittal } else { Mode::Free },
             slope_deg: w.slope_deg,
             friction: w.friction,
             initial_speed: self.initial_speed,
+            initial_angles: posture,
             ..BipedConfig::default()
         };
         biped.substeps = ((dt_s / biped.dt_s).round() as u32).max(1);
@@ -77,13 +100,15 @@ impl WalkTuning {
     }
 }
 
-/// The error of one walk genome: E = 1 / (1 + d⁺).
+/// The error of one walk genome: E = 1 / (1 + d⁺ + 0.5·t).
 pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
     let t = WalkTuning::decode(values)?;
-    let mut settings = p.settings;
-    settings.tau_min_s *= t.tempo;
-    settings.tau_scale_s *= t.tempo;
-    let cfg = t.trial(w, p.settings.dt_s);
+    let settings = t.settings(&p.settings);
+    let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
+    let cfg = t.trial(w, p.settings.dt_s, posture);
     let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-    Ok(1.0 / (1.0 + m.distance_m.max(0.0)))
+    Ok(1.0 / (1.0 + m.distance_m.max(0.0) + SURVIVAL_M_PER_S * m.time_s))
 }
+
+/// Metres of credit per second walked without a fall (see the module's error).
+pub const SURVIVAL_M_PER_S: f64 = 0.5;

@@ -12,8 +12,8 @@ fn main() {
     let params: Vec<f64> = v["summary"]["final_params"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
     let secs: f64 = a[2].parse().unwrap();
     for spec in &a[3..] {
-        let mut fb = Feedback { enabled: true, hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0 };
-        let (mut speed, mut ramp, mut stiff, mut tempo, mut mode, mut trace) = (0.0, 1.0, 1.0, 1.0, Mode::Sagittal, 0.0);
+        let mut fb = Feedback { enabled: true, hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0, ..Feedback::default() };
+        let (mut speed, mut ramp, mut stiff, mut tempo, mut mode, mut trace, mut pose) = (0.0, 1.0, 1.0, 1.0, Mode::Sagittal, 0.0, 0.0);
         for kv in spec.split(',') {
             let (k, x) = kv.split_once('=').unwrap();
             let x: f64 = x.parse().unwrap();
@@ -25,11 +25,17 @@ fn main() {
                 "trunk" => fb.trunk = x,
                 "posture" => fb.posture = x,
                 "amp" => fb.amplitude = x,
+                "prate" => fb.posture_rate = x,
+                "pd" => fb.place_d = x,
+                "torso" => fb.torso = x,
+                "lean" => fb.lean = x,
+                "pv" => fb.place_v = x,
                 "speed" => speed = x,
                 "ramp" => ramp = x,
                 "stiff" => stiff = x,
                 "tempo" => tempo = x,
                 "trace" => trace = x,
+                "pose" => pose = x,
                 "free" => mode = if x != 0.0 { Mode::Free } else { Mode::Sagittal },
                 _ => panic!("unknown key {k}"),
             }
@@ -40,6 +46,9 @@ fn main() {
         for j in biped.joints.iter_mut() {
             j.k *= stiff;
             j.c *= stiff;
+        }
+        if pose != 0.0 {
+            biped.initial_angles = biomim_physics::walk::pattern_posture(&params, &structure, &settings, fb, 3.0).unwrap();
         }
         let cfg = TrialConfig { duration_s: secs, warm_up_s: 3.0, ramp_s: ramp, biped, feedback: fb, push: None };
         let m = run_trial(&params, &structure, &settings, &cfg, "sweep", |st, t| {

@@ -72,7 +72,8 @@ pub fn sensors(s: &WalkerState) -> Sensors {
     // toward −X), so forward lean is −pitch.
     let pitch_z = 2.0 * (q[3] * q[2] + q[0] * q[1]).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
     let load = |k: usize| (s.feet[k].heel_force + s.feet[k].toe_force) / s.weight_n;
-    Sensors { load: [load(0), load(1)], trunk_pitch: -pitch_z }
+    let ahead = |k: usize| s.pelvis_pos[0] - s.ankles[k][0];
+    Sensors { load: [load(0), load(1)], trunk_pitch: -pitch_z, forward_speed: s.pelvis_vel[0], ahead: [ahead(0), ahead(1)], hip_angles: [s.angles[0], s.angles[3]] }
 }
 
 /// The state message of a biped state (what the simulator puts on the bus).
@@ -90,6 +91,7 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
         pelvis_rot: s.pelvis_rot,
         pelvis_vel: s.pelvis_vel,
         trunk_tilt: s.trunk_tilt,
+        ankles: s.ankles,
         weight_n,
         applied_targets: Vec::new(),
         bodies: s
@@ -100,25 +102,38 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
     }
 }
 
+/// The posture the CPG's pattern starts in: the targets of its first tick after the warm-up
+/// (no feed, full amplitude scaling as configured). A walk started in this posture, at walking
+/// speed and without a ramp, starts inside its gait instead of from standing still.
+pub fn pattern_posture(params: &[f64], structure: &Structure, settings: &EvalSettings, feedback: Feedback, warm_up_s: f64) -> Result<[f64; 9], WalkError> {
+    let mut ctl = CpgController::new(params, structure, settings, Feedback { enabled: false, ..feedback })?;
+    ctl.warm_up(warm_up_s.max(0.0));
+    Ok(ctl.tick(&Sensors::default())?)
+}
+
 /// The controller side of the loop: the same code in-process and in the CPG controller service.
 pub struct WalkController {
     pub ctl: CpgController,
     ramp_ticks: f64,
+    /// The posture the walk starts in (the pattern's, [`pattern_posture`]); the ramp blends
+    /// from it.
+    start: [f64; 9],
 }
 
 impl WalkController {
     pub fn new(params: &[f64], structure: &Structure, settings: &EvalSettings, feedback: Feedback, warm_up_s: f64, ramp_s: f64) -> Result<Self, WalkError> {
         let mut ctl = CpgController::new(params, structure, settings, feedback)?;
         ctl.warm_up(warm_up_s.max(0.0));
-        Ok(Self { ctl, ramp_ticks: (ramp_s / settings.dt_s).max(0.0) })
+        let start = pattern_posture(params, structure, settings, feedback, warm_up_s)?;
+        Ok(Self { ctl, ramp_ticks: (ramp_s / settings.dt_s).max(0.0), start })
     }
 
     /// Targets for the state of tick `s.tick`: the CPG stepped once with the state's feedback,
-    /// blended in from the standing posture over the ramp.
+    /// blended in from the start posture over the ramp.
     pub fn on_state(&mut self, s: &WalkerState) -> Result<JointTargets, WalkError> {
         let mut t = self.ctl.tick(&sensors(s))?;
         let blend = if self.ramp_ticks > 0.0 { (s.tick as f64 / self.ramp_ticks).min(1.0) } else { 1.0 };
-        t.iter_mut().for_each(|x| *x *= blend);
+        t.iter_mut().zip(&self.start).for_each(|(x, s0)| *x = s0 + blend * (*x - s0));
         Ok(JointTargets { run_id: s.run_id.clone(), tick: s.tick, targets: t.to_vec(), neurons: self.ctl.outputs() })
     }
 }

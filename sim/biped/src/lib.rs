@@ -222,6 +222,8 @@ pub struct BipedState {
     pub pelvis_vel: [f64; 3],
     /// Trunk (upper body) tilt from vertical, rad.
     pub trunk_tilt: f64,
+    /// Right and left ankle positions (the foot bodies' origins), m.
+    pub ankles: [[f64; 3]; 2],
     /// Every body's pose, for drawing: name, position, rotation (x, y, z, w), half extents.
     pub bodies: Vec<BodyPose>,
 }
@@ -250,6 +252,7 @@ pub struct Biped {
     joints: Vec<Joint>,
     pelvis: RigidBodyHandle,
     trunk: RigidBodyHandle,
+    feet: [RigidBodyHandle; 2],
     /// (heel, toe) collider handles per foot, and the ground colliders.
     foot_colliders: [(ColliderHandle, ColliderHandle); 2],
     ground: Vec<ColliderHandle>,
@@ -289,8 +292,34 @@ impl Biped {
         let pelvis_h = 0.10;
         let upper_h = 0.50;
 
-        // Stand with the feet on the ground at x = 0.
-        let hip_y = ankle_h + shank_l + thigh_l;
+        // The initial posture (joint convention, clamped to the limits): every body is placed by
+        // the sagittal chain pelvis → thigh → shank → foot (rotations about Z: hip flexion +,
+        // knee flexion −, ankle dorsiflexion +), then the whole body is lowered onto the ground
+        // (its lowest sole corner at y = 0). All zeros: standing straight, soles flat.
+        let q: Vec<f64> = (0..9).map(|i| c.initial_angles[i].clamp(c.joints[i].min, c.joints[i].max)).collect();
+        let rot = |phi: f64, x: f64, y: f64| (x * phi.cos() - y * phi.sin(), x * phi.sin() + y * phi.cos());
+        let heel_len = 0.25 * foot_l + 0.02;
+        let toe_len = foot_l - heel_len;
+        // Per leg (right, left): world angles of thigh, shank, foot; hip-relative knee and ankle.
+        let leg_pose = |hip: f64, knee: f64, ankle: f64| {
+            let (pt, ps) = (hip, hip - knee);
+            let pf = ps + ankle;
+            let kx = rot(pt, 0.0, -thigh_l);
+            let ax = (kx.0 + rot(ps, 0.0, -shank_l).0, kx.1 + rot(ps, 0.0, -shank_l).1);
+            (pt, ps, pf, kx, ax)
+        };
+        let legs = [leg_pose(q[0], q[1], q[2]), leg_pose(q[3], q[4], q[5])];
+        // Lowest sole corner below the hip line, over both feet.
+        let mut lowest = f64::INFINITY;
+        for (_, _, pf, _, ax) in legs {
+            for cx in [-heel_len + 0.02, 0.02 + toe_len] {
+                let (dx, dy) = rot(pf, cx, -ankle_h);
+                let _ = dx;
+                lowest = lowest.min(ax.1 + dy);
+            }
+        }
+        // Hip height such that the lowest corner touches y = 0.
+        let hip_y = -lowest;
         let pelvis_y = hip_y + pelvis_h / 2.0;
 
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed().rotation(v3(0.0, 0.0, c.slope_deg.to_radians())));
@@ -318,35 +347,36 @@ impl Biped {
             Mode::Free => LockedAxes::empty(),
             Mode::Sagittal => LockedAxes::TRANSLATION_LOCKED_Z | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Y,
         };
-        let mut add_body = |world: &mut PhysicsWorld, name: &str, pos: Vector, shape: ColliderBuilder, mass: f64, half: [f32; 3], lock: LockedAxes| {
-            let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).can_sleep(false).locked_axes(lock).linvel(v3(c.initial_speed, 0.0, 0.0)));
+        let mut add_body = |world: &mut PhysicsWorld, name: &str, pos: Vector, phi: f64, shape: ColliderBuilder, mass: f64, half: [f32; 3], lock: LockedAxes| {
+            let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).rotation(v3(0.0, 0.0, phi)).can_sleep(false).locked_axes(lock).linvel(v3(c.initial_speed, 0.0, 0.0)));
             world.colliders.insert_with_parent(shape.mass(mass as f32).friction(c.friction as f32).collision_groups(BODY).build(), b, &mut world.bodies);
             bodies_list.push((name.to_string(), b, half));
             b
         };
         let link_mass = 3.0;
         let upper_m = 0.4911 * m - 2.0 * link_mass;
-        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked);
-        let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
-        let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
-        let trunk_y = pelvis_y + pelvis_h / 2.0 + upper_h / 2.0;
-        let trunk = add_body(&mut world, "upper_body", v3(0.0, trunk_y, 0.0), ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15), upper_m, [0.10, (upper_h / 2.0) as f32, 0.15], LockedAxes::empty());
+        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked);
+        let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
+        let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
+        let (tx, ty) = rot(q[6], 0.0, upper_h / 2.0);
+        let trunk = add_body(&mut world, "upper_body", v3(tx, pelvis_y + pelvis_h / 2.0 + ty, 0.0), q[6], ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15), upper_m, [0.10, (upper_h / 2.0) as f32, 0.15], LockedAxes::empty());
 
         let mut joints = Vec::new();
         let mut foot_colliders = Vec::new();
         let mut feet_list = Vec::new();
+        let mut foot_bodies = Vec::new();
         let waist_anchor = v3(0.0, pelvis_h / 2.0, 0.0);
         // Legs: right (z = −hip_w/2) then left (+).
-        for side in [-1.0f64, 1.0] {
+        for (leg, side) in [-1.0f64, 1.0].into_iter().enumerate() {
             let z = side * hip_w / 2.0;
             let nm = if side < 0.0 { "r" } else { "l" };
-            let thigh = add_body(&mut world, &format!("thigh_{nm}"), v3(0.0, hip_y - thigh_l / 2.0, z), ColliderBuilder::capsule_y((thigh_l / 2.0 - r_thigh) as f32, r_thigh as f32), 0.1416 * m, [r_thigh as f32, (thigh_l / 2.0) as f32, r_thigh as f32], LockedAxes::empty());
-            let shank_y = hip_y - thigh_l - shank_l / 2.0;
-            let shank = add_body(&mut world, &format!("shank_{nm}"), v3(0.0, shank_y, z), ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32), 0.0433 * m, [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32], LockedAxes::empty());
+            let (pt, ps, pf, kx, ax) = legs[leg];
+            let tc = rot(pt, 0.0, -thigh_l / 2.0);
+            let sc = rot(ps, 0.0, -shank_l / 2.0);
+            let thigh = add_body(&mut world, &format!("thigh_{nm}"), v3(tc.0, hip_y + tc.1, z), pt, ColliderBuilder::capsule_y((thigh_l / 2.0 - r_thigh) as f32, r_thigh as f32), 0.1416 * m, [r_thigh as f32, (thigh_l / 2.0) as f32, r_thigh as f32], LockedAxes::empty());
+            let shank = add_body(&mut world, &format!("shank_{nm}"), v3(kx.0 + sc.0, hip_y + kx.1 + sc.1, z), ps, ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32), 0.0433 * m, [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32], LockedAxes::empty());
             // Foot body: its origin at the ankle; heel box behind, toe box ahead (ankle at 25 %).
-            let foot = world.bodies.insert(RigidBodyBuilder::dynamic().translation(v3(0.0, ankle_h, z)).can_sleep(false).linvel(v3(c.initial_speed, 0.0, 0.0)));
-            let heel_len = 0.25 * foot_l + 0.02;
-            let toe_len = foot_l - heel_len;
+            let foot = world.bodies.insert(RigidBodyBuilder::dynamic().translation(v3(ax.0, hip_y + ax.1, z)).rotation(v3(0.0, 0.0, pf)).can_sleep(false).linvel(v3(c.initial_speed, 0.0, 0.0)));
             let half_w = 0.05f32;
             let fm = 0.0137 * m;
             let heel = ColliderBuilder::cuboid((heel_len / 2.0) as f32, (ankle_h / 2.0) as f32, half_w)
@@ -364,6 +394,7 @@ impl Biped {
             let hh = world.colliders.insert_with_parent(heel, foot, &mut world.bodies);
             let th = world.colliders.insert_with_parent(toe, foot, &mut world.bodies);
             foot_colliders.push((hh, th));
+            foot_bodies.push(foot);
             feet_list.push((format!("foot_{nm}"), foot, [(foot_l / 2.0) as f32, (ankle_h / 2.0) as f32, half_w]));
             let specs = [(pelvis, thigh, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, thigh_l / 2.0, 0.0), 1.0f32),
                 (thigh, shank, v3(0.0, -thigh_l / 2.0, 0.0), v3(0.0, shank_l / 2.0, 0.0), -1.0),
@@ -405,6 +436,7 @@ impl Biped {
             joints: js,
             pelvis,
             trunk,
+            feet: [foot_bodies[0], foot_bodies[1]],
             foot_colliders: [foot_colliders[0], foot_colliders[1]],
             ground,
             bodies: bodies_list,
@@ -534,6 +566,10 @@ impl Biped {
             pelvis_rot: [r.x as f64, r.y as f64, r.z as f64, r.w as f64],
             pelvis_vel: [v.x as f64, v.y as f64, v.z as f64],
             trunk_tilt,
+            ankles: self.feet.map(|f| {
+                let t = self.world.bodies[f].translation();
+                [t.x as f64, t.y as f64, t.z as f64]
+            }),
             bodies,
         }
     }
@@ -605,6 +641,24 @@ mod tests {
         // It sways on its ankles (damping ratio ≈ 0.16) but stays up and in place.
         let s = b.state();
         assert!(s.pelvis_pos[1] > 0.95 && s.trunk_tilt < 0.35 && s.pelvis_pos[0].abs() < 0.2, "{:?} tilt {}", s.pelvis_pos, s.trunk_tilt);
+    }
+
+    #[test]
+    fn starts_in_the_given_posture_on_the_ground() {
+        // A mid-stride posture (hip flexion, knee flexion, ankle): every joint reads it at t = 0,
+        // the lowest sole corner touches the ground, and after one tick a foot feels it.
+        let q = [0.5, 0.3, 0.05, -0.2, 0.1, -0.1, 0.05, 0.0, 0.0];
+        let b = Biped::new(BipedConfig { initial_angles: q, ..BipedConfig::default() }).unwrap();
+        let s0 = b.state();
+        for i in 0..7 {
+            assert!((s0.angles[i] - q[i]).abs() < 1e-4, "joint {} reads {} for {}", JOINTS[i], s0.angles[i], q[i]);
+        }
+        let mut b = b;
+        b.step();
+        let s = b.state();
+        assert!(s.feet[0].any() || s.feet[1].any(), "no foot on the ground: {:?}", s.feet);
+        // Placed on the ground, not above or in it: the first tick moves the pelvis by < 5 mm.
+        assert!((s.pelvis_pos[1] - s0.pelvis_pos[1]).abs() < 0.005, "{} → {}", s0.pelvis_pos[1], s.pelvis_pos[1]);
     }
 
     #[test]
