@@ -176,12 +176,20 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
             }
         }
         let msg = sess.message();
-        let payload = encode(&msg);
-        // Telemetry for dashboards: may drop.
-        let _ = publisher.put(payload.clone()).await;
         let mut targets: Option<Vec<f64>> = None;
-        if lost_at.is_none() {
-            match query_tick(&querier, &tick_key, payload, opts.spin).await {
+        // The controller gets the state without the bodies' poses (drawing only; 1.5 of its
+        // 2.4 KB): it is sent first, and the full state goes out as telemetry while the reply is
+        // on its way.
+        let lean = WalkerState { bodies: Vec::new(), ..msg.clone() };
+        let pending = if lost_at.is_none() { Some(send_tick(&querier, &tick_key, encode(&lean)).await) } else { None };
+        // Telemetry for dashboards: may drop.
+        let _ = publisher.put(encode(&msg)).await;
+        if let Some(pending) = pending {
+            let answer = match pending {
+                Ok(replies) => wait_tick(replies, opts.spin).await,
+                Err(e) => Err(e),
+            };
+            match answer {
                 Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some(t.targets),
                 Ok(t) => {
                     rejected += 1;
@@ -220,8 +228,13 @@ enum TickError {
     Bad(String),
 }
 
-async fn query_tick(q: &biomim_runtime::zenoh::query::Querier<'_>, key: &str, payload: Vec<u8>, spin: Duration) -> Result<JointTargets, TickError> {
-    let replies = q.get().payload(payload).encoding(ENCODING_JSON).await.map_err(|e| TickError::Bad(format!("get {key}: {e}")))?;
+type Replies = biomim_runtime::zenoh::handlers::FifoChannelHandler<biomim_runtime::zenoh::query::Reply>;
+
+async fn send_tick(q: &biomim_runtime::zenoh::query::Querier<'_>, key: &str, payload: Vec<u8>) -> Result<Replies, TickError> {
+    q.get().payload(payload).encoding(ENCODING_JSON).await.map_err(|e| TickError::Bad(format!("get {key}: {e}")))
+}
+
+async fn wait_tick(replies: Replies, spin: Duration) -> Result<JointTargets, TickError> {
     biomim_runtime::first_reply_spinning::<JointTargets>(replies, spin).await.map_err(|e| match e {
         ReplyError::None => TickError::Deadline,
         ReplyError::Error(e) => TickError::Bad(format!("controller error: {e}")),
