@@ -15,9 +15,9 @@ fn small_run(dir: &Path) -> PathBuf {
     let toml = toml
         .replace("generations = 100", "generations = 4")
         .replace("population = 500", "population = 40")
-        .replace("population = 60", "population = 8")
-        .replace("generations = 15", "generations = 2")
-        .replace("ga_trial_s = 20.0", "ga_trial_s = 4.0")
+        .replace("population = 80", "population = 8")
+        .replace("generations = 20", "generations = 2")
+        .replace("ga_trial_s = 60.0", "ga_trial_s = 4.0")
         .replace("compare_structures = true", "compare_structures = false");
     assert!(toml.contains("population = 8"), "paper.toml changed shape; update this test");
     let cfg = dir.join("small.toml");

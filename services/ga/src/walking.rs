@@ -24,11 +24,14 @@
 //! Every trial starts in the posture of the CPG's pattern (its first targets after the warm-up)
 //! at the start speed, so the walk starts inside its gait.
 //!
-//! Error: E = 1 / (1 + d⁺ + 0.5·t), d⁺ the forward distance (m) at the fall or the trial's end,
-//! t the time (s) before the fall. Distance alone rewards a fast fall forward over a walker that
-//! keeps its balance: 2 m fallen in 2 s scored above 20 s of stepping on the spot. With the
-//! survival term a walker that falls at once scores 1 + d⁺, one that only balances 1 + 10 (20 s
-//! trial), one that walks 20 m in 20 s 31. The roulette fitness 1/E² grows with both.
+//! Error: E = 1 / (1 + d⁺ + 0.5·t + 10·u), d⁺ the forward distance (m) at the fall or the
+//! trial's end, t the time (s) before the fall, u = 1 when the trial ends upright. Distance alone
+//! rewards a fast fall forward over a walker that keeps its balance: 2 m fallen in 2 s scored
+//! above 20 s of stepping on the spot. With the survival term a walker that falls at once scores
+//! 1 + d⁺, one that balances on the spot through a 60 s trial 41, one that walks 20 m in it 61.
+//! The completion term makes ending upright worth more than the last metres before a fall
+//! (measured: without it the best walker fell at 59.5 s of 60 with 18.9 m). The roulette fitness
+//! 1/E² grows with all three.
 
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{pattern_posture, run_trial, TrialConfig};
@@ -100,15 +103,18 @@ impl WalkTuning {
     }
 }
 
-/// The error of one walk genome: E = 1 / (1 + d⁺ + 0.5·t).
+/// The error of one walk genome: E = 1 / (1 + d⁺ + 0.5·t + 10·u).
 pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
     let cfg = t.trial(w, p.settings.dt_s, posture);
     let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-    Ok(1.0 / (1.0 + m.distance_m.max(0.0) + SURVIVAL_M_PER_S * m.time_s))
+    let upright = if m.fell { 0.0 } else { COMPLETION_M };
+    Ok(1.0 / (1.0 + m.distance_m.max(0.0) + SURVIVAL_M_PER_S * m.time_s + upright))
 }
 
 /// Metres of credit per second walked without a fall (see the module's error).
 pub const SURVIVAL_M_PER_S: f64 = 0.5;
+/// Metres of credit for ending the trial upright.
+pub const COMPLETION_M: f64 = 10.0;

@@ -175,13 +175,14 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
                 tracing::warn!("CPG controller {} lost at tick {}: holding the last targets", opts.controller, sess.tick);
             }
         }
-        let msg = sess.message();
+        let mut msg = sess.message();
         let mut targets: Option<Vec<f64>> = None;
         // The controller gets the state without the bodies' poses (drawing only; 1.5 of its
         // 2.4 KB): it is sent first, and the full state goes out as telemetry while the reply is
         // on its way.
-        let lean = WalkerState { bodies: Vec::new(), ..msg.clone() };
-        let pending = if lost_at.is_none() { Some(send_tick(&querier, &tick_key, encode(&lean)).await) } else { None };
+        let bodies = std::mem::take(&mut msg.bodies);
+        let pending = if lost_at.is_none() { Some(send_tick(&querier, &tick_key, encode(&msg)).await) } else { None };
+        msg.bodies = bodies;
         // Telemetry for dashboards: may drop.
         let _ = publisher.put(encode(&msg)).await;
         if let Some(pending) = pending {
