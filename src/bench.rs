@@ -460,6 +460,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         let t0 = Instant::now();
         let mut n_bus = 0u64;
         let mut misses = 0;
+        let (mut rtt, mut local) = (Vec::new(), Vec::new());
         while (n_bus as f64) * cfg.tick_s() < seconds {
             let opts = biomim_physics::service::PhysicsOptions {
                 run_id: format!("bench-{k}"),
@@ -472,10 +473,19 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
             let o = biomim_physics::service::run_physics(&ctx, &trial, &opts, Shutdown::new()).await?;
             n_bus += o.ticks;
             misses += o.deadline_misses;
+            rtt.push(o.round_trip_us[0]);
+            local.push(o.local_us);
         }
         let bus_rate = n_bus as f64 / t0.elapsed().as_secs_f64();
+        let med = |v: &mut Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+        };
         println!(
-            "closed loop in-process: {in_rate:.0} control ticks/s; controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses); ratio {:.3}",
+            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3}",
+            1e6 / in_rate,
+            med(&mut rtt),
+            med(&mut local),
             bus_rate / in_rate
         );
         ratios.push(bus_rate / in_rate);

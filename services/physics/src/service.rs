@@ -138,6 +138,11 @@ pub struct LockstepOutcome {
     pub controller_lost_at: Option<u64>,
     /// Pelvis position and joint angles after every tick (for comparing runs bit for bit).
     pub trajectory: Vec<[f64; 12]>,
+    /// Round trips to the controller (query sent to reply decoded), µs: median and 90th
+    /// percentile over the ticks that got a reply.
+    pub round_trip_us: [f64; 2],
+    /// The simulator's own work per tick (everything but waiting for the reply), µs, median.
+    pub local_us: f64,
 }
 
 /// Runs one trial as the physics simulator service.
@@ -161,6 +166,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
     let (mut misses, mut rejected) = (0u64, 0u64);
     let mut lost_at = None;
     let mut trajectory = Vec::new();
+    let (mut round_trips, mut local) = (Vec::new(), Vec::new());
     let ticks = sess.ticks();
     for _ in 0..ticks {
         if shutdown.is_triggered() {
@@ -175,21 +181,30 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
                 tracing::warn!("CPG controller {} lost at tick {}: holding the last targets", opts.controller, sess.tick);
             }
         }
+        let t_tick = std::time::Instant::now();
         let mut msg = sess.message();
         let mut targets: Option<Vec<f64>> = None;
+        let mut t_wait = Duration::ZERO;
         // The controller gets the state without the bodies' poses (drawing only; 1.5 of its
         // 2.4 KB): it is sent first, and the full state goes out as telemetry while the reply is
         // on its way.
         let bodies = std::mem::take(&mut msg.bodies);
-        let pending = if lost_at.is_none() { Some(send_tick(&querier, &tick_key, encode(&msg)).await) } else { None };
+        let encoded = encode(&msg);
+        let t_sent = std::time::Instant::now();
+        let pending = if lost_at.is_none() { Some(send_tick(&querier, &tick_key, encoded).await) } else { None };
         msg.bodies = bodies;
         // Telemetry for dashboards: may drop.
         let _ = publisher.put(encode(&msg)).await;
         if let Some(pending) = pending {
+            let t_wait0 = std::time::Instant::now();
             let answer = match pending {
                 Ok(replies) => wait_tick(replies, opts.spin).await,
                 Err(e) => Err(e),
             };
+            t_wait = t_wait0.elapsed();
+            if answer.is_ok() {
+                round_trips.push(t_sent.elapsed().as_secs_f64() * 1e6);
+            }
             match answer {
                 Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some(t.targets),
                 Ok(t) => {
@@ -212,6 +227,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         let fell = sess.step(targets.as_deref()).map_err(|e| anyhow!(e))?;
         let st = sess.state();
         trajectory.push(trajectory_row(st));
+        local.push((t_tick.elapsed() - t_wait).as_secs_f64() * 1e6);
         if sess.tick % 100 == 0 && lost_at.is_none() {
             c.set_work(format!("tick {}/{ticks}, {:.2} m", sess.tick, st.pelvis_pos[0]));
         }
@@ -221,7 +237,18 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
     }
     let metrics = sess.metrics();
     c.set_work(format!("done: {:.2} m in {:.1} s, fell {}", metrics.distance_m, metrics.time_s, metrics.fell));
-    Ok(LockstepOutcome { metrics, ticks: sess.tick, deadline_misses: misses, rejected_replies: rejected, controller_lost_at: lost_at, trajectory })
+    let round_trip_us = [quantile(&mut round_trips, 0.5), quantile(&mut round_trips, 0.9)];
+    let local_us = quantile(&mut local, 0.5);
+    Ok(LockstepOutcome { metrics, ticks: sess.tick, deadline_misses: misses, rejected_replies: rejected, controller_lost_at: lost_at, trajectory, round_trip_us, local_us })
+}
+
+/// The q-quantile of `v` (sorted in place), NaN when empty.
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 enum TickError {
