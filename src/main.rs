@@ -866,14 +866,16 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             let o = res?;
             let m = &o.metrics;
             println!(
-                "walked {:.2} m in {:.1} s ({} ticks), fell: {}, deadline misses: {}, rejected replies: {}, controller lost: {}",
+                "walked {:.2} m in {:.1} s ({} ticks), fell: {}, deadline misses: {}, rejected replies: {}, controller lost: {}, round trip median {:.0} µs (90 % {:.0} µs)",
                 m.distance_m,
                 m.time_s,
                 o.ticks,
                 m.fell,
                 o.deadline_misses,
                 o.rejected_replies,
-                o.controller_lost_at.map_or("no".to_string(), |t| format!("at tick {t}"))
+                o.controller_lost_at.map_or("no".to_string(), |t| format!("at tick {t}")),
+                o.round_trip_us[0],
+                o.round_trip_us[1]
             );
             if let Some(p) = out {
                 std::fs::write(&p, serde_json::to_vec(&o)?).map_err(|e| anyhow!("write {}: {e}", p.display()))?;
