@@ -295,7 +295,7 @@ impl Biped {
         // The initial posture (joint convention, clamped to the limits): every body is placed by
         // the sagittal chain pelvis → thigh → shank → foot (rotations about Z: hip flexion +,
         // knee flexion −, ankle dorsiflexion +), then the whole body is lowered onto the ground
-        // (its lowest sole corner at y = 0). All zeros: standing straight, soles flat.
+        // (the sole corner nearest it touches it). All zeros: standing straight, soles flat.
         let q: Vec<f64> = (0..9).map(|i| c.initial_angles[i].clamp(c.joints[i].min, c.joints[i].max)).collect();
         let rot = |phi: f64, x: f64, y: f64| (x * phi.cos() - y * phi.sin(), x * phi.sin() + y * phi.cos());
         let heel_len = 0.25 * foot_l + 0.02;
@@ -309,17 +309,17 @@ impl Biped {
             (pt, ps, pf, kx, ax)
         };
         let legs = [leg_pose(q[0], q[1], q[2]), leg_pose(q[3], q[4], q[5])];
-        // Lowest sole corner below the hip line, over both feet.
-        let mut lowest = f64::INFINITY;
+        // Hip height such that the sole corner nearest the ground touches it: a corner at
+        // (x, y) from the hip is on the ground plane (through the origin, sloped by s) when
+        // hip_y = x·tan s − y; on a slope the feet of a stride posture are at different heights.
+        let tan_s = c.slope_deg.to_radians().tan();
+        let mut hip_y = f64::NEG_INFINITY;
         for (_, _, pf, _, ax) in legs {
             for cx in [-heel_len + 0.02, 0.02 + toe_len] {
                 let (dx, dy) = rot(pf, cx, -ankle_h);
-                let _ = dx;
-                lowest = lowest.min(ax.1 + dy);
+                hip_y = hip_y.max((ax.0 + dx) * tan_s - (ax.1 + dy));
             }
         }
-        // Hip height such that the lowest corner touches y = 0.
-        let hip_y = -lowest;
         let pelvis_y = hip_y + pelvis_h / 2.0;
 
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed().rotation(v3(0.0, 0.0, c.slope_deg.to_radians())));
@@ -648,7 +648,30 @@ mod tests {
         // A mid-stride posture (hip flexion, knee flexion, ankle): every joint reads it at t = 0,
         // the lowest sole corner touches the ground, and after one tick a foot feels it.
         let q = [0.5, 0.3, 0.05, -0.2, 0.1, -0.1, 0.05, 0.0, 0.0];
-        let b = Biped::new(BipedConfig { initial_angles: q, ..BipedConfig::default() }).unwrap();
+        for slope_deg in [0.0, 6.0, -6.0] {
+            posed_on(q, slope_deg);
+        }
+    }
+
+    /// The posture `q` on a slope: read back at t = 0, its sole corner nearest the ground on it
+    /// (none inside), and a foot on the ground after one tick.
+    fn posed_on(q: [f64; 9], slope_deg: f64) {
+        let b = Biped::new(BipedConfig { initial_angles: q, slope_deg, ..BipedConfig::default() }).unwrap();
+        let s = slope_deg.to_radians() as f32;
+        let normal = Vector::new(-s.sin(), s.cos(), 0.0);
+        let mut nearest = f32::INFINITY;
+        for &(heel, toe) in &b.foot_colliders {
+            for h in [heel, toe] {
+                let col = &b.world.colliders[h];
+                let half = col.shape().as_cuboid().unwrap().half_extents;
+                for k in 0..8 {
+                    let sign = |bit: i32| if k & bit == 0 { -1.0 } else { 1.0 };
+                    let corner = col.position().transform_point(Vector::new(sign(1) * half.x, sign(2) * half.y, sign(4) * half.z));
+                    nearest = nearest.min(corner.dot(normal));
+                }
+            }
+        }
+        assert!(nearest.abs() < 1e-3, "slope {slope_deg}°: the nearest sole corner is {nearest} m from the ground");
         let s0 = b.state();
         for i in 0..7 {
             assert!((s0.angles[i] - q[i]).abs() < 1e-4, "joint {} reads {} for {}", JOINTS[i], s0.angles[i], q[i]);
@@ -656,9 +679,9 @@ mod tests {
         let mut b = b;
         b.step();
         let s = b.state();
-        assert!(s.feet[0].any() || s.feet[1].any(), "no foot on the ground: {:?}", s.feet);
+        assert!(s.feet[0].any() || s.feet[1].any(), "slope {slope_deg}°: no foot on the ground: {:?}", s.feet);
         // Placed on the ground, not above or in it: the first tick moves the pelvis by < 5 mm.
-        assert!((s.pelvis_pos[1] - s0.pelvis_pos[1]).abs() < 0.005, "{} → {}", s0.pelvis_pos[1], s.pelvis_pos[1]);
+        assert!((s.pelvis_pos[1] - s0.pelvis_pos[1]).abs() < 0.005, "slope {slope_deg}°: {} → {}", s0.pelvis_pos[1], s.pelvis_pos[1]);
     }
 
     #[test]
