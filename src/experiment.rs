@@ -127,6 +127,10 @@ impl NavigationConfig {
     }
 }
 
+fn default_ga_replicas() -> u32 {
+    1
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct WalkConfig {
@@ -136,6 +140,9 @@ pub struct WalkConfig {
     pub generations: u32,
     /// Simulated seconds per step-(vi) trial.
     pub ga_trial_s: f64,
+    /// Step-(vi) trials per genome, at start speeds spread ±2 % (the score is their mean).
+    #[serde(default = "default_ga_replicas")]
+    pub ga_replicas: u32,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     pub friction: f64,
@@ -252,6 +259,7 @@ impl Experiment {
                     slope_deg: 0.0,
                     friction: self.walk.friction,
                     warm_up_s: self.walk.warm_up_s,
+                    replicas: self.walk.ga_replicas,
                 },
                 population: self.walk.population,
                 generations: self.walk.generations,

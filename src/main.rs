@@ -104,9 +104,12 @@ enum Cmd {
         seconds: Option<f64>,
         #[arg(long, default_value = "runs")]
         runs_dir: PathBuf,
-        /// Only run the flat trial with feedback and write it tick by tick to this CSV file.
+        /// Only run the trial with feedback and write it tick by tick to this CSV file.
         #[arg(long)]
         trace: Option<PathBuf>,
+        /// The traced trial's slope, degrees (uphill positive; it starts 2 m ahead).
+        #[arg(long, default_value_t = 0.0, requires = "trace", allow_negative_numbers = true)]
+        slope: f64,
     },
     /// Benchmarks (see the README for the figures).
     Bench {
@@ -418,13 +421,13 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
             };
             if let Some(p) = trace {
-                let m = walk_cmd::trace(&walk_cmd::setup_from_run(&dir)?, seconds, &p)?;
+                let m = walk_cmd::trace(&walk_cmd::setup_from_run(&dir)?, seconds, slope, &p)?;
                 println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
                 return Ok(0);
             }

@@ -76,10 +76,12 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
         slope_deg: 0.0,
         friction: w.friction,
         warm_up_s: w.warm_up_s,
+        replicas: 1,
     };
     let mut rows = Vec::new();
-    let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool| -> Result<()> {
+    let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool, speed_scale: f64| -> Result<()> {
         let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, s.posture()?);
+        cfg.biped.initial_speed *= speed_scale;
         cfg.feedback.enabled = feedback;
         cfg.push = push;
         let rec = match (record, rrd) {
@@ -104,23 +106,30 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
         rows.push(WalkRow { trial: label, metrics: m });
         Ok(())
     };
-    run("flat, feedback".into(), base, true, None, true)?;
-    run("flat, no feedback".into(), base, false, None, false)?;
+    run("flat, feedback".into(), base, true, None, true, 1.0)?;
+    run("flat, no feedback".into(), base, false, None, false, 1.0)?;
+    // Robustness of the flat walk: the same trial from a start 2 % slower and faster (the spread
+    // of step (vi)'s replicas).
+    let spread = biomim_ga::walking::REPLICA_SPREAD;
+    for f in [-spread, spread] {
+        run(format!("flat, feedback, start speed {:+.0} %", f * 100.0), base, true, None, false, 1.0 + f)?;
+    }
     for &slope in &w.slopes_deg {
-        run(format!("slope {slope:+.0}°, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false)?;
+        run(format!("slope {slope:+.0}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0)?;
     }
     for &phase in &w.push_phases {
         let push = Push { phase, after_strides: 2, impulse: [w.push_impulse_n_s, 0.0, 0.0] };
-        run(format!("push {:.0} N·s at {:.0} % of stride 3", w.push_impulse_n_s, phase * 100.0), base, true, Some(push), false)?;
+        run(format!("push {:.0} N·s at {:.0} % of stride 3", w.push_impulse_n_s, phase * 100.0), base, true, Some(push), false, 1.0)?;
     }
     Ok(rows)
 }
 
-/// Writes the flat trial with feedback tick by tick as CSV (for plotting a gait outside the
+/// Writes the trial with feedback (flat, or on a slope) tick by tick as CSV (for plotting a gait outside the
 /// viewer): time, pelvis position and height, trunk tilt, foot loads in body weights, then every
 /// joint's angle and target.
-pub fn trace(s: &WalkSetup, seconds: Option<f64>, path: &Path) -> Result<TrialMetrics> {
-    let cfg = s.trial(seconds);
+pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, path: &Path) -> Result<TrialMetrics> {
+    let mut cfg = s.trial(seconds);
+    cfg.biped.slope_deg = slope_deg;
     let mut csv = String::from("time_s,x_m,y_m,trunk_tilt_rad,load_r,load_l");
     for j in biomim_protocol::physics::JOINTS {
         write!(csv, ",{j},{j}_target")?;
@@ -212,7 +221,7 @@ impl WalkSetup {
     /// The simulator side of the flat, feedback trial of `seconds`.
     pub fn trial(&self, seconds: Option<f64>) -> biomim_physics::walk::TrialConfig {
         let w = &self.exp.walk;
-        let p = WalkProblem { trial_s: seconds.unwrap_or(w.trial_s), sagittal: w.sagittal, slope_deg: 0.0, friction: w.friction, warm_up_s: w.warm_up_s };
+        let p = WalkProblem { trial_s: seconds.unwrap_or(w.trial_s), sagittal: w.sagittal, slope_deg: 0.0, friction: w.friction, warm_up_s: w.warm_up_s, replicas: 1 };
         self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture().unwrap_or([0.0; 9]))
     }
 

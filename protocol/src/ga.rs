@@ -188,12 +188,24 @@ pub struct WalkProblem {
     pub friction: f64,
     /// The CPG runs alone this long before the walk.
     pub warm_up_s: f64,
+    /// Trials per evaluation, at start speeds spread ±2 % around the tuned one (1: the tuned
+    /// speed only). The score is their mean: a walk that survives only its one nominal
+    /// trajectory does not win.
+    #[serde(default = "one_replica")]
+    pub replicas: u32,
+}
+
+fn one_replica() -> u32 {
+    1
 }
 
 impl WalkProblem {
     pub fn check(&self) -> Result<(), String> {
         if !(self.trial_s.is_finite() && self.trial_s > 0.0 && self.trial_s <= 600.0) {
             return Err(format!("walk.trial_s = {} must be in (0, 600]", self.trial_s));
+        }
+        if !(1..=16).contains(&self.replicas) {
+            return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));
         }
         if !(self.slope_deg.is_finite() && self.slope_deg.abs() <= 30.0) {
             return Err(format!("walk.slope_deg = {} must be in [-30, 30]", self.slope_deg));

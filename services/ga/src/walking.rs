@@ -103,16 +103,33 @@ impl WalkTuning {
     }
 }
 
-/// The error of one walk genome: E = 1 / (1 + d⁺ + 0.5·t + 10·u).
+/// The error of one walk genome: E = 1 / (1 + mean over the replicas of (d⁺ + 0.5·t + 10·u)).
 pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
-    let cfg = t.trial(w, p.settings.dt_s, posture);
-    let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-    let upright = if m.fell { 0.0 } else { COMPLETION_M };
-    Ok(1.0 / (1.0 + m.distance_m.max(0.0) + SURVIVAL_M_PER_S * m.time_s + upright))
+    let mut credit = 0.0;
+    for speed in replica_speeds(t.initial_speed, w.replicas) {
+        let mut cfg = t.trial(w, p.settings.dt_s, posture);
+        cfg.biped.initial_speed = speed;
+        let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
+        let upright = if m.fell { 0.0 } else { COMPLETION_M };
+        credit += m.distance_m.max(0.0) + SURVIVAL_M_PER_S * m.time_s + upright;
+    }
+    Ok(1.0 / (1.0 + credit / w.replicas.max(1) as f64))
 }
+
+/// Start speeds of `n` replicas: spread evenly over ±2 % of `v` (just `v` for one).
+pub fn replica_speeds(v: f64, n: u32) -> Vec<f64> {
+    let n = n.max(1);
+    if n == 1 {
+        return vec![v];
+    }
+    (0..n).map(|r| v * (1.0 + REPLICA_SPREAD * (2.0 * r as f64 / (n - 1) as f64 - 1.0))).collect()
+}
+
+/// Relative spread of the replicas' start speeds (±2 %).
+pub const REPLICA_SPREAD: f64 = 0.02;
 
 /// Metres of credit per second walked without a fall (see the module's error).
 pub const SURVIVAL_M_PER_S: f64 = 0.5;

@@ -13,6 +13,7 @@ fn main() {
     let secs: f64 = a[2].parse().unwrap();
     for spec in &a[3..] {
         let mut fb = Feedback { enabled: true, hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0, ..Feedback::default() };
+        let mut slope = 0.0;
         let (mut speed, mut ramp, mut stiff, mut tempo, mut mode, mut trace, mut pose) = (0.0, 1.0, 1.0, 1.0, Mode::Sagittal, 0.0, 0.0);
         for kv in spec.split(',') {
             let (k, x) = kv.split_once('=').unwrap();
@@ -35,6 +36,7 @@ fn main() {
                 "stiff" => stiff = x,
                 "tempo" => tempo = x,
                 "trace" => trace = x,
+                "slope" => slope = x,
                 "pose" => pose = x,
                 "free" => mode = if x != 0.0 { Mode::Free } else { Mode::Sagittal },
                 _ => panic!("unknown key {k}"),
@@ -42,7 +44,7 @@ fn main() {
         }
         let settings = EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02 * tempo, tau_scale_s: 0.2 * tempo };
         let structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
-        let mut biped = BipedConfig { mode, initial_speed: speed, ..BipedConfig::default() };
+        let mut biped = BipedConfig { mode, initial_speed: speed, slope_deg: slope, ..BipedConfig::default() };
         for j in biped.joints.iter_mut() {
             j.k *= stiff;
             j.c *= stiff;

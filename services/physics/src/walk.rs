@@ -1,8 +1,8 @@
 //! The walking experiment (issue 3, paper section I): the CPG controller and the biped stepped in
 //! lockstep, in-process, and the metrics of a trial.
 //!
-//! Fall rule: the trial ends as a fall when the pelvis is below half its starting height or the
-//! upper body leans more than 45° from vertical.
+//! Fall rule: the trial ends as a fall when the pelvis is below half its starting height above the
+//! ground under it, or the upper body leans more than 45° from vertical.
 //! Strides: counted at right heel strikes (right foot contact going from none to any); stride
 //! period and length are means over the strides after the first.
 //! Mechanical cost of transport: Σ_joints ∫|τ·ω| dt / (m g d), d the distance walked (NOTES.md).
@@ -217,7 +217,7 @@ pub struct TrialMonitor {
 impl TrialMonitor {
     pub fn new(s0: &BipedState, mass_kg: f64) -> Self {
         Self {
-            start_height: s0.pelvis_pos[1],
+            start_height: s0.pelvis_height_m,
             start_x: s0.pelvis_pos[0],
             weight_n: mass_kg * 9.81,
             fell: false,
@@ -241,7 +241,7 @@ impl TrialMonitor {
         self.prev_right = right;
         self.time_s = s.time_s;
         self.x = s.pelvis_pos[0];
-        if s.pelvis_pos[1] < 0.5 * self.start_height || s.trunk_tilt > 45f64.to_radians() {
+        if s.pelvis_height_m < 0.5 * self.start_height || s.trunk_tilt > 45f64.to_radians() {
             self.fell = true;
         }
         self.fell

@@ -97,6 +97,10 @@ pub struct BipedConfig {
     pub joints: [JointSpec; 9],
     /// Ground slope in degrees, positive uphill in the walking direction (+X).
     pub slope_deg: f64,
+    /// Where the slope begins, m ahead of the start (flat ground before it; 0: the walk starts
+    /// on the slope). Walking onto a slope tests the gait's adaptation rather than its start.
+    #[serde(default = "default_slope_start")]
+    pub slope_start_m: f64,
     pub friction: f64,
     /// Physics step and substeps per control tick.
     pub dt_s: f64,
@@ -117,6 +121,7 @@ impl Default for BipedConfig {
             mode: Mode::Sagittal,
             joints: JointSpec::paper_defaults(),
             slope_deg: 0.0,
+            slope_start_m: default_slope_start(),
             friction: 0.9,
             dt_s: 0.0025,
             substeps: 4,
@@ -126,6 +131,10 @@ impl Default for BipedConfig {
             bump_spacing_m: 0.5,
         }
     }
+}
+
+fn default_slope_start() -> f64 {
+    2.0
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -149,6 +158,9 @@ impl BipedConfig {
         }
         if !(-30.0..=30.0).contains(&self.slope_deg) {
             return bad(format!("slope_deg = {} must be in [-30, 30]", self.slope_deg));
+        }
+        if !(self.slope_start_m.is_finite() && (0.0..=100.0).contains(&self.slope_start_m)) {
+            return bad(format!("slope_start_m = {} must be in [0, 100]", self.slope_start_m));
         }
         if !(self.friction.is_finite() && self.friction >= 0.0 && self.friction <= 5.0) {
             return bad(format!("friction = {} must be in [0, 5]", self.friction));
@@ -179,6 +191,15 @@ impl BipedConfig {
             return bad(format!("bump_spacing_m = {} must be ≥ 0.1", self.bump_spacing_m));
         }
         Ok(())
+    }
+
+    /// Height of the ground at `x` (flat up to `slope_start_m`, then the slope).
+    pub fn ground_height(&self, x: f64) -> f64 {
+        if self.slope_deg == 0.0 || x <= self.slope_start_m {
+            0.0
+        } else {
+            (x - self.slope_start_m) * self.slope_deg.to_radians().tan()
+        }
     }
 
     /// Control tick: `dt_s · substeps`.
@@ -224,6 +245,8 @@ pub struct BipedState {
     pub trunk_tilt: f64,
     /// Right and left ankle positions (the foot bodies' origins), m.
     pub ankles: [[f64; 3]; 2],
+    /// Pelvis height above the ground under it, m.
+    pub pelvis_height_m: f64,
     /// Every body's pose, for drawing: name, position, rotation (x, y, z, w), half extents.
     pub bodies: Vec<BodyPose>,
 }
@@ -310,22 +333,29 @@ impl Biped {
         };
         let legs = [leg_pose(q[0], q[1], q[2]), leg_pose(q[3], q[4], q[5])];
         // Hip height such that the sole corner nearest the ground touches it: a corner at
-        // (x, y) from the hip is on the ground plane (through the origin, sloped by s) when
-        // hip_y = x·tan s − y; on a slope the feet of a stride posture are at different heights.
-        let tan_s = c.slope_deg.to_radians().tan();
+        // (x, y) from the hip is on the ground when hip_y = g(x) − y (g the ground's height); on
+        // a slope the feet of a stride posture are at different heights.
         let mut hip_y = f64::NEG_INFINITY;
         for (_, _, pf, _, ax) in legs {
             for cx in [-heel_len + 0.02, 0.02 + toe_len] {
                 let (dx, dy) = rot(pf, cx, -ankle_h);
-                hip_y = hip_y.max((ax.0 + dx) * tan_s - (ax.1 + dy));
+                hip_y = hip_y.max(c.ground_height(ax.0 + dx) - (ax.1 + dy));
             }
         }
         let pelvis_y = hip_y + pelvis_h / 2.0;
 
-        let ground_body = world.bodies.insert(RigidBodyBuilder::fixed().rotation(v3(0.0, 0.0, c.slope_deg.to_radians())));
+        let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
         let mut ground = Vec::new();
-        let g = ColliderBuilder::cuboid(200.0, 0.5, 20.0).translation(v3(0.0, -0.5, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build();
-        ground.push(world.colliders.insert_with_parent(g, ground_body, &mut world.bodies));
+        let ground_box = |half_len: f64, x: f64| ColliderBuilder::cuboid(half_len as f32, 0.5, 20.0).translation(v3(x, -0.5, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build();
+        if c.slope_deg == 0.0 {
+            ground.push(world.colliders.insert_with_parent(ground_box(200.0, 0.0), ground_body, &mut world.bodies));
+        } else {
+            // Flat up to the slope's start, then a plane hinged there.
+            let x0 = c.slope_start_m;
+            ground.push(world.colliders.insert_with_parent(ground_box(100.0, x0 - 100.0), ground_body, &mut world.bodies));
+            let slope_body = world.bodies.insert(RigidBodyBuilder::fixed().translation(v3(x0, 0.0, 0.0)).rotation(v3(0.0, 0.0, c.slope_deg.to_radians())));
+            ground.push(world.colliders.insert_with_parent(ground_box(200.0, 200.0), slope_body, &mut world.bodies));
+        }
         if c.bump_height_m > 0.0 {
             // Uneven terrain: thin slats across the path, alternating heights (deterministic).
             let mut x = 0.6;
@@ -566,6 +596,7 @@ impl Biped {
             pelvis_rot: [r.x as f64, r.y as f64, r.z as f64, r.w as f64],
             pelvis_vel: [v.x as f64, v.y as f64, v.z as f64],
             trunk_tilt,
+            pelvis_height_m: t.y as f64 - self.config.ground_height(t.x as f64),
             ankles: self.feet.map(|f| {
                 let t = self.world.bodies[f].translation();
                 [t.x as f64, t.y as f64, t.z as f64]
@@ -647,19 +678,19 @@ mod tests {
     fn starts_in_the_given_posture_on_the_ground() {
         // A mid-stride posture (hip flexion, knee flexion, ankle): every joint reads it at t = 0,
         // the lowest sole corner touches the ground, and after one tick a foot feels it.
-        let q = [0.5, 0.3, 0.05, -0.2, 0.1, -0.1, 0.05, 0.0, 0.0];
-        for slope_deg in [0.0, 6.0, -6.0] {
-            posed_on(q, slope_deg);
+        // Mid-swing (right foot up), and a split stance with both soles flat, 0.5 m apart.
+        for q in [[0.5, 0.3, 0.05, -0.2, 0.1, -0.1, 0.05, 0.0, 0.0], [0.3, 0.0, -0.3, -0.3, 0.0, 0.3, 0.0, 0.0, 0.0]] {
+            for slope_deg in [0.0, 6.0, -6.0] {
+                posed_on(q, slope_deg);
+            }
         }
     }
 
     /// The posture `q` on a slope: read back at t = 0, its sole corner nearest the ground on it
     /// (none inside), and a foot on the ground after one tick.
     fn posed_on(q: [f64; 9], slope_deg: f64) {
-        let b = Biped::new(BipedConfig { initial_angles: q, slope_deg, ..BipedConfig::default() }).unwrap();
-        let s = slope_deg.to_radians() as f32;
-        let normal = Vector::new(-s.sin(), s.cos(), 0.0);
-        let mut nearest = f32::INFINITY;
+        let b = Biped::new(BipedConfig { initial_angles: q, slope_deg, slope_start_m: 0.0, ..BipedConfig::default() }).unwrap();
+        let mut nearest = f64::INFINITY;
         for &(heel, toe) in &b.foot_colliders {
             for h in [heel, toe] {
                 let col = &b.world.colliders[h];
@@ -667,11 +698,12 @@ mod tests {
                 for k in 0..8 {
                     let sign = |bit: i32| if k & bit == 0 { -1.0 } else { 1.0 };
                     let corner = col.position().transform_point(Vector::new(sign(1) * half.x, sign(2) * half.y, sign(4) * half.z));
-                    nearest = nearest.min(corner.dot(normal));
+                    // Height above the ground under the corner (flat behind the slope's start).
+                    nearest = nearest.min(corner.y as f64 - b.config.ground_height(corner.x as f64));
                 }
             }
         }
-        assert!(nearest.abs() < 1e-3, "slope {slope_deg}°: the nearest sole corner is {nearest} m from the ground");
+        assert!(nearest.abs() < 1e-3, "slope {slope_deg}°: the nearest sole corner is {nearest} m above the ground");
         let s0 = b.state();
         for i in 0..7 {
             assert!((s0.angles[i] - q[i]).abs() < 1e-4, "joint {} reads {} for {}", JOINTS[i], s0.angles[i], q[i]);
