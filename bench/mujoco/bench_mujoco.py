@@ -426,8 +426,10 @@ def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
         return run_dir
     ga = run_dir if run_dir is not None else tmp / "ga"
     port = free_port()
-    cmd = [str(bin_), "run", "--generations", "3", "--population", "30", "--no-compare", "--no-walk",
-           "--listen", f"tcp/127.0.0.1:{port}", "--run-dir", str(ga)]
+    # No step (vi): the physics rate does not depend on the walk's tuning, and step (vi) with its
+    # 60 s replicas takes many minutes.
+    cmd = [str(bin_), "run", "--generations", "3", "--population", "30", "--no-compare", "--no-walk-step", "--no-walk",
+           "--no-navigate", "--no-plan", "--listen", f"tcp/127.0.0.1:{port}", "--run-dir", str(ga)]
     print(f"making a GA run folder for `bench walk` (a short GA, ~1 min): {' '.join(cmd)}", file=sys.stderr)
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
     if r.returncode != 0 or not (ga / "results.json").exists():
