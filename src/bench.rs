@@ -438,7 +438,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         seconds / phys_s
     );
     // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
-    let mut trial = setup.trial(Some(seconds));
+    let mut trial = setup.trial(Some(seconds))?;
     trial.biped.initial_speed = setup.tuning.initial_speed;
     let ctl = setup.controller();
     // Lockstep over Zenoh with the controller in another process.

@@ -836,7 +836,7 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
         }
         ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, seconds, out, reference_out, run_id, instance } => {
             let setup = walk_cmd::setup_from_run(&from)?;
-            let trial = setup.trial(seconds);
+            let trial = setup.trial(seconds)?;
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));
             biomim_protocol::check_id("run id", &run_id).map_err(|e| anyhow!(e))?;
             if let Some(r) = &reference_out {

@@ -128,7 +128,7 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
 /// viewer): time, pelvis position and height, trunk tilt, foot loads in body weights, then every
 /// joint's angle and target.
 pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, path: &Path) -> Result<TrialMetrics> {
-    let mut cfg = s.trial(seconds);
+    let mut cfg = s.trial(seconds)?;
     cfg.biped.slope_deg = slope_deg;
     let mut csv = String::from("time_s,x_m,y_m,trunk_tilt_rad,load_r,load_l");
     for j in biomim_protocol::physics::JOINTS {
@@ -219,10 +219,10 @@ impl WalkSetup {
     }
 
     /// The simulator side of the flat, feedback trial of `seconds`.
-    pub fn trial(&self, seconds: Option<f64>) -> biomim_physics::walk::TrialConfig {
+    pub fn trial(&self, seconds: Option<f64>) -> Result<biomim_physics::walk::TrialConfig> {
         let w = &self.exp.walk;
         let p = WalkProblem { trial_s: seconds.unwrap_or(w.trial_s), sagittal: w.sagittal, slope_deg: 0.0, friction: w.friction, warm_up_s: w.warm_up_s, replicas: 1 };
-        self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture().unwrap_or([0.0; 9]))
+        Ok(self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture()?))
     }
 
     /// The posture the walk starts in: the CPG pattern's first targets.

@@ -135,3 +135,18 @@ pub const REPLICA_SPREAD: f64 = 0.02;
 pub const SURVIVAL_M_PER_S: f64 = 0.5;
 /// Metres of credit for ending the trial upright.
 pub const COMPLETION_M: f64 = 10.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replicas_spread_the_start_speed_evenly() {
+        assert_eq!(replica_speeds(0.5, 1), vec![0.5]);
+        let v = replica_speeds(0.5, 3);
+        assert_eq!(v.len(), 3);
+        assert!((v[0] - 0.49).abs() < 1e-12 && (v[1] - 0.5).abs() < 1e-12 && (v[2] - 0.51).abs() < 1e-12, "{v:?}");
+        let v = replica_speeds(1.0, 5);
+        assert!((v[0] - 0.98).abs() < 1e-12 && (v[4] - 1.02).abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12, "{v:?}");
+    }
+}
