@@ -282,6 +282,7 @@ pub async fn record_runs(
     rec: rerun::RecordingStream,
     last_tick: BTreeMap<String, u64>,
     ready: tokio::sync::oneshot::Sender<()>,
+    finished: tokio::sync::watch::Sender<std::collections::BTreeSet<String>>,
     idle: Duration,
 ) -> Result<usize> {
     use biomim_protocol::som::{parse_sonar_reading, APPLIED_ALL, SONAR_READING_ALL};
@@ -313,6 +314,9 @@ pub async fn record_runs(
                         logged += 1;
                         if last_tick.get(&a.run_id) == Some(&a.tick) {
                             done.insert(a.run_id.clone(), true);
+                            finished.send_modify(|f| {
+                                f.insert(a.run_id.clone());
+                            });
                         }
                     }
                     Ok(_) => {}

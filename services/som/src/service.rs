@@ -49,8 +49,8 @@ pub async fn run_navigator(ctx: ServiceCtx, mut nav: Navigator, shutdown: Shutdo
     Ok(())
 }
 
-/// Answers every query on `key` with the same payload (a map, a SOM), until dropped.
-async fn serve_fixed(ctx: &ServiceCtx, key: &str, body: Vec<u8>) -> Result<tokio::task::JoinHandle<()>> {
+/// Answers every query on `key` with the same payload (a map, a SOM), until the task is aborted.
+pub async fn serve_fixed(ctx: &ServiceCtx, key: &str, body: Vec<u8>) -> Result<tokio::task::JoinHandle<()>> {
     let q = ctx.session.declare_queryable(key).await.zctx(&format!("declare {key}"))?;
     let key = key.to_string();
     Ok(tokio::spawn(async move {
