@@ -448,6 +448,18 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let ctx = ServiceCtx::start(&session, biomim_protocol::physics::PHYSICS, "bench").await?;
     let mut k = 0;
     let mut ratios = Vec::new();
+    // Warm-up, not measured: the controller process's first trial (connection set-up, page
+    // faults, caches) ran 0.12–0.15 of in-process against 0.27–0.61 for the later ones.
+    let warm = biomim_physics::service::PhysicsOptions {
+        run_id: "bench-warm-up".into(),
+        controller: "bench-cpg".into(),
+        deadline: Duration::from_secs(5),
+        controller_wait: Duration::from_secs(30),
+        spin: Duration::from_micros(spin_us),
+    };
+    let mut warm_trial = trial.clone();
+    warm_trial.duration_s = warm_trial.duration_s.min(1.0);
+    biomim_physics::service::run_physics(&ctx, &warm_trial, &warm, Shutdown::new()).await?;
     // In-process and bus runs alternate, so that the machine's noise falls on both alike.
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
