@@ -70,7 +70,7 @@ impl WalkRecorder {
             let (joint, kind) = (JOINTS.get(i / 2).copied().unwrap_or("?"), if i % 2 == 0 { "e" } else { "f" });
             rec.log(format!("{p}/neurons/{joint}/{kind}"), &rerun::Scalars::new([*y]))?;
         }
-        rec.log(format!("{p}/pelvis_height_m"), &rerun::Scalars::new([s.pelvis_pos[1]]))?;
+        rec.log(format!("{p}/pelvis_height_m"), &rerun::Scalars::new([s.pelvis_height_m]))?;
         Ok(())
     }
 

@@ -63,6 +63,9 @@ pub struct WalkerState {
     /// Right and left ankle positions, m (world frame).
     #[serde(default)]
     pub ankles: [[f64; 3]; 2],
+    /// Pelvis height above the ground under it, m (on a slope it differs from pelvis_pos's y).
+    #[serde(default)]
+    pub pelvis_height_m: f64,
     /// Body weight, N (the controller normalises loads by it).
     pub weight_n: f64,
     /// Every body's pose, for drawing.

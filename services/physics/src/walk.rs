@@ -92,6 +92,7 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
         pelvis_vel: s.pelvis_vel,
         trunk_tilt: s.trunk_tilt,
         ankles: s.ankles,
+        pelvis_height_m: s.pelvis_height_m,
         weight_n,
         applied_targets: Vec::new(),
         bodies: s
