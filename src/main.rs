@@ -718,12 +718,6 @@ async fn navigate(dir: &std::path::Path, nav: &experiment::NavigationConfig, tar
             let nav_task = tokio::spawn(biomim_som::service::run_navigator(nctx, navigator, stop.clone()));
             let mut world = biomim_som::navigation::builtin_world_with(&name, wcfg, cfg.seed).map_err(|e| anyhow!("{name}: {e}"))?;
             let wctx = ServiceCtx::start(session, biomim_protocol::som::SONAR_WORLD, &run_id).await?;
-            // The recorder may lag behind the replay and asks for the map and the SOM when it
-            // first sees the run: both stay served until it has drawn the whole run (the world
-            // serves its map only while it runs, so the map is served here too; identical
-            // replies are consolidated into one).
-            let map_body = biomim_protocol::encode(&biomim_som::navigation::world_map_view(&world));
-            let map_task = biomim_som::service::serve_fixed(&wctx, &biomim_protocol::som::world_map(&run_id), map_body).await?;
             let opts = biomim_som::service::WorldOptions {
                 run_id: run_id.clone(),
                 navigator: run_id.clone(),
@@ -732,13 +726,15 @@ async fn navigate(dir: &std::path::Path, nav: &experiment::NavigationConfig, tar
                 navigator_wait: Duration::from_secs(30),
             };
             let o = biomim_som::service::run_sonar_world(&wctx, &mut world, &opts, stop.clone()).await;
+            // The recorder runs behind the replay and asks for the map and the SOM when it first
+            // sees the run: the world (its map) and the navigator (its SOM) stay up until it has
+            // drawn the whole run.
             if o.is_ok() {
                 let drawn = tokio::time::timeout(Duration::from_secs(30), finished.wait_for(|f| f.contains(&run_id))).await;
                 if !matches!(drawn, Ok(Ok(_))) {
                     tracing::warn!("navigation recording: replay {run_id} not drawn within 30 s of its end");
                 }
             }
-            map_task.abort();
             stop.trigger();
             let _ = nav_task.await;
             let o = o.map_err(|e| anyhow!("replay on {name}: {e}"))?;

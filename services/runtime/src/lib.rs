@@ -170,6 +170,8 @@ pub struct ServiceCtx {
     pub counters: Arc<Counters>,
     token: Mutex<Option<zenoh::liveliness::LivelinessToken>>,
     status_task: tokio::task::JoinHandle<()>,
+    /// Keys answered with a fixed payload ([`ServiceCtx::serve_fixed`]), until the ctx goes.
+    fixed: Mutex<std::collections::BTreeMap<String, zenoh::query::Queryable<()>>>,
 }
 
 /// A work queryable declared through [`ServiceCtx::serve`].
@@ -221,6 +223,7 @@ impl ServiceCtx {
             counters,
             token: Mutex::new(None),
             status_task,
+            fixed: Mutex::new(Default::default()),
         })
     }
 
@@ -264,6 +267,31 @@ impl ServiceCtx {
         let q = self.session.declare_queryable(key).callback(handler).await.map_err(|e| anyhow!("declare {key}: {e}"))?;
         self.announce().await?;
         Ok(q)
+    }
+}
+
+impl ServiceCtx {
+    /// Answers every query on `key` with `body` (a world's map, a navigator's SOM) for as long as
+    /// the service lives, not only while it works: a dashboard that runs behind may ask after the
+    /// run has ended. Serving a key again replaces its payload. Does not announce the service.
+    pub async fn serve_fixed(&self, key: &str, body: Vec<u8>) -> Result<()> {
+        let reply_key = key.to_string();
+        let q = self
+            .session
+            .declare_queryable(key)
+            .callback(move |query| {
+                use zenoh::Wait;
+                if let Err(e) = query.reply(reply_key.as_str(), body.clone()).encoding(ENCODING_JSON).wait() {
+                    tracing::debug!("reply {reply_key}: {e}");
+                }
+            })
+            .await
+            .map_err(|e| anyhow!("declare {key}: {e}"))?;
+        if let Ok(mut f) = self.fixed.lock() {
+            // The old queryable (if any) is undeclared when dropped here.
+            f.insert(key.to_string(), q);
+        }
+        Ok(())
     }
 }
 

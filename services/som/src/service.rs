@@ -18,14 +18,11 @@ use std::time::Duration;
 /// Runs the navigator until shutdown.
 pub async fn run_navigator(ctx: ServiceCtx, mut nav: Navigator, shutdown: Shutdown) -> Result<()> {
     // The SOR map for dashboards, served before the navigator announces itself.
-    let view_key = som_view(&ctx.instance);
-    let view_task = match nav.som_view() {
-        Some(view) => Some(serve_fixed(&ctx, &view_key, encode(&view)).await?),
-        None => None,
-    };
+    if let Some(view) = nav.som_view() {
+        ctx.serve_fixed(&som_view(&ctx.instance), encode(&view)).await?;
+    }
     let key = navigator_step(&ctx.instance);
     let q = ctx.serve(&key).await?;
-    let _view_task = AbortOnDrop(view_task);
     let c = ctx.counters.clone();
     c.set_work(format!("navigating with the {} controller", nav.controller.name()));
     loop {
@@ -47,29 +44,6 @@ pub async fn run_navigator(ctx: ServiceCtx, mut nav: Navigator, shutdown: Shutdo
         }
     }
     Ok(())
-}
-
-/// Answers every query on `key` with the same payload (a map, a SOM), until the task is aborted.
-pub async fn serve_fixed(ctx: &ServiceCtx, key: &str, body: Vec<u8>) -> Result<tokio::task::JoinHandle<()>> {
-    let q = ctx.session.declare_queryable(key).await.zctx(&format!("declare {key}"))?;
-    let key = key.to_string();
-    Ok(tokio::spawn(async move {
-        while let Ok(query) = q.recv_async().await {
-            if let Err(e) = query.reply(key.as_str(), body.clone()).encoding(ENCODING_JSON).await {
-                tracing::debug!("reply {key}: {e}");
-            }
-        }
-    }))
-}
-
-struct AbortOnDrop(Option<tokio::task::JoinHandle<()>>);
-
-impl Drop for AbortOnDrop {
-    fn drop(&mut self) {
-        if let Some(t) = &self.0 {
-            t.abort();
-        }
-    }
 }
 
 #[derive(Debug, Clone)]
@@ -107,8 +81,9 @@ pub async fn run_sonar_world(ctx: &ServiceCtx, world: &mut SonarWorld, opts: &Wo
     // Telemetry publishers, declared once for the run (not a key resolved per put, per tick).
     let telemetry = s.declare_publisher(sonar_reading(&ctx.instance, &opts.run_id)).encoding(ENCODING_JSON).await.zctx("reading publisher")?;
     let applied_pub = s.declare_publisher(applied(&ctx.instance, &opts.run_id)).encoding(ENCODING_JSON).await.zctx("applied publisher")?;
-    // The map for dashboards, for as long as the run lasts.
-    let _map_task = AbortOnDrop(Some(serve_fixed(ctx, &world_map(&ctx.instance), encode(&crate::navigation::world_map_view(world))).await?));
+    // The map for dashboards, for as long as the service lives (a recorder behind the run asks
+    // for it when it first sees the run's readings).
+    ctx.serve_fixed(&world_map(&ctx.instance), encode(&crate::navigation::world_map_view(world))).await?;
     let mut reading = world.reading();
     let mut out = WorldOutcome { steps: 0, collisions: 0, deadline_misses: 0, rejected_replies: 0, trajectory: Vec::new() };
     for _ in 0..opts.steps {
