@@ -446,20 +446,20 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let child = ServiceChild::spawn(args!["service", "cpg-controller", "--from", from, "--listen", &ep, "--instance", "bench-cpg"])?;
     let session = biomim_runtime::open(&SessionOptions { mode: Mode::Peer, listen: vec![], connect: vec![ep], multicast: false }).await?;
     let ctx = ServiceCtx::start(&session, biomim_protocol::physics::PHYSICS, "bench").await?;
-    let mut k = 0;
-    let mut ratios = Vec::new();
-    // Warm-up, not measured: the controller process's first trial (connection set-up, page
-    // faults, caches) ran 0.12–0.15 of in-process against 0.27–0.61 for the later ones.
-    let warm = biomim_physics::service::PhysicsOptions {
-        run_id: "bench-warm-up".into(),
+    let opts = |run_id: String| biomim_physics::service::PhysicsOptions {
+        run_id,
         controller: "bench-cpg".into(),
         deadline: Duration::from_secs(5),
         controller_wait: Duration::from_secs(30),
         spin: Duration::from_micros(spin_us),
     };
+    let mut k = 0;
+    let mut ratios = Vec::new();
+    // Warm-up, not measured: the controller process's first trial (connection set-up, page
+    // faults, caches) ran 0.12–0.15 of in-process against 0.27–0.61 for the later ones.
     let mut warm_trial = trial.clone();
     warm_trial.duration_s = warm_trial.duration_s.min(1.0);
-    biomim_physics::service::run_physics(&ctx, &warm_trial, &warm, Shutdown::new()).await?;
+    biomim_physics::service::run_physics(&ctx, &warm_trial, &opts("bench-warm-up".into()), Shutdown::new()).await?;
     // In-process and bus runs alternate, so that the machine's noise falls on both alike.
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
@@ -474,15 +474,8 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         let mut misses = 0;
         let (mut rtt, mut local) = (Vec::new(), Vec::new());
         while (n_bus as f64) * cfg.tick_s() < seconds {
-            let opts = biomim_physics::service::PhysicsOptions {
-                run_id: format!("bench-{k}"),
-                controller: "bench-cpg".into(),
-                deadline: Duration::from_secs(5),
-                controller_wait: Duration::from_secs(30),
-                spin: Duration::from_micros(spin_us),
-            };
             k += 1;
-            let o = biomim_physics::service::run_physics(&ctx, &trial, &opts, Shutdown::new()).await?;
+            let o = biomim_physics::service::run_physics(&ctx, &trial, &opts(format!("bench-{k}")), Shutdown::new()).await?;
             n_bus += o.ticks;
             misses += o.deadline_misses;
             rtt.push(o.round_trip_us[0]);

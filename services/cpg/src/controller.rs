@@ -48,7 +48,8 @@ pub struct Feedback {
     /// Scales the oscillating part of every target (1: the fitted amplitude).
     #[serde(default = "one")]
     pub amplitude: f64,
-    /// Damping of the posture reflex: rad of stance-hip target per rad/s of forward pitching.
+    /// Pitch damping, rad of stance-hip target per rad/s of forward pitching: of the torso servo
+    /// when `torso` ≠ 0, else of the posture reflex.
     #[serde(default)]
     pub posture_rate: f64,
     /// Foot placement (SIMBICON, Yin, Loken & van de Panne 2007: θ_swing = θ_d + c_d·d + c_v·v):

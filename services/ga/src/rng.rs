@@ -3,31 +3,46 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Checkpoints hold the state as `{"s": [4 words]}`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "RngState", into = "RngState")]
 pub struct Rng {
+    core: biomim_rng::Xoshiro256StarStar,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RngState {
     s: [u64; 4],
+}
+
+impl From<RngState> for Rng {
+    fn from(st: RngState) -> Self {
+        Rng::from_state(st.s)
+    }
+}
+
+impl From<Rng> for RngState {
+    fn from(r: Rng) -> Self {
+        RngState { s: r.state() }
+    }
 }
 
 impl Rng {
     pub fn seed(seed: u64) -> Self {
-        Self { s: biomim_rng::seed_state(seed) }
+        Self { core: biomim_rng::Xoshiro256StarStar::seed(seed) }
     }
 
     pub fn from_state(s: [u64; 4]) -> Self {
-        Self { s }
+        Self { core: biomim_rng::Xoshiro256StarStar::from_state(s) }
     }
 
     pub fn state(&self) -> [u64; 4] {
-        self.s
+        self.core.state()
     }
 
-    /// xoshiro256** (`biomim_rng`), stepping the state held here (it goes into checkpoints).
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
-        let mut x = biomim_rng::Xoshiro256StarStar::from_state(self.s);
-        let r = x.next_u64();
-        self.s = x.state();
-        r
+        self.core.next_u64()
     }
 
     /// Uniform in [0, 1) with 53 random bits.

@@ -49,7 +49,7 @@ pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: S
     let _q = ctx
         .serve_with(&key, move |query| {
             let answer = match state.lock() {
-                Ok(mut st) => st.answer(&c, &k, &query),
+                Ok(mut st) => st.answer(&c, &query),
                 Err(_) => Err("controller state poisoned".to_string()),
             };
             let sent = match answer {
@@ -78,7 +78,7 @@ struct ControllerState {
 
 impl ControllerState {
     /// The targets for one state query (encoded), or why there are none.
-    fn answer(&mut self, c: &biomim_runtime::Counters, key: &str, query: &biomim_runtime::zenoh::query::Query) -> Result<Vec<u8>, String> {
+    fn answer(&mut self, c: &biomim_runtime::Counters, query: &biomim_runtime::zenoh::query::Query) -> Result<Vec<u8>, String> {
         let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
         let state = decode::<WalkerState>(&bytes).map_err(|e| e.to_string())?;
         if self.crash_after_ticks.is_some_and(|n| state.tick > n) {
@@ -105,7 +105,6 @@ impl ControllerState {
         if state.tick % 100 == 0 {
             c.set_work(format!("run {} tick {}", state.run_id, state.tick));
         }
-        let _ = key;
         Ok(encode(&t))
     }
 }

@@ -5,9 +5,9 @@
 //! the GA's checkpoints hold).
 //!
 //! The GA (`services/ga`) and the arm's noise (`sim/arm`) use [`Xoshiro256StarStar`] through
-//! their own wrappers (serde state; Box–Muller normals). The sonar world (`sim/sonar`) uses the
-//! `++` scrambler of the same paper over [`splitmix64`] seeding; changing it to `**` would change
-//! every published navigation figure, so it stays.
+//! their own wrappers (serde state; Box–Muller normals). The sonar world (`sim/sonar`) uses
+//! [`Xoshiro256PlusPlus`], the `++` scrambler of the same paper on the same engine; changing it
+//! to `**` would change every published navigation figure, so it stays.
 
 /// One SplitMix64 step: advances `state` and returns the next output.
 #[inline]
@@ -49,15 +49,8 @@ impl Xoshiro256StarStar {
     }
     #[inline]
     pub fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
+        let result = self.s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
+        advance(&mut self.s);
         result
     }
     /// Uniform in [0, 1) with 53 random bits.
@@ -65,6 +58,38 @@ impl Xoshiro256StarStar {
     pub fn uniform(&mut self) -> f64 {
         unit_f64(self.next_u64())
     }
+}
+
+/// xoshiro256++: the same linear engine as [`Xoshiro256StarStar`], the `++` scrambler (the sonar
+/// world's generator).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Xoshiro256PlusPlus {
+    s: [u64; 4],
+}
+
+impl Xoshiro256PlusPlus {
+    pub fn seed(seed: u64) -> Self {
+        Self { s: seed_state(seed) }
+    }
+    #[inline]
+    pub fn next_u64(&mut self) -> u64 {
+        let s = &self.s;
+        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
+        advance(&mut self.s);
+        result
+    }
+}
+
+/// The linear engine of xoshiro256 (both scramblers): one state transition.
+#[inline]
+fn advance(s: &mut [u64; 4]) {
+    let t = s[1] << 17;
+    s[2] ^= s[0];
+    s[3] ^= s[1];
+    s[1] ^= s[2];
+    s[0] ^= s[3];
+    s[2] ^= t;
+    s[3] = s[3].rotate_left(45);
 }
 
 #[cfg(test)]
@@ -79,5 +104,7 @@ mod tests {
         let s = r.state();
         let mut again = Xoshiro256StarStar::from_state(s);
         assert_eq!(again.next_u64(), r.next_u64());
+        let mut p = Xoshiro256PlusPlus::seed(1);
+        assert_eq!([p.next_u64(), p.next_u64(), p.next_u64()], [0xcfc5d07f6f03c29b, 0xbf424132963fe08d, 0x19a37d5757aaf520]);
     }
 }

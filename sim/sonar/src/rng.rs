@@ -21,15 +21,15 @@ impl SplitMix64 {
     }
 }
 
-/// xoshiro256++.
+/// xoshiro256++ (`biomim_rng`), with what the world, the teaching and the SOM draw.
 #[derive(Debug, Clone)]
 pub struct Rng {
-    s: [u64; 4],
+    core: biomim_rng::Xoshiro256PlusPlus,
 }
 
 impl Rng {
     pub fn new(seed: u64) -> Self {
-        Rng { s: biomim_rng::seed_state(seed) }
+        Rng { core: biomim_rng::Xoshiro256PlusPlus::seed(seed) }
     }
 
     /// An independent stream derived from this seed and a stream number.
@@ -37,17 +37,9 @@ impl Rng {
         Rng::new(seed ^ stream.wrapping_mul(0xD1B5_4A32_D192_ED03).rotate_left(17))
     }
 
+    #[inline]
     pub fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
+        self.core.next_u64()
     }
 
     /// Uniform in [0, 1).
