@@ -1,6 +1,10 @@
 //! Quick walking trials for tuning by hand:
 //! `cargo run --release -p biomim-physics --example sweep -- RUN_DIR/results.json SECONDS key=value...`
-//! keys: fb, hip, knee, ankle, trunk, posture, amp, speed, ramp, stiff, tempo, free.
+//! A trial per argument, `key=value` pairs joined by commas; keys: fb (touch feedback on/off),
+//! hip, knee, ankle, trunk, posture, prate, pd, pv, torso, lean (the `Feedback` gains), amp,
+//! speed, ramp, stiff, tempo, free (3-D), slope, pose (start in the pattern's posture), trace
+//! (print every N ticks). The CPG settings are paper.toml's, not the run's.
+//! E.g. `... 20 fb=0 fb=0,free=1` plays the fitted pattern back in both modes.
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{run_trial, TrialConfig};
 use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
