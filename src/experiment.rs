@@ -145,6 +145,12 @@ pub struct WalkConfig {
     pub ga_replicas: u32,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
+    /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
+    /// step. Absent from a file: impulse and 4, the model of the runs made before these options.
+    #[serde(default)]
+    pub joints: biomim_protocol::physics::Joints,
+    #[serde(default = "biomim_protocol::ga::four_iterations")]
+    pub solver_iterations: u32,
     pub friction: f64,
     pub warm_up_s: f64,
     /// The walking experiment: trial length, the slope sweep and the pushes.
@@ -152,6 +158,22 @@ pub struct WalkConfig {
     pub slopes_deg: Vec<f64>,
     pub push_phases: Vec<f64>,
     pub push_impulse_n_s: f64,
+}
+
+impl WalkConfig {
+    /// A flat-ground trial of `trial_s` on this config's biped, `replicas` times per genome.
+    pub fn problem(&self, trial_s: f64, replicas: u32) -> biomim_protocol::ga::WalkProblem {
+        biomim_protocol::ga::WalkProblem {
+            trial_s,
+            sagittal: self.sagittal,
+            slope_deg: 0.0,
+            friction: self.friction,
+            warm_up_s: self.warm_up_s,
+            replicas,
+            joints: self.joints,
+            solver_iterations: self.solver_iterations,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -253,14 +275,7 @@ impl Experiment {
             structure: Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links },
             compare_structures: c.compare_structures,
             walk: self.walk.ga_step.then_some(biomim_ga::engine::WalkStep {
-                trial: biomim_protocol::ga::WalkProblem {
-                    trial_s: self.walk.ga_trial_s,
-                    sagittal: self.walk.sagittal,
-                    slope_deg: 0.0,
-                    friction: self.walk.friction,
-                    warm_up_s: self.walk.warm_up_s,
-                    replicas: self.walk.ga_replicas,
-                },
+                trial: self.walk.problem(self.walk.ga_trial_s, self.walk.ga_replicas),
                 population: self.walk.population,
                 generations: self.walk.generations,
             }),

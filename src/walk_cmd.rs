@@ -70,14 +70,7 @@ pub struct WalkRow {
 /// Runs every trial of the experiment; the flat trial with feedback is recorded to `rrd`.
 pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Option<f64>) -> Result<Vec<WalkRow>> {
     let w = &s.exp.walk;
-    let base = WalkProblem {
-        trial_s: seconds.unwrap_or(w.trial_s),
-        sagittal: w.sagittal,
-        slope_deg: 0.0,
-        friction: w.friction,
-        warm_up_s: w.warm_up_s,
-        replicas: 1,
-    };
+    let base = w.problem(seconds.unwrap_or(w.trial_s), 1);
     let mut rows = Vec::new();
     let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool, speed_scale: f64| -> Result<()> {
         let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, s.posture()?);
@@ -159,6 +152,11 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
     let f = &t.feedback;
     writeln!(md, "# Walking experiment\n")?;
     writeln!(md, "The fitted CPG drives {mode} in rapier3d, touch sensors feeding the oscillators.\n")?;
+    let joints = match s.exp.walk.joints {
+        biomim_protocol::physics::Joints::Multibody => "multibody joints (reduced coordinates, like MuJoCo's)",
+        biomim_protocol::physics::Joints::Impulse => "impulse joints (constraints of the iterative solver)",
+    };
+    writeln!(md, "The biped: {joints}, {} solver iteration(s) per physics step.\n", s.exp.walk.solver_iterations)?;
     writeln!(
         md,
         "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",
@@ -221,7 +219,7 @@ impl WalkSetup {
     /// The simulator side of the flat, feedback trial of `seconds`.
     pub fn trial(&self, seconds: Option<f64>) -> Result<biomim_physics::walk::TrialConfig> {
         let w = &self.exp.walk;
-        let p = WalkProblem { trial_s: seconds.unwrap_or(w.trial_s), sagittal: w.sagittal, slope_deg: 0.0, friction: w.friction, warm_up_s: w.warm_up_s, replicas: 1 };
+        let p = w.problem(seconds.unwrap_or(w.trial_s), 1);
         Ok(self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture()?))
     }
 

@@ -193,16 +193,29 @@ pub struct WalkProblem {
     /// trajectory does not win.
     #[serde(default = "one_replica")]
     pub replicas: u32,
+    /// The biped's joints and rapier's solver iterations per physics step (absent: impulse
+    /// joints and 4 iterations, what runs made before these options used).
+    #[serde(default)]
+    pub joints: crate::physics::Joints,
+    #[serde(default = "four_iterations")]
+    pub solver_iterations: u32,
 }
 
 fn one_replica() -> u32 {
     1
 }
 
+pub fn four_iterations() -> u32 {
+    4
+}
+
 impl WalkProblem {
     pub fn check(&self) -> Result<(), String> {
         if !(self.trial_s.is_finite() && self.trial_s > 0.0 && self.trial_s <= 600.0) {
             return Err(format!("walk.trial_s = {} must be in (0, 600]", self.trial_s));
+        }
+        if !(1..=50).contains(&self.solver_iterations) {
+            return Err(format!("walk.solver_iterations = {} must be in 1..=50", self.solver_iterations));
         }
         if !(1..=16).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));

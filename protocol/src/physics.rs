@@ -5,6 +5,20 @@
 use crate::{check_finite, check_id, Message};
 use serde::{Deserialize, Serialize};
 
+/// How the simulator holds the biped's segments together (rapier3d's two joint kinds).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Joints {
+    /// Impulse joints: every segment has 6 coordinates and the joints are constraints the
+    /// iterative solver enforces; they give a little under load (the model of the runs made
+    /// before this option, hence the default when a file leaves it out).
+    #[default]
+    Impulse,
+    /// Multibody joints: reduced coordinates (one per hinge), like MuJoCo's. The joints hold
+    /// exactly and the solver handles only contacts, limits and motors.
+    Multibody,
+}
+
 pub const PHYSICS: &str = "physics";
 
 /// The joints of the biped and of the CPG network, in the order every joint vector on the bus

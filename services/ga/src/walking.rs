@@ -91,6 +91,8 @@ impl WalkTuning {
             friction: w.friction,
             initial_speed: self.initial_speed,
             initial_angles: posture,
+            joint_kind: w.joints,
+            solver_iterations: w.solver_iterations,
             ..BipedConfig::default()
         };
         biped.substeps = ((dt_s / biped.dt_s).round() as u32).max(1);

@@ -49,6 +49,8 @@ pub enum Mode {
     Sagittal,
 }
 
+pub use biomim_protocol::physics::Joints;
+
 /// One joint's motor and limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct JointSpec {
@@ -105,6 +107,12 @@ pub struct BipedConfig {
     /// Physics step and substeps per control tick.
     pub dt_s: f64,
     pub substeps: u32,
+    /// Impulse or multibody joints.
+    #[serde(default)]
+    pub joint_kind: Joints,
+    /// rapier's solver iterations per physics step (its substeps; rapier's default is 4).
+    #[serde(default = "default_solver_iterations")]
+    pub solver_iterations: u32,
     /// Initial joint angles (rad, joint convention) and forward speed (m/s).
     pub initial_angles: [f64; 9],
     pub initial_speed: f64,
@@ -125,6 +133,8 @@ impl Default for BipedConfig {
             friction: 0.9,
             dt_s: 0.0025,
             substeps: 4,
+            joint_kind: Joints::Impulse,
+            solver_iterations: default_solver_iterations(),
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
             bump_height_m: 0.0,
@@ -135,6 +145,10 @@ impl Default for BipedConfig {
 
 fn default_slope_start() -> f64 {
     2.0
+}
+
+fn default_solver_iterations() -> u32 {
+    4
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -170,6 +184,9 @@ impl BipedConfig {
         }
         if self.substeps == 0 || self.substeps > 100 {
             return bad(format!("substeps = {} must be in 1..=100", self.substeps));
+        }
+        if self.solver_iterations == 0 || self.solver_iterations > 50 {
+            return bad(format!("solver_iterations = {} must be in 1..=50", self.solver_iterations));
         }
         for (i, j) in self.joints.iter().enumerate() {
             let ok = [j.k, j.c, j.tau_max, j.min, j.max].iter().all(|x| x.is_finite())
@@ -259,8 +276,17 @@ pub struct BodyPose {
     pub half_size: [f32; 3],
 }
 
+#[derive(Clone, Copy)]
+enum JointHandle {
+    Impulse(ImpulseJointHandle),
+    Multibody(MultibodyJointHandle),
+    /// A hinge this mode locks, built as a weld (the sagittal waist's obliquity and rotation):
+    /// it reads 0.
+    Welded,
+}
+
 struct Joint {
-    handle: ImpulseJointHandle,
+    handle: JointHandle,
     parent: RigidBodyHandle,
     child: RigidBodyHandle,
     /// Axis in the parent's frame and the sign from joint convention to the rotation about it.
@@ -284,6 +310,8 @@ pub struct Biped {
     torques: [f64; 9],
     time_s: f64,
     start_x: f64,
+    /// A push waiting for the next physics step.
+    push: Option<Vector>,
 }
 
 /// The body's colliders touch the ground only, never each other: rapier turns contacts off only
@@ -302,6 +330,7 @@ impl Biped {
         let (h, m) = (c.height_m, c.mass_kg);
         let mut world = PhysicsWorld::new();
         world.integration_parameters.dt = c.dt_s as f32;
+        world.integration_parameters.num_solver_iterations = c.solver_iterations as usize;
         let mut bodies_list = Vec::new();
 
         // Segment geometry (Drillis & Contini fractions of H).
@@ -373,9 +402,11 @@ impl Biped {
             }
         }
 
-        let locked = match c.mode {
-            Mode::Free => LockedAxes::empty(),
-            Mode::Sagittal => LockedAxes::TRANSLATION_LOCKED_Z | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Y,
+        // Sagittal mode: impulse joints lock the pelvis' lateral translation, roll and yaw on the
+        // body; multibody joints hang the pelvis on a fixed boom by a planar joint (below).
+        let locked = match (c.mode, c.joint_kind) {
+            (Mode::Sagittal, Joints::Impulse) => LockedAxes::TRANSLATION_LOCKED_Z | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Y,
+            _ => LockedAxes::empty(),
         };
         let mut add_body = |world: &mut PhysicsWorld, name: &str, pos: Vector, phi: f64, shape: ColliderBuilder, mass: f64, half: [f32; 3], lock: LockedAxes| {
             let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).rotation(v3(0.0, 0.0, phi)).can_sleep(false).locked_axes(lock).linvel(v3(c.initial_speed, 0.0, 0.0)));
@@ -386,10 +417,25 @@ impl Biped {
         let link_mass = 3.0;
         let upper_m = 0.4911 * m - 2.0 * link_mass;
         let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked);
-        let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
-        let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
+        // Sagittal mode locks the waist's obliquity and rotation, so the two links between the
+        // waist hinges are welded to the upper body there: one body and one hinge (tilt) instead
+        // of three and three, the links' mass kept where it was (at the waist, on the upper body).
+        let sagittal = c.mode == Mode::Sagittal;
+        let waist_links = if sagittal {
+            None
+        } else {
+            let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
+            let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
+            Some((w1, w2))
+        };
         let (tx, ty) = rot(q[6], 0.0, upper_h / 2.0);
         let trunk = add_body(&mut world, "upper_body", v3(tx, pelvis_y + pelvis_h / 2.0 + ty, 0.0), q[6], ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15), upper_m, [0.10, (upper_h / 2.0) as f32, 0.15], LockedAxes::empty());
+        if sagittal {
+            // The two links (0.03 m cubes, `link_mass` each, both at the waist) as one mass-only
+            // collider of twice the mass (the same inertia); it touches nothing.
+            let links = ColliderBuilder::cuboid(0.03, 0.03, 0.03).translation(v3(0.0, -upper_h / 2.0, 0.0)).mass(2.0 * link_mass as f32).collision_groups(InteractionGroups::none()).build();
+            world.colliders.insert_with_parent(links, trunk, &mut world.bodies);
+        }
 
         let mut joints = Vec::new();
         let mut foot_colliders = Vec::new();
@@ -430,22 +476,42 @@ impl Biped {
                 (thigh, shank, v3(0.0, -thigh_l / 2.0, 0.0), v3(0.0, shank_l / 2.0, 0.0), -1.0),
                 (shank, foot, v3(0.0, -shank_l / 2.0, 0.0), v3(0.0, 0.0, 0.0), 1.0)];
             for (p, ch, a1, a2, sign) in specs {
-                joints.push((p, ch, Vector::Z, sign, a1, a2));
+                joints.push(Some((p, ch, Vector::Z, sign, a1, a2)));
             }
         }
-        // Waist: tilt (Z), obliquity (X), rotation (Y), pelvis → w1 → w2 → upper body.
-        joints.push((pelvis, w1, Vector::Z, 1.0, waist_anchor, v3(0.0, 0.0, 0.0)));
-        joints.push((w1, w2, Vector::X, 1.0, v3(0.0, 0.0, 0.0), v3(0.0, 0.0, 0.0)));
-        joints.push((w2, trunk, Vector::Y, 1.0, v3(0.0, 0.0, 0.0), v3(0.0, -upper_h / 2.0, 0.0)));
+        // Waist: tilt (Z), obliquity (X), rotation (Y), pelvis → w1 → w2 → upper body; in
+        // sagittal mode the tilt hinge alone, pelvis → upper body (the others welded: `None`).
+        match waist_links {
+            Some((w1, w2)) => {
+                joints.push(Some((pelvis, w1, Vector::Z, 1.0, waist_anchor, v3(0.0, 0.0, 0.0))));
+                joints.push(Some((w1, w2, Vector::X, 1.0, v3(0.0, 0.0, 0.0), v3(0.0, 0.0, 0.0))));
+                joints.push(Some((w2, trunk, Vector::Y, 1.0, v3(0.0, 0.0, 0.0), v3(0.0, -upper_h / 2.0, 0.0))));
+            }
+            None => {
+                joints.push(Some((pelvis, trunk, Vector::Z, 1.0, waist_anchor, v3(0.0, -upper_h / 2.0, 0.0))));
+                joints.extend([None, None]);
+            }
+        }
 
         bodies_list.extend(feet_list);
+        let multibody = c.joint_kind == Joints::Multibody;
+        if multibody && c.mode == Mode::Sagittal {
+            // The boom: a fixed body and a planar joint (forward, up, pitch) to the pelvis. It is
+            // inserted first, so the whole body is one multibody rooted at the boom.
+            let boom = world.bodies.insert(RigidBodyBuilder::fixed());
+            let planar = GenericJointBuilder::new(JointAxesMask::LIN_Z | JointAxesMask::ANG_X | JointAxesMask::ANG_Y)
+                .local_anchor1(world.bodies[pelvis].translation())
+                .contacts_enabled(false);
+            world.multibody_joints.insert(boom, pelvis, planar, true).ok_or_else(|| BipedError::Config("the boom joint was refused".into()))?;
+        }
         let mut js = Vec::new();
-        for (i, (p, ch, axis, sign, a1, a2)) in joints.into_iter().enumerate() {
+        for (i, joint) in joints.into_iter().enumerate() {
+            let Some((p, ch, axis, sign, a1, a2)) = joint else {
+                js.push(Joint { handle: JointHandle::Welded, parent: trunk, child: trunk, axis: Vector::Z, sign: 1.0 });
+                continue;
+            };
             let spec = c.joints[i];
-            let (mut lo, mut hi) = (spec.min, spec.max);
-            if c.mode == Mode::Sagittal && (i == 7 || i == 8) {
-                (lo, hi) = (0.0, 0.0);
-            }
+            let (lo, hi) = (spec.min, spec.max);
             // Limits in rotation-about-axis terms: sign flips them for knee.
             let (rlo, rhi) = if sign > 0.0 { (lo, hi) } else { (-hi, -lo) };
             let joint = RevoluteJointBuilder::new(axis)
@@ -456,8 +522,38 @@ impl Biped {
                 .motor_model(MotorModel::ForceBased)
                 .motor_position(0.0, spec.k as f32, spec.c as f32)
                 .motor_max_force(spec.tau_max as f32);
-            let handle = world.impulse_joints.insert(p, ch, joint, true);
+            let handle = if !multibody {
+                JointHandle::Impulse(world.impulse_joints.insert(p, ch, joint, true))
+            } else {
+                let h = world.multibody_joints.insert(p, ch, joint, true).ok_or_else(|| BipedError::Config(format!("multibody joint {} refused", JOINTS[i])))?;
+                JointHandle::Multibody(h)
+            };
             js.push(Joint { handle, parent: p, child: ch, axis, sign });
+        }
+        if multibody {
+            // Multibody links are placed by their joint coordinates (zero at insertion): set each
+            // hinge to its initial angle and the whole body to the start speed, then place the
+            // bodies from the coordinates.
+            let PhysicsWorld { bodies, multibody_joints, .. } = &mut world;
+            let pelvis_link = *multibody_joints.rigid_body_link(pelvis).ok_or_else(|| BipedError::Config("pelvis not in the multibody".into()))?;
+            let links: Vec<(usize, f32)> = js
+                .iter()
+                .enumerate()
+                .filter_map(|(i, j)| if let JointHandle::Multibody(h) = j.handle { multibody_joints.get(h).map(|(_, id)| (id, j.sign * q[i] as f32)) } else { None })
+                .collect();
+            let mb = multibody_joints.get_multibody_mut(pelvis_link.multibody).ok_or_else(|| BipedError::Config("no multibody".into()))?;
+            // The root's type (free or fixed) and its pose are read from its rigid body here.
+            mb.forward_kinematics(bodies, true);
+            let mut disp = vec![0.0; mb.ndofs()];
+            for &(id, angle) in &links {
+                disp[mb.link(id).expect("link").assembly_id()] = angle;
+            }
+            mb.apply_displacements(&disp);
+            // Forward speed: the first coordinate of the pelvis' joint (free or planar) is its x.
+            let at = mb.link(pelvis_link.id).expect("pelvis link").assembly_id();
+            mb.generalized_velocity_mut()[at] = c.initial_speed as f32;
+            mb.forward_kinematics(bodies, false);
+            mb.update_rigid_bodies(bodies, true);
         }
         let start_x = world.bodies[pelvis].translation().x as f64;
         let mut b = Self {
@@ -474,6 +570,7 @@ impl Biped {
             torques: [0.0; 9],
             time_s: 0.0,
             start_x,
+            push: None,
         };
         let init = b.config.initial_angles;
         b.set_targets(&init)?;
@@ -495,8 +592,21 @@ impl Biped {
             let t = t.clamp(spec.min, spec.max);
             self.targets[i] = t;
             let j = &self.joints[i];
-            if let Some(ij) = self.world.impulse_joints.get_mut(j.handle, true) {
-                ij.data.set_motor_position(JointAxis::AngX, j.sign * t as f32, spec.k as f32, spec.c as f32);
+            let (target, k, c) = (j.sign * t as f32, spec.k as f32, spec.c as f32);
+            match j.handle {
+                JointHandle::Impulse(h) => {
+                    if let Some(ij) = self.world.impulse_joints.get_mut(h, true) {
+                        ij.data.set_motor_position(JointAxis::AngX, target, k, c);
+                    }
+                }
+                JointHandle::Multibody(h) => {
+                    if let Some((mb, id)) = self.world.multibody_joints.get_mut(h) {
+                        if let Some(link) = mb.link_mut(id) {
+                            link.joint.data.set_motor_position(JointAxis::AngX, target, k, c);
+                        }
+                    }
+                }
+                JointHandle::Welded => {}
             }
         }
         Ok(())
@@ -504,6 +614,16 @@ impl Biped {
 
     /// Joint angle about its axis, in the joint convention.
     fn joint_angle(&self, j: &Joint) -> f64 {
+        match j.handle {
+            JointHandle::Welded => return 0.0,
+            JointHandle::Multibody(h) => {
+                // The hinge's own coordinate (its angular X, after the three linear ones).
+                if let Some(link) = self.world.multibody_joints.get(h).and_then(|(mb, id)| mb.link(id)) {
+                    return (j.sign * link.joint.coords()[3]) as f64;
+                }
+            }
+            JointHandle::Impulse(_) => {}
+        }
         let r1 = self.world.bodies[j.parent].rotation();
         let r2 = self.world.bodies[j.child].rotation();
         let rel = r1.inverse() * *r2;
@@ -515,6 +635,17 @@ impl Biped {
     }
 
     fn joint_velocity(&self, j: &Joint) -> f64 {
+        match j.handle {
+            JointHandle::Welded => return 0.0,
+            JointHandle::Multibody(h) => {
+                if let Some((mb, id)) = self.world.multibody_joints.get(h) {
+                    if let Some(link) = mb.link(id) {
+                        return (j.sign * mb.joint_velocity(link)[0]) as f64;
+                    }
+                }
+            }
+            JointHandle::Impulse(_) => {}
+        }
         let w1 = self.world.bodies[j.parent].angvel();
         let w2 = self.world.bodies[j.child].angvel();
         let axis_world = *self.world.bodies[j.parent].rotation() * j.axis;
@@ -530,16 +661,25 @@ impl Biped {
                 let tau = s.k * (self.targets[i] - self.joint_angle(j)) - s.c * self.joint_velocity(j);
                 self.torques[i] = tau.clamp(-s.tau_max, s.tau_max);
             }
+            let pushed = self.push.take();
+            if let (Some(p), Some(b)) = (pushed, self.world.bodies.get_mut(self.pelvis)) {
+                b.add_force(p / self.config.dt_s as f32, true);
+            }
             self.world.step();
+            if pushed.is_some() {
+                if let Some(b) = self.world.bodies.get_mut(self.pelvis) {
+                    b.reset_forces(true);
+                }
+            }
             self.time_s += self.config.dt_s;
         }
     }
 
-    /// An impulse on the pelvis (N·s), e.g. a push.
+    /// An impulse on the pelvis (N·s), e.g. a push: applied as a force over the next physics
+    /// step (impulse / dt), which works alike for impulse and multibody joints (a multibody
+    /// link's velocity comes from its joint coordinates, so a velocity change would be lost).
     pub fn push(&mut self, impulse: [f64; 3]) {
-        if let Some(b) = self.world.bodies.get_mut(self.pelvis) {
-            b.apply_impulse(v3(impulse[0], impulse[1], impulse[2]), true);
-        }
+        self.push = Some(v3(impulse[0], impulse[1], impulse[2]));
     }
 
     fn foot(&self, k: usize) -> FootContact {
@@ -628,50 +768,94 @@ impl Biped {
 mod tests {
     use super::*;
 
+    /// Every joint kind in both modes.
+    fn variants() -> Vec<BipedConfig> {
+        let mut v = Vec::new();
+        for mode in [Mode::Sagittal, Mode::Free] {
+            for joint_kind in [Joints::Impulse, Joints::Multibody] {
+                v.push(BipedConfig { mode, joint_kind, ..BipedConfig::default() });
+            }
+        }
+        v
+    }
+
     #[test]
     fn mass_matches_de_leva() {
-        let b = Biped::new(BipedConfig::default()).unwrap();
-        let m = b.total_mass();
-        assert!((m - 70.0).abs() < 0.5, "{m}");
+        for cfg in variants() {
+            let b = Biped::new(cfg.clone()).unwrap();
+            let m = b.total_mass();
+            assert!((m - 70.0).abs() < 0.5, "{:?} {:?}: {m}", cfg.mode, cfg.joint_kind);
+        }
     }
 
     #[test]
     fn deterministic_bit_for_bit() {
-        let run = || {
-            let mut b = Biped::new(BipedConfig::default()).unwrap();
-            let mut out = Vec::new();
-            for k in 0..200 {
-                let phase = k as f64 * 0.05;
-                b.set_targets(&[0.3 * phase.sin(), 0.4, 0.0, -0.3 * phase.sin(), 0.4, 0.0, 0.0, 0.0, 0.0]).unwrap();
-                b.step();
-                out.push(b.state().pelvis_pos);
-            }
-            out
-        };
-        assert_eq!(run(), run());
+        for cfg in variants() {
+            let run = || {
+                let mut b = Biped::new(cfg.clone()).unwrap();
+                let mut out = Vec::new();
+                for k in 0..200 {
+                    let phase = k as f64 * 0.05;
+                    b.set_targets(&[0.3 * phase.sin(), 0.4, 0.0, -0.3 * phase.sin(), 0.4, 0.0, 0.0, 0.0, 0.0]).unwrap();
+                    b.step();
+                    out.push(b.state().pelvis_pos);
+                }
+                out
+            };
+            assert_eq!(run(), run(), "{:?} {:?}", cfg.mode, cfg.joint_kind);
+        }
+    }
+
+    /// Stands `seconds` on zero targets and checks the ground carries the weight.
+    fn stands(cfg: &BipedConfig, seconds: f64) {
+        let mut b = Biped::new(cfg.clone()).unwrap();
+        for _ in 0..200 {
+            b.step();
+        }
+        // Standing on: both feet on the ground, carrying the body's weight (averaged over the
+        // ticks, within 10 %), the pelvis not sinking.
+        let w = 70.0 * 9.81;
+        let mut f = 0.0;
+        let ticks = (seconds / cfg.tick_s()).round() as usize;
+        for _ in 0..ticks {
+            b.step();
+            let s = b.state();
+            assert!(s.feet[0].any() && s.feet[1].any(), "{:?} {:?}: {:?}", cfg.mode, cfg.joint_kind, s.feet);
+            f += s.feet[0].force() + s.feet[1].force();
+        }
+        f /= ticks as f64;
+        assert!((f - w).abs() < 0.1 * w, "{:?} {:?}: ground force {f} N against weight {w} N", cfg.mode, cfg.joint_kind);
+        let s = b.state();
+        assert!(s.pelvis_pos[1] > 0.95 && s.trunk_tilt < 0.35 && s.pelvis_pos[0].abs() < 0.2, "{:?} {:?}: {:?} tilt {}", cfg.mode, cfg.joint_kind, s.pelvis_pos, s.trunk_tilt);
     }
 
     #[test]
     fn stands_and_feels_the_ground() {
-        let mut b = Biped::new(BipedConfig::default()).unwrap();
-        for _ in 0..200 {
-            b.step();
+        // Impulse joints: 2 s more after the first 2 s (they sway on their ankles, damping ratio
+        // ≈ 0.16, and with 4 solver iterations fall within 10 s: examples/standing.rs).
+        stands(&BipedConfig::default(), 2.0);
+        // Multibody joints hold exactly: 10 s, in both modes.
+        for mode in [Mode::Sagittal, Mode::Free] {
+            stands(&BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() }, 10.0);
         }
-        // Standing still for 2 s more: both feet on the ground, carrying the body's weight
-        // (averaged over the ticks, within 10 %), the pelvis not sinking.
-        let w = 70.0 * 9.81;
-        let mut f = 0.0;
-        for _ in 0..200 {
+    }
+
+    #[test]
+    fn a_push_moves_it() {
+        // 15 N·s forward on a 70 kg body: about 0.2 m/s. The pelvis must move forward at once,
+        // whatever holds the joints together.
+        for cfg in variants() {
+            let mut b = Biped::new(cfg.clone()).unwrap();
+            for _ in 0..50 {
+                b.step();
+            }
+            let x0 = b.state().pelvis_pos[0];
+            b.push([15.0, 0.0, 0.0]);
             b.step();
             let s = b.state();
-            assert!(s.feet[0].any() && s.feet[1].any(), "{:?}", s.feet);
-            f += s.feet[0].force() + s.feet[1].force();
+            assert!(s.pelvis_vel[0] > 0.1, "{:?} {:?}: pelvis speed {} m/s after the push", cfg.mode, cfg.joint_kind, s.pelvis_vel[0]);
+            assert!(s.pelvis_pos[0] > x0, "{:?} {:?}", cfg.mode, cfg.joint_kind);
         }
-        f /= 200.0;
-        assert!((f - w).abs() < 0.1 * w, "ground force {f} N against weight {w} N");
-        // It sways on its ankles (damping ratio ≈ 0.16) but stays up and in place.
-        let s = b.state();
-        assert!(s.pelvis_pos[1] > 0.95 && s.trunk_tilt < 0.35 && s.pelvis_pos[0].abs() < 0.2, "{:?} tilt {}", s.pelvis_pos, s.trunk_tilt);
     }
 
     #[test]
@@ -679,17 +863,20 @@ mod tests {
         // A mid-stride posture (hip flexion, knee flexion, ankle): every joint reads it at t = 0,
         // the lowest sole corner touches the ground, and after one tick a foot feels it.
         // Mid-swing (right foot up), and a split stance with both soles flat, 0.5 m apart.
-        for q in [[0.5, 0.3, 0.05, -0.2, 0.1, -0.1, 0.05, 0.0, 0.0], [0.3, 0.0, -0.3, -0.3, 0.0, 0.3, 0.0, 0.0, 0.0]] {
-            for slope_deg in [0.0, 6.0, -6.0] {
-                posed_on(q, slope_deg);
+        for cfg in variants() {
+            for q in [[0.5, 0.3, 0.05, -0.2, 0.1, -0.1, 0.05, 0.0, 0.0], [0.3, 0.0, -0.3, -0.3, 0.0, 0.3, 0.0, 0.0, 0.0]] {
+                for slope_deg in [0.0, 6.0, -6.0] {
+                    posed_on(&cfg, q, slope_deg);
+                }
             }
         }
     }
 
     /// The posture `q` on a slope: read back at t = 0, its sole corner nearest the ground on it
     /// (none inside), and a foot on the ground after one tick.
-    fn posed_on(q: [f64; 9], slope_deg: f64) {
-        let b = Biped::new(BipedConfig { initial_angles: q, slope_deg, slope_start_m: 0.0, ..BipedConfig::default() }).unwrap();
+    fn posed_on(cfg: &BipedConfig, q: [f64; 9], slope_deg: f64) {
+        let what = format!("{:?} {:?} slope {slope_deg}°", cfg.mode, cfg.joint_kind);
+        let b = Biped::new(BipedConfig { initial_angles: q, slope_deg, slope_start_m: 0.0, initial_speed: 0.0, ..cfg.clone() }).unwrap();
         let mut nearest = f64::INFINITY;
         for &(heel, toe) in &b.foot_colliders {
             for h in [heel, toe] {
@@ -703,17 +890,32 @@ mod tests {
                 }
             }
         }
-        assert!(nearest.abs() < 1e-3, "slope {slope_deg}°: the nearest sole corner is {nearest} m above the ground");
+        assert!(nearest.abs() < 1e-3, "{what}: the nearest sole corner is {nearest} m above the ground");
         let s0 = b.state();
         for i in 0..7 {
-            assert!((s0.angles[i] - q[i]).abs() < 1e-4, "joint {} reads {} for {}", JOINTS[i], s0.angles[i], q[i]);
+            assert!((s0.angles[i] - q[i]).abs() < 1e-4, "{what}: joint {} reads {} for {}", JOINTS[i], s0.angles[i], q[i]);
         }
         let mut b = b;
         b.step();
         let s = b.state();
-        assert!(s.feet[0].any() || s.feet[1].any(), "slope {slope_deg}°: no foot on the ground: {:?}", s.feet);
+        assert!(s.feet[0].any() || s.feet[1].any(), "{what}: no foot on the ground: {:?}", s.feet);
         // Placed on the ground, not above or in it: the first tick moves the pelvis by < 5 mm.
-        assert!((s.pelvis_pos[1] - s0.pelvis_pos[1]).abs() < 0.005, "slope {slope_deg}°: {} → {}", s0.pelvis_pos[1], s.pelvis_pos[1]);
+        assert!((s.pelvis_pos[1] - s0.pelvis_pos[1]).abs() < 0.005, "{what}: {} → {}", s0.pelvis_pos[1], s.pelvis_pos[1]);
+    }
+
+    #[test]
+    fn the_start_speed_is_every_body_s() {
+        // Every segment starts at the start speed (the multibody sets it by the pelvis' joint
+        // coordinate, impulse joints body by body).
+        for cfg in variants() {
+            let b = Biped::new(BipedConfig { initial_speed: 0.7, ..cfg.clone() }).unwrap();
+            let s = b.state();
+            assert!((s.pelvis_vel[0] - 0.7).abs() < 1e-4, "{:?} {:?}: {:?}", cfg.mode, cfg.joint_kind, s.pelvis_vel);
+            for (_, h, _) in &b.bodies {
+                let v = b.world.bodies[*h].linvel();
+                assert!((v.x - 0.7).abs() < 1e-3 && v.y.abs() < 1e-3, "{:?} {:?}: {v:?}", cfg.mode, cfg.joint_kind);
+            }
+        }
     }
 
     #[test]
@@ -725,19 +927,30 @@ mod tests {
         assert!(matches!(b.set_targets(&t), Err(BipedError::Target { index: 4, .. })));
         let bad = BipedConfig { slope_deg: 45.0, ..BipedConfig::default() };
         assert!(Biped::new(bad).is_err());
+        let bad = BipedConfig { solver_iterations: 0, ..BipedConfig::default() };
+        assert!(Biped::new(bad).is_err());
     }
 
     #[test]
     fn joint_angles_follow_targets() {
-        let mut b = Biped::new(BipedConfig::default()).unwrap();
-        let t = [0.2, 0.3, 0.1, 0.2, 0.3, 0.1, 0.0, 0.0, 0.0];
-        b.set_targets(&t).unwrap();
-        for _ in 0..100 {
+        for cfg in variants() {
+            let mut b = Biped::new(cfg.clone()).unwrap();
+            let t = [0.2, 0.3, 0.1, 0.2, 0.3, 0.1, 0.0, 0.0, 0.0];
+            b.set_targets(&t).unwrap();
+            for _ in 0..100 {
+                b.step();
+            }
+            let s = b.state();
+            for i in [1, 4] {
+                assert!((s.angles[i] - t[i]).abs() < 0.1, "{:?} {:?}: joint {} at {} for target {}", cfg.mode, cfg.joint_kind, JOINTS[i], s.angles[i], t[i]);
+            }
+            // The reported velocity is the angle's rate: compare with a finite difference.
+            b.set_targets(&[0.6, 0.8, 0.1, 0.2, 0.3, 0.1, 0.0, 0.0, 0.0]).unwrap();
+            let a0 = b.state().angles[1];
             b.step();
-        }
-        let s = b.state();
-        for i in [1, 4] {
-            assert!((s.angles[i] - t[i]).abs() < 0.1, "joint {} at {} for target {}", JOINTS[i], s.angles[i], t[i]);
+            let s = b.state();
+            let fd = (s.angles[1] - a0) / cfg.tick_s();
+            assert!((s.velocities[1] - fd).abs() < 0.5 + 0.3 * fd.abs(), "{:?} {:?}: knee rate {} against {fd}", cfg.mode, cfg.joint_kind, s.velocities[1]);
         }
     }
 }
