@@ -6,7 +6,7 @@ use crate::experiment::Experiment;
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
 use biomim_ga::genome::{Coding, Genome};
-use biomim_ga::walking::{WalkTuning, GENES};
+use biomim_ga::walking::WalkTuning;
 use biomim_physics::walk::{run_trial, Push, TrialMetrics};
 use biomim_protocol::ga::{EvalSettings, Structure, WalkProblem};
 use serde::Serialize;
@@ -40,7 +40,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
     let (tuning, tuning_source) = match vi.and_then(|s| s["best_genome"].as_str()) {
         Some(hex) => {
-            let g = Genome::from_hex(hex, GENES * coding.bits as usize).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
+            let g = Genome::from_hex(hex, biomim_ga::walking::genes(exp.walk.sagittal) * coding.bits as usize).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, "GA step (vi)".to_string())
         }
         None => (

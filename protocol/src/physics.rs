@@ -88,6 +88,10 @@ pub struct WalkerState {
     /// The targets in effect during the tick that led to this state (empty before the first).
     #[serde(default)]
     pub applied_targets: Vec<f64>,
+    /// Hip ab/adduction angles, right and left (rad, outward positive): 2 values from the free
+    /// biped (which has the joints), none from the sagittal one or older simulators.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub abduction: Vec<f64>,
 }
 
 /// A body as a box: centre, rotation (x, y, z, w), half extents.
@@ -123,6 +127,10 @@ impl Message for WalkerState {
             return Err(format!("applied_targets has {} values (0 or 9)", self.applied_targets.len()));
         }
         check_finite("applied_targets", &self.applied_targets)?;
+        if !(self.abduction.is_empty() || self.abduction.len() == 2) {
+            return Err(format!("abduction has {} values (0 or 2)", self.abduction.len()));
+        }
+        check_finite("abduction", &self.abduction)?;
         for b in &self.bodies {
             if b.pos.iter().chain(&b.rot).chain(&b.half_size).any(|x| !x.is_finite()) {
                 return Err(format!("body `{}` has a non-finite pose", b.name));
@@ -144,6 +152,10 @@ pub struct JointTargets {
     pub targets: Vec<f64>,
     /// Neuron outputs y_i of the CPG (18), for dashboards.
     pub neurons: Vec<f64>,
+    /// Hip ab/adduction targets, right and left (rad, outward positive; not the network's: the
+    /// controller's coronal balance). None: held where they were (0 at the start).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub abduction: Vec<f64>,
 }
 
 impl Message for JointTargets {
@@ -154,6 +166,10 @@ impl Message for JointTargets {
             return Err(format!("{} targets; the walker has 9 joints", self.targets.len()));
         }
         check_finite("targets", &self.targets)?;
+        if !(self.abduction.is_empty() || self.abduction.len() == 2) {
+            return Err(format!("{} abduction targets (0 or 2)", self.abduction.len()));
+        }
+        check_finite("abduction", &self.abduction)?;
         check_finite("neurons", &self.neurons)
     }
 }

@@ -25,6 +25,16 @@
 //! - the posture reflex (older, additive): stance hip target − g·φ·c_j.
 //! Balance is not a feed into the oscillators and stays on when the touch feedback is off.
 //!
+//! # Coronal balance (free mode; beyond the paper, SIMBICON's coronal half)
+//! The network drives no hip ab/adduction; the free biped has it, and these two rules drive it
+//! (outward positive, both legs), with φ the pelvis roll (left side down positive) and w_j as above:
+//! - stance: the hip's target is its measured angle + s_j·(k_r·φ + k_d·φ̇) (s_r = +1, s_l = −1),
+//!   so its servo rolls the pelvis level over the stance foot;
+//! - swing: the leg held vertical in the world (−s_j·φ) plus lateral foot placement
+//!   c_ld·d_j + c_lv·v_j, d_j how far the pelvis has moved toward leg j's side from the stance
+//!   ankle beyond where it was at the start, v_j its speed that way.
+//! Lateral quantities are in the world frame (the walk is along +X; yaw is not corrected).
+//!
 //! Waist: the CPG's waist outputs are pelvis angles in the data; the biped's waist hinges sit
 //! between pelvis and upper body, so they get the oscillating part with the opposite sign
 //! (the upper body counter-rotates to stay upright): target = −(θ − offset).
@@ -69,6 +79,16 @@ pub struct Feedback {
     pub lean: f64,
     #[serde(default)]
     pub place_v: f64,
+    /// Coronal balance (free mode): stance-hip roll servo, rad of ab/adduction per rad of pelvis
+    /// roll (0: off, the ab/adduction targets stay 0); its damping is `posture_rate`.
+    #[serde(default)]
+    pub roll: f64,
+    /// Lateral foot placement, rad of swing-hip abduction per m the pelvis has moved toward the
+    /// swing side, and per m/s of speed that way.
+    #[serde(default)]
+    pub place_lat_d: f64,
+    #[serde(default)]
+    pub place_lat_v: f64,
 }
 
 fn one() -> f64 {
@@ -77,7 +97,7 @@ fn one() -> f64 {
 
 impl Default for Feedback {
     fn default() -> Self {
-        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0 }
+        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0 }
     }
 }
 
@@ -94,6 +114,15 @@ pub struct Sensors {
     pub ahead: [f64; 2],
     /// Measured right and left hip flexion, rad.
     pub hip_angles: [f64; 2],
+    /// Pelvis roll, rad, left side down positive (free mode; 0 in sagittal mode).
+    pub roll: f64,
+    /// Measured right and left hip ab/adduction, rad, outward positive.
+    pub abduction: [f64; 2],
+    /// For the right and the left leg: how far the pelvis is toward that leg's side from the
+    /// other leg's ankle, m.
+    pub lateral: [f64; 2],
+    /// Pelvis speed to the right and to the left, m/s (one is minus the other).
+    pub lateral_speed: [f64; 2],
 }
 
 pub struct CpgController {
@@ -106,6 +135,10 @@ pub struct CpgController {
     out: [f64; 9],
     /// The previous tick's pitch (for its rate), none before the first tick.
     last_pitch: Option<f64>,
+    last_roll: Option<f64>,
+    /// `lateral` at the first tick (both feet under the hips): the placement's zero.
+    lateral0: Option<[f64; 2]>,
+    abduction: [f64; 2],
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -127,7 +160,7 @@ impl CpgController {
             gain_sign[k] = if params[crate::biped::osc_slot(k, GAIN)] >= 0.0 { 1.0 } else { -1.0 };
             offset[k] = params[crate::biped::osc_slot(k, crate::biped::OFFSET)];
         }
-        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, out: [0.0; 9], last_pitch: None })
+        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, out: [0.0; 9], last_pitch: None, last_roll: None, lateral0: None, abduction: [0.0; 2] })
     }
 
     /// Sets feed from the sensors, steps the network by dt, returns the joint targets (rad, the
@@ -142,6 +175,13 @@ impl CpgController {
             ("ahead[1]", s.ahead[1]),
             ("hip_angles[0]", s.hip_angles[0]),
             ("hip_angles[1]", s.hip_angles[1]),
+            ("roll", s.roll),
+            ("abduction[0]", s.abduction[0]),
+            ("abduction[1]", s.abduction[1]),
+            ("lateral[0]", s.lateral[0]),
+            ("lateral[1]", s.lateral[1]),
+            ("lateral_speed[0]", s.lateral_speed[0]),
+            ("lateral_speed[1]", s.lateral_speed[1]),
         ];
         for (what, v) in checked {
             if !v.is_finite() {
@@ -203,7 +243,34 @@ impl CpgController {
                 t[hip] += swing * (f.place_d * s.ahead[1 - leg] + f.place_v * s.forward_speed);
             }
         }
+        self.abduction = self.coronal(s);
         Ok(t)
+    }
+
+    /// The hip ab/adduction targets of the coronal balance (module docs), right and left.
+    fn coronal(&mut self, s: &Sensors) -> [f64; 2] {
+        let f = self.feedback;
+        let roll_rate = self.last_roll.map_or(0.0, |r| (s.roll - r) / self.dt);
+        self.last_roll = Some(s.roll);
+        let zero = *self.lateral0.get_or_insert(s.lateral);
+        if f.roll == 0.0 {
+            return [0.0; 2];
+        }
+        let total = s.load[0].max(0.0) + s.load[1].max(0.0);
+        let mut out = [0.0; 2];
+        for (leg, side) in [(0usize, 1.0), (1, -1.0)] {
+            let w = if total > 1e-3 { s.load[leg].max(0.0) / total } else { 0.0 };
+            let stance = s.abduction[leg] + side * (f.roll * s.roll + f.posture_rate * roll_rate);
+            let place = f.place_lat_d * (s.lateral[leg] - zero[leg]) + f.place_lat_v * s.lateral_speed[leg];
+            let swing = -side * s.roll + place;
+            out[leg] = w * stance + (1.0 - w) * swing;
+        }
+        out
+    }
+
+    /// The hip ab/adduction targets of the last tick (rad, outward positive).
+    pub fn abduction(&self) -> [f64; 2] {
+        self.abduction
     }
 
     /// Runs the network alone (no feed) for `seconds`, so the walk starts on its limit cycle rather

@@ -75,7 +75,7 @@ fn balance_holds_the_trunk_and_places_the_swing_foot() {
     let targets = |enabled: bool, pitch: f64, ahead: f64| {
         let fb = Feedback { enabled, torso: 2.0, place_d: 0.5, ..Feedback::default() };
         let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
-        c.tick(&Sensors { load: [1.0, 0.0], trunk_pitch: pitch, forward_speed: 1.0, ahead: [ahead, 0.0], hip_angles: [0.2, -0.1] }).unwrap()
+        c.tick(&Sensors { load: [1.0, 0.0], trunk_pitch: pitch, forward_speed: 1.0, ahead: [ahead, 0.0], hip_angles: [0.2, -0.1], ..Default::default() }).unwrap()
     };
     for enabled in [true, false] {
         let upright = targets(enabled, 0.0, 0.0);
@@ -87,4 +87,34 @@ fn balance_holds_the_trunk_and_places_the_swing_foot() {
         let ahead = targets(enabled, 0.0, 0.2);
         assert!((ahead[3] - upright[3] - 0.5 * 0.2).abs() < 1e-12, "feedback {enabled}: {} vs {}", ahead[3], upright[3]);
     }
+}
+
+/// The coronal balance (free mode) acts in the right direction: with the right leg loaded and
+/// the pelvis rolled left side down, the right hip's ab/adduction target rises above its measured
+/// angle by roll gain × roll (its servo rolls the pelvis back level over the stance foot); the
+/// unloaded left leg is held vertical in the world (its target +roll) and abducts further the more the pelvis has moved toward its side since the start.
+#[test]
+fn coronal_balance_levels_the_pelvis_and_places_the_foot_sideways() {
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let fb = Feedback { roll: 1.5, place_lat_d: 2.0, place_lat_v: 0.0, ..Feedback::default() };
+    let run = |roll: f64, lateral_left: f64| {
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        // First tick: the lateral zero (both feet under the hips).
+        c.tick(&Sensors { load: [1.0, 0.0], lateral: [0.1, 0.1], ..Default::default() }).unwrap();
+        c.tick(&Sensors { load: [1.0, 0.0], roll, abduction: [0.05, 0.0], lateral: [0.1, 0.1 + lateral_left], ..Default::default() }).unwrap();
+        c.abduction()
+    };
+    let level = run(0.0, 0.0);
+    let rolled = run(0.1, 0.0);
+    // Stance (right, all the load): measured 0.05 + 1.5 · roll (no damping: posture_rate 0).
+    assert!((level[0] - 0.05).abs() < 1e-12, "{level:?}");
+    assert!((rolled[0] - (0.05 + 1.5 * 0.1)).abs() < 1e-12, "{rolled:?}");
+    // Swing (left): +roll keeps it vertical; 2 rad/m of lateral shift toward the left on top.
+    assert!((rolled[1] - 0.1).abs() < 1e-12, "{rolled:?}");
+    let shifted = run(0.0, 0.03);
+    assert!((shifted[1] - 2.0 * 0.03).abs() < 1e-12, "{shifted:?}");
+    // Off (roll gain 0): no ab/adduction at all, whatever the sensors say.
+    let mut c = CpgController::new(&params(), &s, &SETTINGS, Feedback { roll: 0.0, ..fb }).unwrap();
+    c.tick(&Sensors { load: [1.0, 0.0], roll: 0.2, lateral: [0.3, 0.0], ..Default::default() }).unwrap();
+    assert_eq!(c.abduction(), [0.0; 2]);
 }

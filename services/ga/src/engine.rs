@@ -291,7 +291,7 @@ impl StagedFit {
         let rng = Rng::seed(config.seed);
         let mut fit = Self {
             problem: problem_for(&config, &schedule[0], &[]),
-            plan: StepPlan::new(schedule[0].step, schedule[0].structure),
+            plan: plan_for(&config, &schedule[0]),
             config,
             schedule,
             coding,
@@ -487,7 +487,7 @@ impl StagedFit {
         self.rng = Rng::seed(self.config.seed ^ fnv1a(&sched.label));
         let base = self.parent_params(pos);
         let fitted: BTreeSet<usize> = self.inherited_slots(pos).into_iter().collect();
-        self.plan = StepPlan::new(sched.step, sched.structure);
+        self.plan = plan_for(&self.config, &sched);
         self.problem = problem_for(&self.config, &sched, &base);
         let p = self.config.ga.perturbation;
         let levels = self.coding.levels() as u64;
@@ -584,7 +584,7 @@ impl StagedFit {
         // Rebuild the step's plan and problem from the restored parent results.
         let sched = fit.schedule[c.pos].clone();
         fit.pos = c.pos;
-        fit.plan = StepPlan::new(sched.step, sched.structure);
+        fit.plan = plan_for(&fit.config, &sched);
         fit.problem = problem_for(&fit.config, &sched, &fit.parent_params(c.pos));
         let bits = fit.bits();
         let hex = |h: &str| Genome::from_hex(h, bits).map_err(|e| bad(format!("genome: {e}")));
@@ -602,6 +602,14 @@ impl StagedFit {
         fit.step_elapsed_s = c.step_elapsed_s;
         fit.finished = c.finished;
         Ok(fit)
+    }
+}
+
+/// The gene layout of a scheduled step (step (vi)'s depends on the biped's mode).
+fn plan_for(c: &FitConfig, s: &ScheduledStep) -> StepPlan {
+    match (s.step, &c.walk) {
+        (StepId::Walk, Some(w)) => StepPlan::for_walk(s.structure, w.trial.sagittal),
+        _ => StepPlan::new(s.step, s.structure),
     }
 }
 

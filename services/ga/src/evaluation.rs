@@ -19,7 +19,7 @@
 
 use crate::staged::StepPlan;
 use biomim_cpg::biped::{BipedCpg, BipedError};
-use biomim_protocol::ga::{EvalProblem, JointFit};
+use biomim_protocol::ga::{EvalProblem, JointFit, StepId};
 
 /// Score of a network that diverges or does not oscillate. Finite, so that it travels as JSON.
 pub const WORST_ERROR: f64 = 1.0e3;
@@ -68,7 +68,10 @@ impl Evaluator {
         if problem.base_params.len() != biomim_cpg::biped::SLOT_COUNT {
             return Err(EvalError::Network(BipedError::Length(problem.base_params.len())));
         }
-        let plan = StepPlan::new(problem.step, problem.structure);
+        let plan = match (problem.step, &problem.walk) {
+            (StepId::Walk, Some(w)) => StepPlan::for_walk(problem.structure, w.sagittal),
+            _ => StepPlan::new(problem.step, problem.structure),
+        };
         let mut target = Vec::new();
         let mut mean_sd = Vec::new();
         for &k in &plan.joints {

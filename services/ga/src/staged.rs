@@ -102,9 +102,17 @@ impl StepPlan {
             }
             // Step (vi) tunes the walk, not the network: its genes set no network slot
             // (`crate::walking::WalkTuning` decodes them).
+            // (The free biped's plan has more: [`Self::for_walk`].)
             StepId::Walk => (all, vec![Vec::new(); crate::walking::GENES]),
         };
         Self { step, structure, joints, genes }
+    }
+
+    /// Step (vi)'s plan for the mode (the free biped has the coronal genes too).
+    pub fn for_walk(structure: Structure, sagittal: bool) -> Self {
+        let mut plan = Self::new(StepId::Walk, structure);
+        plan.genes = vec![Vec::new(); crate::walking::genes(sagittal)];
+        plan
     }
 
     /// Writes decoded gene values into a copy of `base`.

@@ -20,6 +20,12 @@
 //! | 12 | foot placement per m ahead of the stance ankle, rad/m | |x| / 6 |
 //! | 13 | foot placement per m/s of forward speed, rad·s/m | |x| / 12 |
 //! | 14 | torso lean held, rad | x / 30 |
+//! | 15 | free mode only: coronal roll servo (stance hip ab/adduction), rad per rad | |x| / 2 |
+//! | 16 | free mode only: lateral foot placement per m toward the swing side, rad/m | |x| / 3 |
+//! | 17 | free mode only: lateral foot placement per m/s that way, rad·s/m | |x| / 12 |
+//!
+//! Sagittal mode has no ab/adduction joint, so its genome is the first 15 genes (and a seeded
+//! sagittal run draws the same genomes as before the coronal genes existed).
 //!
 //! Every trial starts in the posture of the CPG's pattern (its first targets after the warm-up)
 //! at the start speed, so the walk starts inside its gait.
@@ -39,7 +45,18 @@ use biomim_protocol::ga::{EvalProblem, EvalSettings, WalkProblem};
 use biomim_sim_biped::{BipedConfig, Mode};
 use serde::{Deserialize, Serialize};
 
+/// Genes of the sagittal-plane tuning; the free biped's has [`GENES_FREE`].
 pub const GENES: usize = 15;
+pub const GENES_FREE: usize = 18;
+
+/// Genes of step (vi) for the mode.
+pub fn genes(sagittal: bool) -> usize {
+    if sagittal {
+        GENES
+    } else {
+        GENES_FREE
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WalkTuning {
@@ -52,9 +69,10 @@ pub struct WalkTuning {
 
 impl WalkTuning {
     pub fn decode(x: &[f64]) -> Result<Self, String> {
-        if x.len() != GENES {
-            return Err(format!("{} walk genes, need {GENES}", x.len()));
+        if x.len() != GENES && x.len() != GENES_FREE {
+            return Err(format!("{} walk genes, need {GENES} (sagittal) or {GENES_FREE} (free)", x.len()));
         }
+        let coronal = |i: usize, scale: f64| x.get(i).map_or(0.0, |v| v.abs() / scale);
         Ok(Self {
             feedback: Feedback {
                 enabled: true,
@@ -69,6 +87,9 @@ impl WalkTuning {
                 place_d: x[12].abs() / 6.0,
                 place_v: x[13].abs() / 12.0,
                 lean: x[14] / 30.0,
+                roll: coronal(15, 2.0),
+                place_lat_d: coronal(16, 3.0),
+                place_lat_v: coronal(17, 12.0),
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -97,7 +118,7 @@ impl WalkTuning {
         };
         biped.substeps = ((dt_s / biped.dt_s).round() as u32).max(1);
         biped.dt_s = dt_s / biped.substeps as f64;
-        for j in biped.joints.iter_mut() {
+        for j in biped.joints.iter_mut().chain([&mut biped.hip_abduction]) {
             j.k *= self.stiffness_scale;
             j.c *= self.stiffness_scale;
         }

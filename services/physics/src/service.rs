@@ -182,7 +182,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         }
         let t_tick = std::time::Instant::now();
         let mut msg = sess.message();
-        let mut targets: Option<Vec<f64>> = None;
+        let mut targets: Option<(Vec<f64>, Vec<f64>)> = None;
         let mut t_wait = Duration::ZERO;
         // The controller gets the state without the bodies' poses (drawing only; 1.5 of its
         // 2.4 KB): it is sent first, and the full state goes out as telemetry while the reply is
@@ -205,7 +205,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
                 round_trips.push(t_sent.elapsed().as_secs_f64() * 1e6);
             }
             match answer {
-                Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some(t.targets),
+                Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some((t.targets, t.abduction)),
                 Ok(t) => {
                     rejected += 1;
                     c.reject(&tick_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, msg.tick));
@@ -223,7 +223,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         if targets.is_some() {
             c.handled();
         }
-        let fell = sess.step(targets.as_deref()).map_err(|e| anyhow!(e))?;
+        let fell = sess.step(targets.as_ref().map(|(t, a)| (t.as_slice(), a.as_slice()))).map_err(|e| anyhow!(e))?;
         let st = sess.state();
         trajectory.push(trajectory_row(st));
         local.push((t_tick.elapsed() - t_wait).as_secs_f64() * 1e6);
@@ -286,7 +286,7 @@ pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_i
         // Through JSON, like the bus, so that this is the same computation.
         let msg: WalkerState = decode(&encode(&phys.message())).map_err(|e| WalkError::Config(e.to_string()))?;
         let t = ctl.on_state(&msg)?;
-        let fell = phys.step(Some(&t.targets))?;
+        let fell = phys.step(Some((&t.targets, &t.abduction)))?;
         traj.push(trajectory_row(phys.state()));
         if fell {
             break;

@@ -73,7 +73,25 @@ pub fn sensors(s: &WalkerState) -> Sensors {
     let pitch_z = 2.0 * (q[3] * q[2] + q[0] * q[1]).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
     let load = |k: usize| (s.feet[k].heel_force + s.feet[k].toe_force) / s.weight_n;
     let ahead = |k: usize| s.pelvis_pos[0] - s.ankles[k][0];
-    Sensors { load: [load(0), load(1)], trunk_pitch: -pitch_z, forward_speed: s.pelvis_vel[0], ahead: [ahead(0), ahead(1)], hip_angles: [s.angles[0], s.angles[3]] }
+    // Roll: the pelvis' left axis (local +Z) in the world; its downward tilt is the roll, left
+    // side down positive (a rotation by φ about +X takes +Z to (0, −sin φ, cos φ)).
+    let left_y = 2.0 * (q[1] * q[2] - q[3] * q[0]);
+    let roll = (-left_y).clamp(-1.0, 1.0).asin();
+    // Toward the right is −Z: the pelvis' offset toward each leg's side from the other's ankle.
+    let z = s.pelvis_pos[2];
+    let lateral = [-(z - s.ankles[1][2]), z - s.ankles[0][2]];
+    let abduction = if s.abduction.len() == 2 { [s.abduction[0], s.abduction[1]] } else { [0.0; 2] };
+    Sensors {
+        load: [load(0), load(1)],
+        trunk_pitch: -pitch_z,
+        forward_speed: s.pelvis_vel[0],
+        ahead: [ahead(0), ahead(1)],
+        hip_angles: [s.angles[0], s.angles[3]],
+        roll,
+        abduction,
+        lateral,
+        lateral_speed: [-s.pelvis_vel[2], s.pelvis_vel[2]],
+    }
 }
 
 /// The state message of a biped state (what the simulator puts on the bus).
@@ -95,6 +113,7 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
         pelvis_height_m: s.pelvis_height_m,
         weight_n,
         applied_targets: Vec::new(),
+        abduction: if s.mode == Mode::Free { s.abduction.to_vec() } else { Vec::new() },
         bodies: s
             .bodies
             .iter()
@@ -135,7 +154,9 @@ impl WalkController {
         let mut t = self.ctl.tick(&sensors(s))?;
         let blend = if self.ramp_ticks > 0.0 { (s.tick as f64 / self.ramp_ticks).min(1.0) } else { 1.0 };
         t.iter_mut().zip(&self.start).for_each(|(x, s0)| *x = s0 + blend * (*x - s0));
-        Ok(JointTargets { run_id: s.run_id.clone(), tick: s.tick, targets: t.to_vec(), neurons: self.ctl.outputs() })
+        // Ab/adduction ramps in from 0 (the start posture has none).
+        let abduction = if s.abduction.is_empty() { Vec::new() } else { self.ctl.abduction().iter().map(|a| blend * a).collect() };
+        Ok(JointTargets { run_id: s.run_id.clone(), tick: s.tick, targets: t.to_vec(), neurons: self.ctl.outputs(), abduction })
     }
 }
 
@@ -179,9 +200,14 @@ impl PhysicsSession {
 
     /// Applies targets (held from the last tick when `None`), pushes if due, steps one control
     /// tick; returns true when the walker has fallen.
-    pub fn step(&mut self, targets: Option<&[f64]>) -> Result<bool, WalkError> {
-        if let Some(t) = targets {
+    pub fn step(&mut self, targets: Option<(&[f64], &[f64])>) -> Result<bool, WalkError> {
+        if let Some((t, abduction)) = targets {
             self.biped.set_targets(t)?;
+            match abduction {
+                [] => {}
+                [r, l] => self.biped.set_abduction_targets([*r, *l])?,
+                more => return Err(WalkError::Config(format!("{} abduction targets (0 or 2)", more.len()))),
+            }
         }
         if let (Some(p), false) = (&self.config.push, self.pushed) {
             if let Some((stride, ph)) = self.monitor.phase(self.state.time_s) {
@@ -334,7 +360,7 @@ pub fn run_trial(
         let state = phys.message();
         let targets = ctl.on_state(&state)?;
         on_tick(&state, &targets);
-        if phys.step(Some(&targets.targets))? {
+        if phys.step(Some((&targets.targets, &targets.abduction)))? {
             break;
         }
     }

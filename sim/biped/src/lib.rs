@@ -73,6 +73,12 @@ impl JointSpec {
     /// would damp the standing sway (damping ratio ≈ 0.16 here) but makes the light foot
     /// (0.96 kg) chatter on the ground. Human ranges of motion (degrees: hip −30..120, knee 0..140, ankle
     /// −50..30, waist ±30/±20/±30).
+    /// Hip ab/adduction: the hip flexion's motor; human range 30° adduction to 45° abduction
+    /// (the figures of [`Self::paper_defaults`]' source ranges).
+    pub fn abduction_default() -> JointSpec {
+        JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-30.0f64).to_radians(), max: 45.0f64.to_radians() }
+    }
+
     pub fn paper_defaults() -> [JointSpec; 9] {
         let d = |k, c, t, lo: f64, hi: f64| JointSpec { k, c, tau_max: t, min: lo.to_radians(), max: hi.to_radians() };
         [
@@ -116,6 +122,10 @@ pub struct BipedConfig {
     /// Initial joint angles (rad, joint convention) and forward speed (m/s).
     pub initial_angles: [f64; 9],
     pub initial_speed: f64,
+    /// Hip ab/adduction (free mode only; outward positive), not driven by the CPG network but by
+    /// the controller's coronal balance. Sagittal mode has no such joint.
+    #[serde(default = "JointSpec::abduction_default")]
+    pub hip_abduction: JointSpec,
     /// Uneven terrain: boxes of this height (m) scattered every `bump_spacing_m` ahead (0: flat).
     pub bump_height_m: f64,
     pub bump_spacing_m: f64,
@@ -137,6 +147,7 @@ impl Default for BipedConfig {
             solver_iterations: default_solver_iterations(),
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
+            hip_abduction: JointSpec::abduction_default(),
             bump_height_m: 0.0,
             bump_spacing_m: 0.5,
         }
@@ -188,14 +199,15 @@ impl BipedConfig {
         if self.solver_iterations == 0 || self.solver_iterations > 50 {
             return bad(format!("solver_iterations = {} must be in 1..=50", self.solver_iterations));
         }
-        for (i, j) in self.joints.iter().enumerate() {
+        for (i, j) in self.joints.iter().chain([&self.hip_abduction]).enumerate() {
+            let name = JOINTS.get(i).copied().unwrap_or("hip_abduction");
             let ok = [j.k, j.c, j.tau_max, j.min, j.max].iter().all(|x| x.is_finite())
                 && j.k >= 0.0
                 && j.c >= 0.0
                 && j.tau_max > 0.0
                 && j.min <= j.max;
             if !ok {
-                return bad(format!("joints[{i}] ({}) = {j:?}: need finite k, c ≥ 0, tau_max > 0, min ≤ max", JOINTS[i]));
+                return bad(format!("joints[{i}] ({name}) = {j:?}: need finite k, c ≥ 0, tau_max > 0, min ≤ max"));
             }
         }
         if self.initial_angles.iter().any(|a| !a.is_finite()) || !self.initial_speed.is_finite() {
@@ -247,12 +259,15 @@ impl FootContact {
 /// What the simulator reports every control tick.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BipedState {
+    pub mode: Mode,
     pub time_s: f64,
     /// Joint angles and velocities in the joints' convention (rad, rad/s).
     pub angles: [f64; 9],
     pub velocities: [f64; 9],
     /// Torques the motors applied in the last substep (computed from the motor law).
     pub torques: [f64; 9],
+    /// Right and left hip ab/adduction angle (rad, outward positive; free mode; 0 in sagittal).
+    pub abduction: [f64; 2],
     pub feet: [FootContact; 2],
     /// Pelvis position (m), orientation (quaternion x, y, z, w), linear velocity (m/s).
     pub pelvis_pos: [f64; 3],
@@ -299,6 +314,9 @@ pub struct Biped {
     pub config: BipedConfig,
     world: PhysicsWorld,
     joints: Vec<Joint>,
+    /// Hip ab/adduction joints, right and left (free mode; empty in sagittal mode).
+    abduction: Vec<Joint>,
+    abduction_targets: [f64; 2],
     pelvis: RigidBodyHandle,
     trunk: RigidBodyHandle,
     feet: [RigidBodyHandle; 2],
@@ -416,7 +434,10 @@ impl Biped {
         };
         let link_mass = 3.0;
         let upper_m = 0.4911 * m - 2.0 * link_mass;
-        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked);
+        // Free mode: a hip link (a 0.03 m cube at each hip joint, between its ab/adduction and
+        // flexion hinges) of 1 kg taken from the pelvis, whose lower corners it sits in.
+        let hip_link_mass = if c.mode == Mode::Free { 1.0 } else { 0.0 };
+        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m - 2.0 * hip_link_mass, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked);
         // Sagittal mode locks the waist's obliquity and rotation, so the two links between the
         // waist hinges are welded to the upper body there: one body and one hinge (tilt) instead
         // of three and three, the links' mass kept where it was (at the waist, on the upper body).
@@ -438,6 +459,7 @@ impl Biped {
         }
 
         let mut joints = Vec::new();
+        let mut abduction_joints = Vec::new();
         let mut foot_colliders = Vec::new();
         let mut feet_list = Vec::new();
         let mut foot_bodies = Vec::new();
@@ -472,7 +494,17 @@ impl Biped {
             foot_colliders.push((hh, th));
             foot_bodies.push(foot);
             feet_list.push((format!("foot_{nm}"), foot, [(foot_l / 2.0) as f32, (ankle_h / 2.0) as f32, half_w]));
-            let specs = [(pelvis, thigh, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, thigh_l / 2.0, 0.0), 1.0f32),
+            // The hip: flexion from the pelvis (sagittal mode), or ab/adduction (about X, outward
+            // positive: +X rotation swings the right leg out, −X the left) to the hip link, then
+            // flexion from it (free mode).
+            let hip_parent = if c.mode == Mode::Free {
+                let link = add_body(&mut world, &format!("hip_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), hip_link_mass, [0.03; 3], LockedAxes::empty());
+                abduction_joints.push(Some((pelvis, link, Vector::X, -side as f32, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, 0.0, 0.0))));
+                (link, v3(0.0, 0.0, 0.0))
+            } else {
+                (pelvis, v3(0.0, -pelvis_h / 2.0, z))
+            };
+            let specs = [(hip_parent.0, thigh, hip_parent.1, v3(0.0, thigh_l / 2.0, 0.0), 1.0f32),
                 (thigh, shank, v3(0.0, -thigh_l / 2.0, 0.0), v3(0.0, shank_l / 2.0, 0.0), -1.0),
                 (shank, foot, v3(0.0, -shank_l / 2.0, 0.0), v3(0.0, 0.0, 0.0), 1.0)];
             for (p, ch, a1, a2, sign) in specs {
@@ -494,6 +526,9 @@ impl Biped {
         }
 
         bodies_list.extend(feet_list);
+        // The hip ab/adduction joints come after the nine of the network (indices 9 and 10).
+        let n_abduction = abduction_joints.len();
+        joints.extend(abduction_joints);
         let multibody = c.joint_kind == Joints::Multibody;
         if multibody && c.mode == Mode::Sagittal {
             // The boom: a fixed body and a planar joint (forward, up, pitch) to the pelvis. It is
@@ -510,7 +545,8 @@ impl Biped {
                 js.push(Joint { handle: JointHandle::Welded, parent: trunk, child: trunk, axis: Vector::Z, sign: 1.0 });
                 continue;
             };
-            let spec = c.joints[i];
+            let spec = c.joints.get(i).copied().unwrap_or(c.hip_abduction);
+            let name = JOINTS.get(i).copied().unwrap_or(if i == 9 { "hip_abduction_r" } else { "hip_abduction_l" });
             let (lo, hi) = (spec.min, spec.max);
             // Limits in rotation-about-axis terms: sign flips them for knee.
             let (rlo, rhi) = if sign > 0.0 { (lo, hi) } else { (-hi, -lo) };
@@ -525,7 +561,7 @@ impl Biped {
             let handle = if !multibody {
                 JointHandle::Impulse(world.impulse_joints.insert(p, ch, joint, true))
             } else {
-                let h = world.multibody_joints.insert(p, ch, joint, true).ok_or_else(|| BipedError::Config(format!("multibody joint {} refused", JOINTS[i])))?;
+                let h = world.multibody_joints.insert(p, ch, joint, true).ok_or_else(|| BipedError::Config(format!("multibody joint {name} refused")))?;
                 JointHandle::Multibody(h)
             };
             js.push(Joint { handle, parent: p, child: ch, axis, sign });
@@ -539,7 +575,7 @@ impl Biped {
             let links: Vec<(usize, f32)> = js
                 .iter()
                 .enumerate()
-                .filter_map(|(i, j)| if let JointHandle::Multibody(h) = j.handle { multibody_joints.get(h).map(|(_, id)| (id, j.sign * q[i] as f32)) } else { None })
+                .filter_map(|(i, j)| if let JointHandle::Multibody(h) = j.handle { multibody_joints.get(h).map(|(_, id)| (id, j.sign * q.get(i).copied().unwrap_or(0.0) as f32)) } else { None })
                 .collect();
             let mb = multibody_joints.get_multibody_mut(pelvis_link.multibody).ok_or_else(|| BipedError::Config("no multibody".into()))?;
             // The root's type (free or fixed) and its pose are read from its rigid body here.
@@ -555,11 +591,14 @@ impl Biped {
             mb.forward_kinematics(bodies, false);
             mb.update_rigid_bodies(bodies, true);
         }
+        let abduction = js.split_off(js.len() - n_abduction);
         let start_x = world.bodies[pelvis].translation().x as f64;
         let mut b = Self {
             config,
             world,
             joints: js,
+            abduction,
+            abduction_targets: [0.0; 2],
             pelvis,
             trunk,
             feet: [foot_bodies[0], foot_bodies[1]],
@@ -610,6 +649,42 @@ impl Biped {
             }
         }
         Ok(())
+    }
+
+    /// Sets the hip ab/adduction targets (rad, outward positive), clamped to the joint's limits.
+    /// Sagittal mode has no such joint: the targets are kept (and reported) but move nothing.
+    pub fn set_abduction_targets(&mut self, targets: [f64; 2]) -> Result<(), BipedError> {
+        for (k, &t) in targets.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(BipedError::Target { index: 9 + k, name: ["hip_abduction_r", "hip_abduction_l"][k], value: t });
+            }
+        }
+        let spec = self.config.hip_abduction;
+        for k in 0..2 {
+            let t = targets[k].clamp(spec.min, spec.max);
+            self.abduction_targets[k] = t;
+            let Some(j) = self.abduction.get(k) else { continue };
+            let target = j.sign * t as f32;
+            match j.handle {
+                JointHandle::Impulse(h) => {
+                    if let Some(ij) = self.world.impulse_joints.get_mut(h, true) {
+                        ij.data.set_motor_position(JointAxis::AngX, target, spec.k as f32, spec.c as f32);
+                    }
+                }
+                JointHandle::Multibody(h) => {
+                    if let Some(link) = self.world.multibody_joints.get_mut(h).and_then(|(mb, id)| mb.link_mut(id)) {
+                        link.joint.data.set_motor_position(JointAxis::AngX, target, spec.k as f32, spec.c as f32);
+                    }
+                }
+                JointHandle::Welded => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// The hip ab/adduction targets in effect.
+    pub fn abduction_targets(&self) -> [f64; 2] {
+        self.abduction_targets
     }
 
     /// Joint angle about its axis, in the joint convention.
@@ -726,8 +801,14 @@ impl Biped {
                 BodyPose { name: n.clone(), pos: [t.x, t.y, t.z], rot: [r.x, r.y, r.z, r.w], half_size: *half }
             })
             .collect();
+        let mut abduction = [0.0; 2];
+        for (k, j) in self.abduction.iter().enumerate() {
+            abduction[k] = self.joint_angle(j);
+        }
         BipedState {
+            mode: self.config.mode,
             time_s: self.time_s,
+            abduction,
             angles,
             velocities,
             torques: self.torques,
@@ -951,6 +1032,43 @@ mod tests {
             let s = b.state();
             let fd = (s.angles[1] - a0) / cfg.tick_s();
             assert!((s.velocities[1] - fd).abs() < 0.5 + 0.3 * fd.abs(), "{:?} {:?}: knee rate {} against {fd}", cfg.mode, cfg.joint_kind, s.velocities[1]);
+        }
+    }
+
+    #[test]
+    fn the_free_biped_abducts_its_hips_outward() {
+        // Free mode has hip ab/adduction. The right leg is lifted (hip and knee flexed, so its
+        // foot leaves the ground) and abducted 0.15 rad: within 0.25 s the angle is within
+        // 0.05 rad of it and the right ankle has moved to the right (−Z) of the pelvis. Sagittal
+        // mode has no such joint: the angle reads 0 and the ankle stays in its plane.
+        for joint_kind in [Joints::Impulse, Joints::Multibody] {
+            for mode in [Mode::Free, Mode::Sagittal] {
+                let cfg = BipedConfig { mode, joint_kind, ..BipedConfig::default() };
+                let mut b = Biped::new(cfg).unwrap();
+                // The right ankle's lateral place in the pelvis' frame (the body tips toward the
+                // lifted leg meanwhile, so world coordinates would mix in that roll).
+                let side = |b: &Biped| {
+                    let a = b.state().ankles[0];
+                    b.world.bodies[b.pelvis].position().inverse_transform_point(v3(a[0], a[1], a[2])).z as f64
+                };
+                let z0 = side(&b);
+                b.set_targets(&[0.6, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+                b.set_abduction_targets([0.15, 0.0]).unwrap();
+                for _ in 0..25 {
+                    b.step();
+                }
+                let s = b.state();
+                let z = side(&b);
+                if mode == Mode::Free {
+                    assert!((s.abduction[0] - 0.15).abs() < 0.05, "{joint_kind:?}: abduction {:?}", s.abduction);
+                    assert!(z < z0 - 0.02, "{joint_kind:?}: right ankle {z0} → {z} m to the left of the pelvis");
+                } else {
+                    assert_eq!(s.abduction, [0.0; 2]);
+                    assert!((z - z0).abs() < 1e-4, "{joint_kind:?}: right ankle {z0} → {z} m to the left of the pelvis");
+                }
+                assert_eq!(b.abduction_targets(), [0.15, 0.0]);
+                assert!(b.set_abduction_targets([f64::NAN, 0.0]).is_err());
+            }
         }
     }
 }
