@@ -420,8 +420,13 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
 
 async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64) -> Result<u8> {
     let setup = crate::walk_cmd::setup_from_run(from)?;
-    // Physics alone: the biped standing on PD targets (no fall, so every step is counted).
-    let cfg = biomim_sim_biped::BipedConfig::default();
+    // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
+    let mut trial = setup.trial(Some(seconds))?;
+    trial.biped.initial_speed = setup.tuning.initial_speed;
+    // Physics alone: the experiment's biped (mode, joints, solver iterations) standing on zero
+    // targets; every step is counted whether it stands or not.
+    let t = &trial.biped;
+    let cfg = biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() };
     let mut b = biomim_sim_biped::Biped::new(cfg.clone())?;
     let ticks = (seconds / cfg.tick_s()).round() as u64;
     let t0 = Instant::now();
@@ -431,15 +436,15 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let phys_s = t0.elapsed().as_secs_f64();
     let steps = ticks * cfg.substeps as u64;
     println!(
-        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies), real-time factor {:.1}",
+        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations), real-time factor {:.1}",
         steps as f64 / phys_s,
         cfg.dt_s,
         b.state().bodies.len(),
+        cfg.mode,
+        cfg.joint_kind,
+        cfg.solver_iterations,
         seconds / phys_s
     );
-    // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
-    let mut trial = setup.trial(Some(seconds))?;
-    trial.biped.initial_speed = setup.tuning.initial_speed;
     let ctl = setup.controller();
     // Lockstep over Zenoh with the controller in another process.
     let ep = free_endpoint()?;

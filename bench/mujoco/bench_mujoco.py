@@ -437,7 +437,7 @@ def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
     return ga
 
 
-PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies\), real-time factor ([\d.]+)")
+PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations\), real-time factor ([\d.]+)")
 LOOP_RE = re.compile(r"closed loop in-process: ([\d.]+) control ticks/s")
 
 
@@ -473,7 +473,10 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
         "steps_per_s": float(mp.group(1)),
         "dt_s": float(mp.group(2)),
         "bodies": int(mp.group(3)),
-        "real_time_factor": float(mp.group(4)),
+        "mode": mp.group(4),
+        "joints": mp.group(5),
+        "solver_iterations": int(mp.group(6)),
+        "real_time_factor": float(mp.group(7)),
         "cpu_s_until_first_line": cpu,
         "steps_per_cpu_s": steps / cpu if cpu else None,
         "closed_loop_ticks_per_s": float(ml.group(1)) if ml else None,

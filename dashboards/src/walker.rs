@@ -61,6 +61,15 @@ impl WalkRecorder {
                 rec.log(format!("{p}/joints/{j}/target"), &rerun::Scalars::new([x.to_degrees()]))?;
             }
         }
+        // The free biped's hip ab/adduction (not a network joint: the coronal balance drives it).
+        for (k, j) in ["hip_abduction_r", "hip_abduction_l"].iter().enumerate() {
+            if let Some(a) = s.abduction.get(k) {
+                rec.log(format!("{p}/joints/{j}/angle"), &rerun::Scalars::new([a.to_degrees()]))?;
+            }
+            if let Some(x) = t.and_then(|t| t.abduction.get(k)) {
+                rec.log(format!("{p}/joints/{j}/target"), &rerun::Scalars::new([x.to_degrees()]))?;
+            }
+        }
         for (k, side) in ["right", "left"].iter().enumerate() {
             let f = &s.feet[k];
             rec.log(format!("{p}/feet/{side}/force_n"), &rerun::Scalars::new([f.heel_force + f.toe_force]))?;

@@ -173,3 +173,26 @@ impl Message for JointTargets {
         check_finite("neurons", &self.neurons)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn targets(abduction: Vec<f64>) -> JointTargets {
+        JointTargets { run_id: "r1".into(), tick: 3, targets: vec![0.0; 9], neurons: vec![], abduction }
+    }
+
+    #[test]
+    fn abduction_targets_are_none_or_two_finite_values() {
+        assert!(targets(vec![]).validate().is_ok());
+        assert!(targets(vec![0.1, -0.1]).validate().is_ok());
+        let three = targets(vec![0.0; 3]).validate().unwrap_err();
+        assert!(three.contains("3 abduction targets"), "{three}");
+        let nan = targets(vec![f64::NAN, 0.0]).validate().unwrap_err();
+        assert!(nan.contains("abduction"), "{nan}");
+        // Older messages without the field still decode; an empty one is not written.
+        let old: JointTargets = serde_json::from_str(r#"{"run_id":"r1","tick":3,"targets":[0,0,0,0,0,0,0,0,0],"neurons":[]}"#).unwrap();
+        assert!(old.abduction.is_empty());
+        assert!(!serde_json::to_string(&old).unwrap().contains("abduction"));
+    }
+}

@@ -113,7 +113,8 @@ pub struct BipedConfig {
     /// Physics step and substeps per control tick.
     pub dt_s: f64,
     pub substeps: u32,
-    /// Impulse or multibody joints.
+    /// Impulse or multibody joints. Absent from a file: impulse joints and 4 iterations, the model
+    /// of the files written before these options ([`Default`] is multibody and 1).
     #[serde(default)]
     pub joint_kind: Joints,
     /// rapier's solver iterations per physics step (its substeps; rapier's default is 4).
@@ -143,8 +144,10 @@ impl Default for BipedConfig {
             friction: 0.9,
             dt_s: 0.0025,
             substeps: 4,
-            joint_kind: Joints::Impulse,
-            solver_iterations: default_solver_iterations(),
+            // Multibody joints on one solver iteration: the biped stands still on them, where
+            // impulse joints need 8 (examples/standing.rs), at about the same cost per step.
+            joint_kind: Joints::Multibody,
+            solver_iterations: 1,
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
             hip_abduction: JointSpec::abduction_default(),
@@ -914,7 +917,7 @@ mod tests {
     fn stands_and_feels_the_ground() {
         // Impulse joints: 2 s more after the first 2 s (they sway on their ankles, damping ratio
         // ≈ 0.16, and with 4 solver iterations fall within 10 s: examples/standing.rs).
-        stands(&BipedConfig::default(), 2.0);
+        stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() }, 2.0);
         // Multibody joints hold exactly: 10 s, in both modes.
         for mode in [Mode::Sagittal, Mode::Free] {
             stands(&BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() }, 10.0);
