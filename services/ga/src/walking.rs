@@ -31,13 +31,20 @@
 //! at the start speed, so the walk starts inside its gait.
 //!
 //! Error: E = 1 / (1 + d⁺ + 0.5·t + 10·u), d⁺ the forward distance (m) at the fall or the
-//! trial's end, t the time (s) before the fall, u = 1 when the trial ends upright. Distance alone
+//! trial's end, t the time (s) before the fall, u = 1 when the trial ends upright; both d⁺ and u
+//! are earned by stepping (below). Distance alone
 //! rewards a fast fall forward over a walker that keeps its balance: 2 m fallen in 2 s scored
 //! above 20 s of stepping on the spot. With the survival term a walker that falls at once scores
 //! 1 + d⁺, one that balances on the spot through a 60 s trial 41, one that walks 20 m in it 61.
 //! The completion term makes ending upright worth more than the last metres before a fall
 //! (measured: without it the best walker fell at 59.5 s of 60 with 18.9 m). The roulette fitness
 //! 1/E² grows with all three.
+//!
+//! Stepping: d⁺ counts at most 1 m per stride and u is scaled by strides/20 (capped at 1; the
+//! issue's goal is 20 strides in 60 s). A stride is a right heel strike after the foot was off the
+//! ground (`biomim_physics::walk`). Measured: on multibody joints, without this, the best genome
+//! glided 12.7 m through the 60 s trial on feet that never left the ground (0 strides), coasting
+//! down from its 0.98 m/s start: the score had no word for walking.
 
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{pattern_posture, run_trial, TrialConfig};
@@ -126,7 +133,8 @@ impl WalkTuning {
     }
 }
 
-/// The error of one walk genome: E = 1 / (1 + mean over the replicas of (d⁺ + 0.5·t + 10·u)).
+/// The error of one walk genome: E = 1 / (1 + mean over the replicas of (d⁺ + 0.5·t + 10·u)),
+/// with d⁺ and u earned by stepping ([`credit`]).
 pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
@@ -136,11 +144,23 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
         let mut cfg = t.trial(w, p.settings.dt_s, posture);
         cfg.biped.initial_speed = speed;
         let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-        let upright = if m.fell { 0.0 } else { COMPLETION_M };
-        credit += m.distance_m.max(0.0) + SURVIVAL_M_PER_S * m.time_s + upright;
+        credit += self::credit(&m);
     }
     Ok(1.0 / (1.0 + credit / w.replicas.max(1) as f64))
 }
+
+/// One trial's credit, m: min(d⁺, 1 m · strides) + 0.5·t + 10·min(1, strides / 20)·u.
+pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
+    let strides = m.strides as f64;
+    let distance = m.distance_m.max(0.0).min(METRES_PER_STRIDE * strides);
+    let upright = if m.fell { 0.0 } else { COMPLETION_M * (strides / GOAL_STRIDES).min(1.0) };
+    distance + SURVIVAL_M_PER_S * m.time_s + upright
+}
+
+/// The most distance a stride earns, m (human strides are about 1.4 m; our walkers' 0.3–0.4 m).
+pub const METRES_PER_STRIDE: f64 = 1.0;
+/// Strides for the full completion credit (the goal: 20 strides in 60 s).
+pub const GOAL_STRIDES: f64 = 20.0;
 
 /// Start speeds of `n` replicas: spread evenly over ±2 % of `v` (just `v` for one).
 pub fn replica_speeds(v: f64, n: u32) -> Vec<f64> {
@@ -162,6 +182,35 @@ pub const COMPLETION_M: f64 = 10.0;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn credit_is_earned_by_stepping() {
+        let m = |fell: bool, time_s: f64, distance_m: f64, strides: u32| biomim_physics::walk::TrialMetrics {
+            mode: biomim_sim_biped::Mode::Sagittal,
+            feedback: true,
+            slope_deg: 0.0,
+            duration_s: 60.0,
+            fell,
+            time_s,
+            distance_m,
+            mean_speed_m_s: distance_m / time_s,
+            strides,
+            stride_period_s: f64::NAN,
+            stride_length_m: f64::NAN,
+            cost_of_transport: f64::NAN,
+            pushed: false,
+        };
+        // A walker: 17 m in 46 strides, upright at 60 s: 17 + 30 + 10.
+        assert!((credit(&m(false, 60.0, 17.0, 46)) - 57.0).abs() < 1e-12);
+        // A glider: 12.7 m on feet that never left the ground: only the 30 of survival.
+        assert!((credit(&m(false, 60.0, 12.7, 0)) - 30.0).abs() < 1e-12);
+        // 10 strides of 0.5 m: all 5 m count, half the completion credit.
+        assert!((credit(&m(false, 60.0, 5.0, 10)) - (5.0 + 30.0 + 5.0)).abs() < 1e-12);
+        // A fall: no completion credit, distance capped by strides (3 strides, 4 m: 3 m).
+        assert!((credit(&m(true, 8.0, 4.0, 3)) - (3.0 + 4.0)).abs() < 1e-12);
+        // Backward: no distance credit.
+        assert!((credit(&m(true, 2.0, -1.0, 1)) - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn replicas_spread_the_start_speed_evenly() {
