@@ -123,16 +123,21 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
 pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, path: &Path) -> Result<TrialMetrics> {
     let mut cfg = s.trial(seconds)?;
     cfg.biped.slope_deg = slope_deg;
-    let mut csv = String::from("time_s,x_m,y_m,trunk_tilt_rad,load_r,load_l");
-    for j in biomim_protocol::physics::JOINTS {
+    let mut csv = String::from("time_s,x_m,y_m,z_m,trunk_tilt_rad,pelvis_roll_rad,load_r,load_l");
+    for j in biomim_protocol::physics::JOINTS.iter().chain(&["hip_abduction_r", "hip_abduction_l"]) {
         write!(csv, ",{j},{j}_target")?;
     }
     csv.push('\n');
     let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, "trace", |st, t| {
         let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
-        let _ = write!(csv, "{:.3},{:.4},{:.4},{:.4},{:.3},{:.3}", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.trunk_tilt, load(0), load(1));
+        let roll = biomim_physics::walk::sensors(st).roll;
+        let _ = write!(csv, "{:.3},{:.4},{:.4},{:.4},{:.4},{roll:.4},{:.3},{:.3}", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.pelvis_pos[2], st.trunk_tilt, load(0), load(1));
         for (a, b) in st.angles.iter().zip(&t.targets) {
             let _ = write!(csv, ",{a:.4},{b:.4}");
+        }
+        // The free biped's ab/adduction (0 and no target in sagittal mode).
+        for k in 0..2 {
+            let _ = write!(csv, ",{:.4},{:.4}", st.abduction.get(k).copied().unwrap_or(0.0), t.abduction.get(k).copied().unwrap_or(0.0));
         }
         csv.push('\n');
     })?;
@@ -167,6 +172,13 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         "Balance (beyond the paper, SIMBICON-style): torso servo {:.2} rad/rad, damping {:.3} rad·s/rad, lean {:.3} rad; foot placement {:.2} rad/m ahead, {:.3} rad·s/m of speed. The walk starts in the posture of the CPG's pattern.\n",
         f.torso, f.posture_rate, f.lean, f.place_d, f.place_v
     )?;
+    if !s.exp.walk.sagittal {
+        writeln!(
+            md,
+            "Coronal balance (free mode, beyond the paper): roll servo {:.2} rad/rad of the stance hip's ab/adduction, lateral foot placement {:.2} rad/m and {:.3} rad·s/m.\n",
+            f.roll, f.place_lat_d, f.place_lat_v
+        )?;
+    }
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;
     writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport |")?;
     writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|")?;

@@ -11,8 +11,13 @@ use std::time::Duration;
 
 /// A small GA run (with a small step vi) to walk from.
 fn small_run(dir: &Path) -> PathBuf {
+    small_run_with(dir, |t| t)
+}
+
+/// A small GA run of the paper config changed by `edit`.
+fn small_run_with(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
     let toml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/paper.toml")).unwrap();
-    let toml = toml
+    let toml = edit(toml)
         .replace("generations = 100", "generations = 4")
         .replace("population = 500", "population = 40")
         .replace("population = 80", "population = 8")
@@ -32,6 +37,33 @@ fn small_run(dir: &Path) -> PathBuf {
 fn trajectory(p: &Path) -> Vec<Vec<f64>> {
     let v: serde_json::Value = serde_json::from_str(&read(p)).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     serde_json::from_value(v["trajectory"].clone()).expect("trajectory")
+}
+
+/// The free 3-D biped, whose hip ab/adduction the controller drives (coronal balance): the
+/// ab/adduction angles and targets travel on the bus, and two processes give the in-process
+/// trajectory bit for bit; the hips do ab/adduct.
+#[test]
+fn the_free_biped_walks_alike_over_the_bus() {
+    let dir = temp_dir("walking-free");
+    let ga = small_run_with(&dir, |t| {
+        assert!(t.contains("sagittal = true"), "paper.toml changed shape; update this test");
+        t.replace("sagittal = true", "sagittal = false")
+    });
+    let from = ga.display().to_string();
+    let ep = endpoint(free_port());
+    let ctl = Proc::biomim(&dir, "controller", &["service", "cpg-controller", "--from", &from, "--listen", &ep, "--instance", "cpg-free"]);
+    let (two, reference) = (dir.join("two.json"), dir.join("ref.json"));
+    let (two_s, ref_s) = (two.display().to_string(), reference.display().to_string());
+    let mut phys = Proc::biomim(&dir, "physics", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "cpg-free", "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
+    let (a, b) = (trajectory(&reference), trajectory(&two));
+    assert!(a.len() > 10, "the trial ran {} ticks", a.len());
+    assert_eq!(a, b, "two processes differ from the in-process loop (free biped)");
+    // Columns: pelvis x, y, z, nine joint angles, then the two ab/adduction angles.
+    assert!(a.iter().all(|r| r.len() == 14), "trajectory rows of {} values", a[0].len());
+    let most = a.iter().map(|r| r[12].abs().max(r[13].abs())).fold(0.0, f64::max);
+    assert!(most > 1e-3, "the hips never ab/adducted (largest angle {most} rad)");
+    assert!(phys.stdout().contains("deadline misses: 0"), "{}", phys.stdout());
 }
 
 #[test]

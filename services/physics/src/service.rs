@@ -136,7 +136,7 @@ pub struct LockstepOutcome {
     /// Tick at which the controller's liveliness token went, if it did.
     pub controller_lost_at: Option<u64>,
     /// Pelvis position and joint angles after every tick (for comparing runs bit for bit).
-    pub trajectory: Vec<[f64; 12]>,
+    pub trajectory: Vec<[f64; 14]>,
     /// Round trips to the controller (query sent to reply decoded), µs: median and 90th
     /// percentile over the ticks that got a reply.
     pub round_trip_us: [f64; 2],
@@ -269,16 +269,18 @@ async fn wait_tick(replies: Replies, spin: Duration) -> Result<JointTargets, Tic
     })
 }
 
-/// One tick of a trajectory: pelvis position, then the nine joint angles.
-fn trajectory_row(st: &biomim_sim_biped::BipedState) -> [f64; 12] {
-    let mut row = [0.0; 12];
+/// One tick of a trajectory: pelvis position, the nine joint angles, the two hip ab/adduction
+/// angles (0 in sagittal mode).
+fn trajectory_row(st: &biomim_sim_biped::BipedState) -> [f64; 14] {
+    let mut row = [0.0; 14];
     row[..3].copy_from_slice(&st.pelvis_pos);
-    row[3..].copy_from_slice(&st.angles);
+    row[3..12].copy_from_slice(&st.angles);
+    row[12..].copy_from_slice(&st.abduction);
     row
 }
 
 /// Runs one trial in-process, with the trajectory in the same form as [`run_physics`]'s.
-pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_id: &str) -> Result<(TrialMetrics, Vec<[f64; 12]>), WalkError> {
+pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_id: &str) -> Result<(TrialMetrics, Vec<[f64; 14]>), WalkError> {
     let mut phys = PhysicsSession::new(trial, run_id)?;
     let mut ctl = WalkController::new(&setup.params, &setup.structure, &setup.settings, setup.feedback, setup.warm_up_s, setup.ramp_s)?;
     let mut traj = Vec::new();
