@@ -5,9 +5,10 @@
 //!
 //! | body | mass | size | source |
 //! |---|---|---|---|
-//! | pelvis | 0.1117 M | box 0.191 H wide, 0.10 m tall | de Leva lower trunk; hip width |
+//! | pelvis | 0.1117 M (− 2 kg of hip links in free mode) | box 0.191 H wide, 0.10 m tall | de Leva lower trunk; hip width |
 //! | upper body (trunk, head, arms) | 0.4911 M − 2·3 kg | box 0.30 × 0.50 × 0.20 m | de Leva trunk − lower trunk + head + arms |
-//! | waist links (2) | 3 kg each (from the upper body) | small boxes | between the three waist hinges; lighter links make the iterative joint solver wobble |
+//! | waist links (2) | 3 kg each (from the upper body) | small boxes | between the three waist hinges; lighter links make the iterative joint solver wobble; welded to the upper body in sagittal mode |
+//! | hip links (2, free mode) | 1 kg each (from the pelvis) | small boxes | between each hip's ab/adduction and flexion hinges |
 //! | thigh | 0.1416 M | capsule, length 0.245 H | de Leva; Drillis & Contini |
 //! | shank | 0.0433 M | capsule, length 0.246 H | |
 //! | foot | 0.0137 M | heel and toe boxes, length 0.152 H, ankle 0.039 H above the sole | |
@@ -15,9 +16,20 @@
 //! Inertias follow from the shapes at uniform density (rapier's mass properties of the collider
 //! with the stated mass).
 //!
+//! In sagittal mode the two waist links are welded to the upper body (the hinges between them are
+//! locked there): their mass stays at the waist, as one mass-only collider of the upper body. In
+//! free mode each hip has a link (1 kg, from the pelvis' mass) between its ab/adduction and
+//! flexion hinges.
+//!
 //! # Joints
-//! Impulse revolute joints with `MotorModel::ForceBased` position motors, so that the gains are
+//! Revolute joints, either rapier's multibody joints (reduced coordinates: one coordinate per
+//! hinge, exact, like MuJoCo's; the default) or its impulse joints (constraints between bodies of
+//! 6 coordinates each, solved iteratively; they give a little under load), with
+//! `MotorModel::ForceBased` position motors, so that the gains are
 //! physical (N·m/rad, N·m·s/rad) and the torque is capped: τ = clamp(k(θ* − θ) − c θ̇, ±τ_max).
+//! Standing still on zero targets for 10 s (`examples/standing.rs`): multibody joints stand on
+//! one solver iteration per step; impulse joints need 8 (on rapier's default 4 the biped
+//! topples within 10 s, in free mode even on 8).
 //! Axes (Y up, X forward, Z to the left): hips, knees, ankles and waist tilt about Z, waist
 //! obliquity about X, waist rotation about Y. Signs: hip flexion, ankle dorsiflexion and waist
 //! tilt are +Z; knee flexion is −Z (the shank swings back). Limits from human ranges (see
@@ -32,9 +44,11 @@
 //! pair after every step).
 //!
 //! # Modes
-//! `Mode::Free`: the free 3-D biped. `Mode::Sagittal`: the pelvis is held to the sagittal plane
-//! (lateral translation and roll and yaw locked, like a boom) and the non-sagittal waist hinges
-//! are locked; every report says which mode ran.
+//! `Mode::Free`: the free 3-D biped, with hip ab/adduction (outward positive; not a joint of the
+//! CPG network: the controller's coronal balance drives it). `Mode::Sagittal`: the pelvis is held
+//! to the sagittal plane (lateral translation and roll and yaw locked, like a boom: body locks
+//! with impulse joints, a planar joint to a fixed body with multibody joints), the non-sagittal
+//! waist hinges are welded and the hips have no ab/adduction; every report says which mode ran.
 
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -73,12 +87,6 @@ impl JointSpec {
     /// would damp the standing sway (damping ratio ≈ 0.16 here) but makes the light foot
     /// (0.96 kg) chatter on the ground. Human ranges of motion (degrees: hip −30..120, knee 0..140, ankle
     /// −50..30, waist ±30/±20/±30).
-    /// Hip ab/adduction: the hip flexion's motor; human range 30° adduction to 45° abduction
-    /// (the figures of [`Self::paper_defaults`]' source ranges).
-    pub fn abduction_default() -> JointSpec {
-        JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-30.0f64).to_radians(), max: 45.0f64.to_radians() }
-    }
-
     pub fn paper_defaults() -> [JointSpec; 9] {
         let d = |k, c, t, lo: f64, hi: f64| JointSpec { k, c, tau_max: t, min: lo.to_radians(), max: hi.to_radians() };
         [
@@ -92,6 +100,12 @@ impl JointSpec {
             d(1200.0, 200.0, 300.0, -20.0, 20.0),
             d(1200.0, 200.0, 300.0, -30.0, 30.0),
         ]
+    }
+
+    /// Hip ab/adduction (free mode): the hip flexion's motor (k 800, c 40, τ_max 200); human
+    /// range 30° adduction to 45° abduction.
+    pub fn abduction_default() -> JointSpec {
+        JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-30.0f64).to_radians(), max: 45.0f64.to_radians() }
     }
 }
 
@@ -145,7 +159,8 @@ impl Default for BipedConfig {
             dt_s: 0.0025,
             substeps: 4,
             // Multibody joints on one solver iteration: the biped stands still on them, where
-            // impulse joints need 8 (examples/standing.rs), at about the same cost per step.
+            // impulse joints need 8 (examples/standing.rs); a step costs about what an impulse
+            // step on rapier's default 4 iterations does (34–36k against 31–40k steps/s there).
             joint_kind: Joints::Multibody,
             solver_iterations: 1,
             initial_angles: [0.0; 9],
