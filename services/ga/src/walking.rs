@@ -34,17 +34,21 @@
 //! trial's end, t the time (s) before the fall, u = 1 when the trial ends upright; both d⁺ and u
 //! are earned by stepping (below). Distance alone
 //! rewards a fast fall forward over a walker that keeps its balance: 2 m fallen in 2 s scored
-//! above 20 s of stepping on the spot. With the survival term a walker that falls at once scores
-//! 1 + d⁺, one that balances on the spot through a 60 s trial 41, one that walks 20 m in it 61.
+//! above 20 s of stepping on the spot. With the survival and stepping terms (below) a walker
+//! that falls at once scores about 1, one that stands still through a 60 s trial 7, one that
+//! steps on the spot through it 41, one that walks 20 m in it with 20 strides or more 61.
 //! The completion term makes ending upright worth more than the last metres before a fall
 //! (measured: without it the best walker fell at 59.5 s of 60 with 18.9 m). The roulette fitness
 //! 1/E² grows with all three.
 //!
-//! Stepping: d⁺ counts at most 1 m per stride and u is scaled by strides/20 (capped at 1; the
-//! issue's goal is 20 strides in 60 s). A stride is a right heel strike after the foot was off the
-//! ground (`biomim_physics::walk`). Measured: on multibody joints, without this, the best genome
-//! glided 12.7 m through the 60 s trial on feet that never left the ground (0 strides), coasting
-//! down from its 0.98 m/s start: the score had no word for walking.
+//! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
+//! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
+//! t seconds; the goal, 20 strides in 60 s, is one per 3 s). A stride is a right heel
+//! strike after the foot was off the ground (`biomim_physics::walk`). Measured, on multibody
+//! joints: with the score above alone, the best genome glided 12.7 m through the 60 s trial on
+//! feet that never left the ground (0 strides), coasting down from its 0.98 m/s start; with only
+//! the distance capped by strides and u scaled by n/20, both joint kinds converged on standing
+//! still (credit ≈ 30–32 after 8 of 20 generations): standing outscored stepping and falling.
 
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{pattern_posture, run_trial, TrialConfig};
@@ -149,18 +153,22 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
     Ok(1.0 / (1.0 + credit / w.replicas.max(1) as f64))
 }
 
-/// One trial's credit, m: min(d⁺, 1 m · strides) + 0.5·t + 10·min(1, strides / 20)·u.
+/// One trial's credit, m: min(d⁺, 1 m · n) + (0.1 + 0.4·r)·t + 10·r·u, with the stepping rate
+/// r = min(1, n · 3 s / t) (module docs).
 pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
     let strides = m.strides as f64;
     let distance = m.distance_m.max(0.0).min(METRES_PER_STRIDE * strides);
-    let upright = if m.fell { 0.0 } else { COMPLETION_M * (strides / GOAL_STRIDES).min(1.0) };
-    distance + SURVIVAL_M_PER_S * m.time_s + upright
+    let rate = if m.time_s > 0.0 { (strides * GOAL_STRIDE_PERIOD_S / m.time_s).min(1.0) } else { 0.0 };
+    let upright = if m.fell { 0.0 } else { COMPLETION_M * rate };
+    distance + (STANDING_M_PER_S + (SURVIVAL_M_PER_S - STANDING_M_PER_S) * rate) * m.time_s + upright
 }
 
 /// The most distance a stride earns, m (human strides are about 1.4 m; our walkers' 0.3–0.4 m).
 pub const METRES_PER_STRIDE: f64 = 1.0;
-/// Strides for the full completion credit (the goal: 20 strides in 60 s).
-pub const GOAL_STRIDES: f64 = 20.0;
+/// The stepping rate of the goal (20 strides in 60 s): one stride per 3 s.
+pub const GOAL_STRIDE_PERIOD_S: f64 = 3.0;
+/// Survival credit without stepping, m per second upright (of the full 0.5).
+pub const STANDING_M_PER_S: f64 = 0.1;
 
 /// Start speeds of `n` replicas: spread evenly over ±2 % of `v` (just `v` for one).
 pub fn replica_speeds(v: f64, n: u32) -> Vec<f64> {
@@ -202,13 +210,14 @@ mod tests {
         };
         // A walker: 17 m in 46 strides, upright at 60 s: 17 + 30 + 10.
         assert!((credit(&m(false, 60.0, 17.0, 46)) - 57.0).abs() < 1e-12);
-        // A glider: 12.7 m on feet that never left the ground: only the 30 of survival.
-        assert!((credit(&m(false, 60.0, 12.7, 0)) - 30.0).abs() < 1e-12);
-        // 10 strides of 0.5 m: all 5 m count, half the completion credit.
-        assert!((credit(&m(false, 60.0, 5.0, 10)) - (5.0 + 30.0 + 5.0)).abs() < 1e-12);
-        // A fall: no completion credit, distance capped by strides (3 strides, 4 m: 3 m).
+        // A glider: 12.7 m on feet that never left the ground: 0.1 m/s of standing only.
+        assert!((credit(&m(false, 60.0, 12.7, 0)) - 6.0).abs() < 1e-12);
+        // 10 strides of 0.5 m in 60 s: r = 0.5; all 5 m count.
+        assert!((credit(&m(false, 60.0, 5.0, 10)) - (5.0 + 0.3 * 60.0 + 5.0)).abs() < 1e-12);
+        // Stepping, then a fall: 3 strides in 8 s (r = 1), 4 m capped at 3; it beats standing.
         assert!((credit(&m(true, 8.0, 4.0, 3)) - (3.0 + 4.0)).abs() < 1e-12);
-        // Backward: no distance credit.
+        assert!(credit(&m(true, 8.0, 4.0, 3)) > credit(&m(false, 60.0, 0.0, 0)));
+        // Backward: no distance credit (1 stride in 2 s: r = 1).
         assert!((credit(&m(true, 2.0, -1.0, 1)) - 1.0).abs() < 1e-12);
     }
 
