@@ -21,7 +21,7 @@ fn small_run_with(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
         .replace("generations = 100", "generations = 4")
         .replace("population = 500", "population = 40")
         .replace("population = 80", "population = 8")
-        .replace("generations = 20", "generations = 2")
+        .replace("generations = 30", "generations = 2")
         .replace("ga_trial_s = 60.0", "ga_trial_s = 4.0")
         .replace("compare_structures = true", "compare_structures = false");
     assert!(toml.contains("population = 8"), "paper.toml changed shape; update this test");

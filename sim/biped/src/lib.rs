@@ -867,13 +867,13 @@ impl Biped {
 mod tests {
     use super::*;
 
-    /// Every joint kind in both modes.
+    /// Every joint kind in both modes, each on its solver iterations (impulse joints on rapier's
+    /// default 4, multibody on the biped's default 1).
     fn variants() -> Vec<BipedConfig> {
         let mut v = Vec::new();
         for mode in [Mode::Sagittal, Mode::Free] {
-            for joint_kind in [Joints::Impulse, Joints::Multibody] {
-                v.push(BipedConfig { mode, joint_kind, ..BipedConfig::default() });
-            }
+            v.push(BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() });
+            v.push(BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() });
         }
         v
     }
@@ -1059,9 +1059,9 @@ mod tests {
         // foot leaves the ground) and abducted 0.15 rad: within 0.25 s the angle is within
         // 0.05 rad of it and the right ankle has moved to the right (−Z) of the pelvis. Sagittal
         // mode has no such joint: the angle reads 0 and the ankle stays in its plane.
-        for joint_kind in [Joints::Impulse, Joints::Multibody] {
+        for (joint_kind, solver_iterations) in [(Joints::Impulse, 4), (Joints::Multibody, 1)] {
             for mode in [Mode::Free, Mode::Sagittal] {
-                let cfg = BipedConfig { mode, joint_kind, ..BipedConfig::default() };
+                let cfg = BipedConfig { mode, joint_kind, solver_iterations, ..BipedConfig::default() };
                 let mut b = Biped::new(cfg).unwrap();
                 // The right ankle's lateral place in the pelvis' frame (the body tips toward the
                 // lifted leg meanwhile, so world coordinates would mix in that roll).
