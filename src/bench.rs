@@ -445,6 +445,21 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         cfg.solver_iterations,
         seconds / phys_s
     );
+    // Did it stay up? The same (deterministic) run again, untimed and after the line above (the
+    // MuJoCo script reads our CPU time when that line appears), watching the pelvis: the figure
+    // counts every step either way, but a fallen biped has other contacts to solve.
+    let mut again = biomim_sim_biped::Biped::new(cfg.clone())?;
+    let start = again.state().pelvis_height_m;
+    let mut fell_at = None;
+    for _ in 0..ticks {
+        again.step();
+        let s = again.state();
+        if fell_at.is_none() && s.pelvis_height_m < 0.5 * start {
+            fell_at = Some(s.time_s);
+        }
+    }
+    let standing = fell_at.map_or("stays up".to_string(), |t| format!("falls at {t:.1} s"));
+    println!("biped standing on zero targets for {seconds} s: it {standing}");
     let ctl = setup.controller();
     // Lockstep over Zenoh with the controller in another process.
     let ep = free_endpoint()?;

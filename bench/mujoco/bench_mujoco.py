@@ -438,6 +438,7 @@ def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
 
 
 PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations\), real-time factor ([\d.]+)")
+FALL_RE = re.compile(r"biped standing on zero targets for [\d.]+ s: it (stays up|falls at ([\d.]+) s)")
 LOOP_RE = re.compile(r"closed loop in-process: ([\d.]+) control ticks/s")
 
 
@@ -468,6 +469,7 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
     if not mp:
         sys.exit(f"could not parse `bench walk` output:\n{out}")
     ml = LOOP_RE.search(out)
+    mf = FALL_RE.search(out)
     steps = int(round(seconds / (cfg["dt_s"] * cfg["substeps"]))) * int(cfg["substeps"])
     return {
         "steps_per_s": float(mp.group(1)),
@@ -477,6 +479,8 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
         "joints": mp.group(5),
         "solver_iterations": int(mp.group(6)),
         "real_time_factor": float(mp.group(7)),
+        # None when the binary predates the report; else the time of the fall, or inf.
+        "fell_at_s": None if mf is None else (float(mf.group(2)) if mf.group(2) else float("inf")),
         "cpu_s_until_first_line": cpu,
         "steps_per_cpu_s": steps / cpu if cpu else None,
         "closed_loop_ticks_per_s": float(ml.group(1)) if ml else None,
@@ -566,7 +570,9 @@ def main() -> int:
           f"{a.seconds:g} s simulated per run, median of {a.repeats}")
     o = _options(ref.model)
     print(f"MuJoCo {mujoco.__version__}: {o['integrator']}, {o['solver']}, {o['cone']}, {o['iterations']} iterations, "
-          f"tolerance {o['tolerance']:g} (all defaults but the integrator); biomim = rapier3d via `biomim bench walk`")
+          f"tolerance {o['tolerance']:g} (all defaults but the integrator); biomim = rapier3d via `biomim bench walk`, "
+          f"{ours_runs[0].get('joints', '?')} joints, {ours_runs[0].get('solver_iterations', '?')} solver iterations "
+          f"(the run folder's biped)")
     print(f"load average during the run: {min(loads):.2f}..{max(loads):.2f} on {os.cpu_count()} CPUs")
     if max(loads) > 0.75 * (os.cpu_count() or 1):
         print("WARNING: the machine was busy during the run (other processes competing for the CPUs): the absolute "
@@ -575,10 +581,18 @@ def main() -> int:
     print()
     hdr = (f"| {'simulator / variant':60s} | {'pattern':12s} | {'steps/s':>9s} | {'real-time':>9s} | "
            f"{'biomim/this':>11s} | {'steps/CPU-s':>11s} | {'biomim/this':>11s} | {'falls/run':>9s} | {'contacts':>8s} |")
+    falls = [r.get("fell_at_s") for r in ours_runs]
+    if any(f is None for f in falls):
+        ours_falls, ours_falls_note = "?", "this biomim binary does not say whether it stayed up"
+    elif all(f == float("inf") for f in falls):
+        ours_falls, ours_falls_note = "0", "it stayed up in every round"
+    else:
+        first = min(falls)
+        ours_falls, ours_falls_note = "1", f"it fell at {first:.1f} s of the {a.seconds:g} s and lay there for the rest"
     print(hdr)
     print("|" + "|".join("-" * (len(c)) for c in hdr.split("|")[1:-1]) + "|")
     print(f"| {'biomim (rapier3d), PD every substep in Rust [bench walk]':60s} | {'standing':12s} | {ours_rate:9.0f} | "
-          f"{ours_rtf:8.1f}x | {1.0:11.3f} | {_num(ours_cpu_rate):>11s} | {1.0:11.3f} | {'0':>9s} | {'':>8s} |")
+          f"{ours_rtf:8.1f}x | {1.0:11.3f} | {_num(ours_cpu_rate):>11s} | {1.0:11.3f} | {ours_falls:>9s} | {'':>8s} |")
     labels = {k: v[1] for k, v in VARIANTS.items()}
     for key, r in mj.items():
         nf = statistics.median(r["falls_per_run"])
@@ -589,7 +603,7 @@ def main() -> int:
     print(f"(steps/s: wall clock, the figure `bench walk` prints; steps/CPU-s: per second of the process' own CPU "
           f"time, less sensitive to other load (biomim's read from /proc when its physics line appears). falls/run: "
           f"trials that fell below {FALL_M} m pelvis height and restarted; contacts: mean MuJoCo contacts per control "
-          f"tick. biomim's standing biped does not fall: our tests hold it above 0.95 m.)")
+          f"tick. biomim's standing biped is not restarted: {ours_falls_note}.)")
     print()
     if loop:
         print(f"(biomim closed loop in-process, CPG + physics walking trials: {statistics.median(loop):.0f} control ticks/s "
