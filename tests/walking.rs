@@ -20,7 +20,7 @@ fn small_run_with(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
     let toml = edit(toml)
         .replace("generations = 100", "generations = 4")
         .replace("population = 500", "population = 40")
-        .replace("population = 80", "population = 8")
+        .replace("population = 160", "population = 8")
         .replace("generations = 30", "generations = 2")
         .replace("ga_trial_s = 60.0", "ga_trial_s = 4.0")
         .replace("compare_structures = true", "compare_structures = false");
