@@ -292,6 +292,19 @@ pub async fn record_runs(
     let _ = ready.send(());
     let mut view = NavigationView::default();
     let mut done: BTreeMap<String, bool> = last_tick.keys().map(|k| (k.clone(), false)).collect();
+    // A run is drawn when both its last reading and its last applied heading are in: they come
+    // on two subscribers, and either may be taken first (stopping at the applied one alone lost
+    // the last reading now and then: 15,999 of 16,000 in a CI run).
+    let mut last_reading: std::collections::BTreeSet<String> = Default::default();
+    let mut last_applied: std::collections::BTreeSet<String> = Default::default();
+    let finish = |run: &str, done: &mut BTreeMap<String, bool>, last_reading: &std::collections::BTreeSet<String>, last_applied: &std::collections::BTreeSet<String>| {
+        if last_reading.contains(run) && last_applied.contains(run) && done.get(run) == Some(&false) {
+            done.insert(run.to_string(), true);
+            finished.send_modify(|f| {
+                f.insert(run.to_string());
+            });
+        }
+    };
     let mut logged = 0;
     while done.values().any(|d| !d) {
         tokio::select! {
@@ -300,7 +313,14 @@ pub async fn record_runs(
                 let key = r.key_expr().as_str().to_string();
                 let instance = parse_sonar_reading(&key).map(|(i, _)| i.to_string()).unwrap_or_default();
                 match decode::<SonarReading>(&r.payload().to_bytes()) {
-                    Ok(rd) if done.contains_key(&rd.run_id) => { view.feed_reading(&rec, &session, &instance, &rd).await?; logged += 1; }
+                    Ok(rd) if done.contains_key(&rd.run_id) => {
+                        view.feed_reading(&rec, &session, &instance, &rd).await?;
+                        logged += 1;
+                        if last_tick.get(&rd.run_id) == Some(&rd.tick) {
+                            last_reading.insert(rd.run_id.clone());
+                            finish(&rd.run_id, &mut done, &last_reading, &last_applied);
+                        }
+                    }
                     Ok(_) => {}
                     Err(e) => tracing::warn!("{key}: {e}"),
                 }
@@ -313,10 +333,8 @@ pub async fn record_runs(
                         view.feed_applied(&rec, &session, &a).await?;
                         logged += 1;
                         if last_tick.get(&a.run_id) == Some(&a.tick) {
-                            done.insert(a.run_id.clone(), true);
-                            finished.send_modify(|f| {
-                                f.insert(a.run_id.clone());
-                            });
+                            last_applied.insert(a.run_id.clone());
+                            finish(&a.run_id, &mut done, &last_reading, &last_applied);
                         }
                     }
                     Ok(_) => {}
