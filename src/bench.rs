@@ -429,9 +429,17 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let cfg = biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() };
     let mut b = biomim_sim_biped::Biped::new(cfg.clone())?;
     let ticks = (seconds / cfg.tick_s()).round() as u64;
+    // Whether it stays up: the pelvis height after each tick (one body's position, against the
+    // tick's four physics steps); the figure counts every step either way, but a fallen biped
+    // has other contacts to solve.
+    let start = b.pelvis_height_m();
+    let mut fell_at = None;
     let t0 = Instant::now();
-    for _ in 0..ticks {
+    for k in 0..ticks {
         b.step();
+        if fell_at.is_none() && b.pelvis_height_m() < 0.5 * start {
+            fell_at = Some((k + 1) as f64 * cfg.tick_s());
+        }
     }
     let phys_s = t0.elapsed().as_secs_f64();
     let steps = ticks * cfg.substeps as u64;
@@ -445,19 +453,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         cfg.solver_iterations,
         seconds / phys_s
     );
-    // Did it stay up? The same (deterministic) run again, untimed and after the line above (the
-    // MuJoCo script reads our CPU time when that line appears), watching the pelvis: the figure
-    // counts every step either way, but a fallen biped has other contacts to solve.
-    let mut again = biomim_sim_biped::Biped::new(cfg.clone())?;
-    let start = again.state().pelvis_height_m;
-    let mut fell_at = None;
-    for _ in 0..ticks {
-        again.step();
-        let s = again.state();
-        if fell_at.is_none() && s.pelvis_height_m < 0.5 * start {
-            fell_at = Some(s.time_s);
-        }
-    }
+    // Its own line, after the rate's (the MuJoCo script reads our CPU time when that one appears).
     let standing = fell_at.map_or("stays up".to_string(), |t| format!("falls at {t:.1} s"));
     println!("biped standing on zero targets for {seconds} s: it {standing}");
     let ctl = setup.controller();

@@ -132,7 +132,7 @@ pub struct BipedConfig {
     #[serde(default)]
     pub joint_kind: Joints,
     /// rapier's solver iterations per physics step (its substeps; rapier's default is 4).
-    #[serde(default = "default_solver_iterations")]
+    #[serde(default = "biomim_protocol::ga::four_iterations")]
     pub solver_iterations: u32,
     /// Initial joint angles (rad, joint convention) and forward speed (m/s).
     pub initial_angles: [f64; 9],
@@ -160,7 +160,7 @@ impl Default for BipedConfig {
             substeps: 4,
             // Multibody joints on one solver iteration: the biped stands still on them, where
             // impulse joints need 8 (examples/standing.rs); a step costs about what an impulse
-            // step on rapier's default 4 iterations does (34–36k against 31–40k steps/s there).
+            // step on rapier's default 4 iterations does (34–36k against 31–42k steps/s there).
             joint_kind: Joints::Multibody,
             solver_iterations: 1,
             initial_angles: [0.0; 9],
@@ -174,10 +174,6 @@ impl Default for BipedConfig {
 
 fn default_slope_start() -> f64 {
     2.0
-}
-
-fn default_solver_iterations() -> u32 {
-    4
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -835,13 +831,19 @@ impl Biped {
             pelvis_rot: [r.x as f64, r.y as f64, r.z as f64, r.w as f64],
             pelvis_vel: [v.x as f64, v.y as f64, v.z as f64],
             trunk_tilt,
-            pelvis_height_m: t.y as f64 - self.config.ground_height(t.x as f64),
+            pelvis_height_m: self.pelvis_height_m(),
             ankles: self.feet.map(|f| {
                 let t = self.world.bodies[f].translation();
                 [t.x as f64, t.y as f64, t.z as f64]
             }),
             bodies,
         }
+    }
+
+    /// Pelvis height above the ground under it, m (cheap: no state message is built).
+    pub fn pelvis_height_m(&self) -> f64 {
+        let t = self.world.bodies[self.pelvis].translation();
+        t.y as f64 - self.config.ground_height(t.x as f64)
     }
 
     /// Forward distance of the pelvis from its start, m.
