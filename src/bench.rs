@@ -426,7 +426,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     // Physics alone: the experiment's biped (mode, joints, solver iterations) standing on zero
     // targets; every step is counted whether it stands or not.
     let t = &trial.biped;
-    let cfg = biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() };
+    let cfg = biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() };
     let mut b = biomim_sim_biped::Biped::new(cfg.clone())?;
     let ticks = (seconds / cfg.tick_s()).round() as u64;
     // Whether it stays up: the pelvis height after each tick (one body's position, against the
@@ -444,13 +444,14 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let phys_s = t0.elapsed().as_secs_f64();
     let steps = ticks * cfg.substeps as u64;
     println!(
-        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations), real-time factor {:.1}",
+        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations × {} PGS sweeps), real-time factor {:.1}",
         steps as f64 / phys_s,
         cfg.dt_s,
         b.state().bodies.len(),
         cfg.mode,
         cfg.joint_kind,
         cfg.solver_iterations,
+        cfg.pgs_iterations,
         seconds / phys_s
     );
     // Its own line, after the rate's (the MuJoCo script reads our CPU time when that one appears).

@@ -143,6 +143,10 @@ pub struct WalkConfig {
     /// Step-(vi) trials per genome, at start speeds spread ±2 % (the score is their mean).
     #[serde(default = "default_ga_replicas")]
     pub ga_replicas: u32,
+    /// Step (vi) also walks each genome onto a slope of −this and +this degrees (absent or 0:
+    /// flat trials only).
+    #[serde(default)]
+    pub ga_slope_deg: f64,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -151,6 +155,9 @@ pub struct WalkConfig {
     pub joints: biomim_protocol::physics::Joints,
     #[serde(default = "biomim_protocol::ga::four_iterations")]
     pub solver_iterations: u32,
+    /// rapier's Gauss–Seidel sweeps per solver iteration (absent: 1, rapier's default).
+    #[serde(default = "biomim_protocol::ga::one_iteration")]
+    pub pgs_iterations: u32,
     pub friction: f64,
     pub warm_up_s: f64,
     /// The walking experiment: trial length, the slope sweep and the pushes.
@@ -172,6 +179,8 @@ impl WalkConfig {
             replicas,
             joints: self.joints,
             solver_iterations: self.solver_iterations,
+            pgs_iterations: self.pgs_iterations,
+            slope_replicas_deg: 0.0,
         }
     }
 }
@@ -275,7 +284,7 @@ impl Experiment {
             structure: Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links },
             compare_structures: c.compare_structures,
             walk: self.walk.ga_step.then_some(biomim_ga::engine::WalkStep {
-                trial: self.walk.problem(self.walk.ga_trial_s, self.walk.ga_replicas),
+                trial: biomim_protocol::ga::WalkProblem { slope_replicas_deg: self.walk.ga_slope_deg, ..self.walk.problem(self.walk.ga_trial_s, self.walk.ga_replicas) },
                 population: self.walk.population,
                 generations: self.walk.generations,
             }),

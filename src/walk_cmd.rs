@@ -41,7 +41,10 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let (tuning, tuning_source) = match vi.and_then(|s| s["best_genome"].as_str()) {
         Some(hex) => {
             let g = Genome::from_hex(hex, biomim_ga::walking::genes(exp.walk.sagittal) * coding.bits as usize).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
-            (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, "GA step (vi)".to_string())
+            let w = &exp.walk;
+            let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
+            let source = format!("GA step (vi), each genome scored on {} flat trials of {} s from start speeds spread ±2 %{slopes}", w.ga_replicas, w.ga_trial_s);
+            (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (
             WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 },
@@ -161,7 +164,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         biomim_protocol::physics::Joints::Multibody => "multibody joints (reduced coordinates, like MuJoCo's)",
         biomim_protocol::physics::Joints::Impulse => "impulse joints (constraints of the iterative solver)",
     };
-    writeln!(md, "The biped: {joints}, {} solver iteration(s) per physics step.\n", s.exp.walk.solver_iterations)?;
+    let w = &s.exp.walk;
+    writeln!(md, "The biped: {joints}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) per physics step.\n", w.solver_iterations, w.pgs_iterations)?;
     writeln!(
         md,
         "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",

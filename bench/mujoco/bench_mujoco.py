@@ -437,7 +437,7 @@ def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
     return ga
 
 
-PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations\), real-time factor ([\d.]+)")
+PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations(?: × (\d+) PGS sweeps)?\), real-time factor ([\d.]+)")
 FALL_RE = re.compile(r"biped standing on zero targets for [\d.]+ s: it (stays up|falls at ([\d.]+) s)")
 LOOP_RE = re.compile(r"closed loop in-process: ([\d.]+) control ticks/s")
 
@@ -456,12 +456,19 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
     process' CPU time the moment that first line appears (Rust's stdout is line-buffered): the
     physics loop is all the process has done by then but for start-up and loading the run folder
     (milliseconds), so steps / CPU time is a rate that the machine's load affects much less."""
-    p = subprocess.Popen([str(bin_), "bench", "walk", "--from", str(run_dir), "--seconds", str(seconds)],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env={**os.environ, "RUST_LOG": "warn"})
-    first = p.stdout.readline()
-    cpu = _cpu_seconds(p.pid)
-    rest, err = p.communicate()
+    # stderr to a file, not a pipe: the rest of stdout is read through the same buffered reader
+    # as the first line (`communicate()` would bypass it and lose whatever it had buffered past
+    # that line, such as the standing line printed right after it).
+    with tempfile.TemporaryFile(mode="w+") as err_file:
+        p = subprocess.Popen([str(bin_), "bench", "walk", "--from", str(run_dir), "--seconds", str(seconds)],
+                             stdout=subprocess.PIPE, stderr=err_file, text=True,
+                             env={**os.environ, "RUST_LOG": "warn"})
+        first = p.stdout.readline()
+        cpu = _cpu_seconds(p.pid)
+        rest = p.stdout.read()
+        p.wait()
+        err_file.seek(0)
+        err = err_file.read()
     out = first + rest
     if p.returncode != 0:
         sys.exit(f"biomim bench walk failed ({p.returncode}):\n{out}\n{err[-2000:]}")
@@ -478,7 +485,9 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
         "mode": mp.group(4),
         "joints": mp.group(5),
         "solver_iterations": int(mp.group(6)),
-        "real_time_factor": float(mp.group(7)),
+        # Absent from the line of a binary that predates the option: rapier's default, 1.
+        "pgs_iterations": int(mp.group(7)) if mp.group(7) else 1,
+        "real_time_factor": float(mp.group(8)),
         # None when the binary predates the report; else the time of the fall, or inf.
         "fell_at_s": None if mf is None else (float(mf.group(2)) if mf.group(2) else float("inf")),
         "cpu_s_until_first_line": cpu,
@@ -571,7 +580,8 @@ def main() -> int:
     o = _options(ref.model)
     print(f"MuJoCo {mujoco.__version__}: {o['integrator']}, {o['solver']}, {o['cone']}, {o['iterations']} iterations, "
           f"tolerance {o['tolerance']:g} (all defaults but the integrator); biomim = rapier3d via `biomim bench walk`, "
-          f"{ours_runs[0].get('joints', '?')} joints, {ours_runs[0].get('solver_iterations', '?')} solver iterations "
+          f"{ours_runs[0].get('joints', '?')} joints, {ours_runs[0].get('solver_iterations', '?')} solver iterations × "
+          f"{ours_runs[0].get('pgs_iterations', '?')} PGS sweeps "
           f"(the run folder's biped)")
     print(f"load average during the run: {min(loads):.2f}..{max(loads):.2f} on {os.cpu_count()} CPUs")
     if max(loads) > 0.75 * (os.cpu_count() or 1):

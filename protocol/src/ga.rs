@@ -199,9 +199,23 @@ pub struct WalkProblem {
     pub joints: crate::physics::Joints,
     #[serde(default = "four_iterations")]
     pub solver_iterations: u32,
+    /// rapier's projected Gauss–Seidel sweeps within each solver iteration (absent: 1, rapier's
+    /// default and what runs made before this option used). Sweeps are cheaper than iterations:
+    /// impulse joints on 2 iterations × 4 sweeps stand still, where 4 × 1 topple.
+    #[serde(default = "one_iteration")]
+    pub pgs_iterations: u32,
+    /// Two more trials per evaluation, walking onto slopes of −this and +this degrees from 2 m
+    /// on (as the walking experiment's slope sweep does), at the tuned start speed (absent or 0:
+    /// none). A gait tuned on flat ground alone fell within a second of every slope.
+    #[serde(default)]
+    pub slope_replicas_deg: f64,
 }
 
 fn one_replica() -> u32 {
+    1
+}
+
+pub fn one_iteration() -> u32 {
     1
 }
 
@@ -216,6 +230,12 @@ impl WalkProblem {
         }
         if !(1..=50).contains(&self.solver_iterations) {
             return Err(format!("walk.solver_iterations = {} must be in 1..=50", self.solver_iterations));
+        }
+        if !(self.slope_replicas_deg.is_finite() && (0.0..=15.0).contains(&self.slope_replicas_deg)) {
+            return Err(format!("walk.slope_replicas_deg = {} must be in [0, 15]", self.slope_replicas_deg));
+        }
+        if !(1..=50).contains(&self.pgs_iterations) {
+            return Err(format!("walk.pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
         }
         if !(1..=16).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));
@@ -388,4 +408,30 @@ pub struct RunSummary {
 
 impl Message for RunSummary {
     const KIND: &'static str = "ga.run_summary";
+}
+
+#[cfg(test)]
+mod walk_problem_tests {
+    use super::*;
+
+    /// A problem written before the joint and solver options reads as that model: impulse
+    /// joints, 4 solver iterations of one Gauss–Seidel sweep each, one replica.
+    #[test]
+    fn an_old_problem_reads_as_the_old_model() {
+        let p: WalkProblem = serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": true, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0}"#).unwrap();
+        assert_eq!((p.joints, p.solver_iterations, p.pgs_iterations, p.replicas), (crate::physics::Joints::Impulse, 4, 1, 1));
+        assert_eq!(p.slope_replicas_deg, 0.0);
+        p.check().unwrap();
+    }
+
+    #[test]
+    fn solver_settings_out_of_range_are_named() {
+        let p: WalkProblem = serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": true, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "solver_iterations": 2, "pgs_iterations": 0}"#).unwrap();
+        let e = p.check().unwrap_err();
+        assert!(e.contains("walk.pgs_iterations = 0"), "{e}");
+        let p = WalkProblem { pgs_iterations: 4, solver_iterations: 51, ..p };
+        assert!(p.check().unwrap_err().contains("walk.solver_iterations = 51"));
+        let p = WalkProblem { solver_iterations: 2, slope_replicas_deg: f64::NAN, ..p };
+        assert!(p.check().unwrap_err().contains("walk.slope_replicas_deg = NaN"));
+    }
 }

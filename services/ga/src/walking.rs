@@ -125,6 +125,7 @@ impl WalkTuning {
             initial_angles: posture,
             joint_kind: w.joints,
             solver_iterations: w.solver_iterations,
+            pgs_iterations: w.pgs_iterations,
             ..BipedConfig::default()
         };
         biped.substeps = ((dt_s / biped.dt_s).round() as u32).max(1);
@@ -144,13 +145,15 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
     let settings = t.settings(&p.settings);
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
     let mut credit = 0.0;
-    for speed in replica_speeds(t.initial_speed, w.replicas) {
+    let trials = replica_trials(t.initial_speed, w);
+    for (speed, slope_deg) in &trials {
         let mut cfg = t.trial(w, p.settings.dt_s, posture);
-        cfg.biped.initial_speed = speed;
+        cfg.biped.initial_speed = *speed;
+        cfg.biped.slope_deg = *slope_deg;
         let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
         credit += self::credit(&m);
     }
-    Ok(1.0 / (1.0 + credit / w.replicas.max(1) as f64))
+    Ok(1.0 / (1.0 + credit / trials.len() as f64))
 }
 
 /// One trial's credit, m: min(d⁺, 1 m · n) + (0.1 + 0.4·r)·t + 10·r·u, with the stepping rate
@@ -169,6 +172,18 @@ pub const METRES_PER_STRIDE: f64 = 1.0;
 pub const GOAL_STRIDE_PERIOD_S: f64 = 3.0;
 /// Survival credit without stepping, m per second upright (of the full 0.5).
 pub const STANDING_M_PER_S: f64 = 0.1;
+
+/// The trials of one evaluation, (start speed, slope in degrees): the replicas' speeds on the
+/// problem's ground, then, with `slope_replicas_deg` > 0, the tuned speed onto a slope down and
+/// one up (from the biped's `slope_start_m`, 2 m).
+pub fn replica_trials(v: f64, w: &WalkProblem) -> Vec<(f64, f64)> {
+    let mut t: Vec<(f64, f64)> = replica_speeds(v, w.replicas).into_iter().map(|s| (s, w.slope_deg)).collect();
+    if w.slope_replicas_deg > 0.0 {
+        t.push((v, -w.slope_replicas_deg));
+        t.push((v, w.slope_replicas_deg));
+    }
+    t
+}
 
 /// Start speeds of `n` replicas: spread evenly over ±2 % of `v` (just `v` for one).
 pub fn replica_speeds(v: f64, n: u32) -> Vec<f64> {
@@ -229,5 +244,27 @@ mod tests {
         assert!((v[0] - 0.49).abs() < 1e-12 && (v[1] - 0.5).abs() < 1e-12 && (v[2] - 0.51).abs() < 1e-12, "{v:?}");
         let v = replica_speeds(1.0, 5);
         assert!((v[0] - 0.98).abs() < 1e-12 && (v[4] - 1.02).abs() < 1e-12 && (v[2] - 1.0).abs() < 1e-12, "{v:?}");
+    }
+
+    #[test]
+    fn slope_replicas_add_a_walk_down_and_one_up() {
+        let w = WalkProblem {
+            trial_s: 60.0,
+            sagittal: true,
+            slope_deg: 0.0,
+            friction: 0.9,
+            warm_up_s: 3.0,
+            replicas: 3,
+            joints: biomim_protocol::physics::Joints::Impulse,
+            solver_iterations: 2,
+            pgs_iterations: 4,
+            slope_replicas_deg: 0.0,
+        };
+        let flat = replica_trials(1.0, &w);
+        assert_eq!(flat.len(), 3);
+        assert!(flat.iter().all(|&(_, s)| s == 0.0));
+        let t = replica_trials(1.0, &WalkProblem { slope_replicas_deg: 3.0, ..w });
+        assert_eq!(&t[..3], &flat[..]);
+        assert_eq!(&t[3..], &[(1.0, -3.0), (1.0, 3.0)]);
     }
 }

@@ -134,6 +134,13 @@ pub struct BipedConfig {
     /// rapier's solver iterations per physics step (its substeps; rapier's default is 4).
     #[serde(default = "biomim_protocol::ga::four_iterations")]
     pub solver_iterations: u32,
+    /// rapier's projected Gauss–Seidel sweeps within each solver iteration (its
+    /// `num_internal_pgs_iterations`, default 1). A sweep re-solves the constraints without
+    /// rebuilding them, so it costs less than an iteration: impulse joints on 2 iterations × 4
+    /// sweeps stand still at about twice the rate of the 8 × 1 that also stand
+    /// (examples/standing.rs).
+    #[serde(default = "biomim_protocol::ga::one_iteration")]
+    pub pgs_iterations: u32,
     /// Initial joint angles (rad, joint convention) and forward speed (m/s).
     pub initial_angles: [f64; 9],
     pub initial_speed: f64,
@@ -163,6 +170,7 @@ impl Default for BipedConfig {
             // step on rapier's default 4 iterations does (34–36k against 31–42k steps/s there).
             joint_kind: Joints::Multibody,
             solver_iterations: 1,
+            pgs_iterations: 1,
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
             hip_abduction: JointSpec::abduction_default(),
@@ -212,6 +220,9 @@ impl BipedConfig {
         }
         if self.solver_iterations == 0 || self.solver_iterations > 50 {
             return bad(format!("solver_iterations = {} must be in 1..=50", self.solver_iterations));
+        }
+        if self.pgs_iterations == 0 || self.pgs_iterations > 50 {
+            return bad(format!("pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
         }
         for (i, j) in self.joints.iter().chain([&self.hip_abduction]).enumerate() {
             let name = JOINTS.get(i).copied().unwrap_or("hip_abduction");
@@ -363,6 +374,7 @@ impl Biped {
         let mut world = PhysicsWorld::new();
         world.integration_parameters.dt = c.dt_s as f32;
         world.integration_parameters.num_solver_iterations = c.solver_iterations as usize;
+        world.integration_parameters.num_internal_pgs_iterations = c.pgs_iterations as usize;
         let mut bodies_list = Vec::new();
 
         // Segment geometry (Drillis & Contini fractions of H).
@@ -869,11 +881,13 @@ impl Biped {
 mod tests {
     use super::*;
 
-    /// Every joint kind in both modes, each on its solver iterations (impulse joints on rapier's
-    /// default 4, multibody on the biped's default 1).
+    /// Every joint kind in both modes, each on its solver settings: impulse joints on the
+    /// experiment's 2 iterations × 4 Gauss–Seidel sweeps and on rapier's default 4 × 1 (the runs
+    /// made before `pgs_iterations`), multibody on the biped's default 1 × 1.
     fn variants() -> Vec<BipedConfig> {
         let mut v = Vec::new();
         for mode in [Mode::Sagittal, Mode::Free] {
+            v.push(BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: 2, pgs_iterations: 4, ..BipedConfig::default() });
             v.push(BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() });
             v.push(BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() });
         }
@@ -935,6 +949,9 @@ mod tests {
         // Impulse joints: 2 s more after the first 2 s (they sway on their ankles, damping ratio
         // ≈ 0.16, and with 4 solver iterations fall within 10 s: examples/standing.rs).
         stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() }, 2.0);
+        // On 2 iterations of 4 Gauss–Seidel sweeps (the experiment's) they stand 10 s in
+        // sagittal mode; in free mode they topple even so (examples/standing.rs free).
+        stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 2, pgs_iterations: 4, ..BipedConfig::default() }, 10.0);
         // Multibody joints hold exactly: 10 s, in both modes.
         for mode in [Mode::Sagittal, Mode::Free] {
             stands(&BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() }, 10.0);
@@ -1030,6 +1047,8 @@ mod tests {
         assert!(Biped::new(bad).is_err());
         let bad = BipedConfig { solver_iterations: 0, ..BipedConfig::default() };
         assert!(Biped::new(bad).is_err());
+        let bad = BipedConfig { pgs_iterations: 51, ..BipedConfig::default() };
+        assert!(matches!(Biped::new(bad), Err(BipedError::Config(m)) if m.contains("pgs_iterations = 51")));
     }
 
     #[test]
@@ -1061,9 +1080,9 @@ mod tests {
         // foot leaves the ground) and abducted 0.15 rad: within 0.25 s the angle is within
         // 0.05 rad of it and the right ankle has moved to the right (−Z) of the pelvis. Sagittal
         // mode has no such joint: the angle reads 0 and the ankle stays in its plane.
-        for (joint_kind, solver_iterations) in [(Joints::Impulse, 4), (Joints::Multibody, 1)] {
+        for (joint_kind, solver_iterations, pgs_iterations) in [(Joints::Impulse, 2, 4), (Joints::Impulse, 4, 1), (Joints::Multibody, 1, 1)] {
             for mode in [Mode::Free, Mode::Sagittal] {
-                let cfg = BipedConfig { mode, joint_kind, solver_iterations, ..BipedConfig::default() };
+                let cfg = BipedConfig { mode, joint_kind, solver_iterations, pgs_iterations, ..BipedConfig::default() };
                 let mut b = Biped::new(cfg).unwrap();
                 // The right ankle's lateral place in the pelvis' frame (the body tips toward the
                 // lifted leg meanwhile, so world coordinates would mix in that roll).

@@ -1,0 +1,24 @@
+//! One biped configuration standing on zero targets, stepped for a given simulated time: a
+//! target for `perf record` (the standing example mixes eight configurations).
+//!
+//! `cargo run --release -p biomim-sim-biped --example rate -- [impulse|multibody] [ITERATIONS] [SECONDS] [sagittal|free] [SWEEPS]`
+use biomim_sim_biped::{Biped, BipedConfig, Joints, Mode};
+use std::time::Instant;
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    let kind = if a.get(1).is_some_and(|x| x == "multibody") { Joints::Multibody } else { Joints::Impulse };
+    let iterations: u32 = a.get(2).and_then(|x| x.parse().ok()).unwrap_or(4);
+    let seconds: f64 = a.get(3).and_then(|x| x.parse().ok()).unwrap_or(20.0);
+    let mode = if a.get(4).is_some_and(|x| x == "free") { Mode::Free } else { Mode::Sagittal };
+    let sweeps: u32 = a.get(5).and_then(|x| x.parse().ok()).unwrap_or(1);
+    let cfg = BipedConfig { mode, joint_kind: kind, solver_iterations: iterations, pgs_iterations: sweeps, ..BipedConfig::default() };
+    let mut b = Biped::new(cfg.clone()).expect("the default biped builds");
+    let ticks = (seconds / cfg.tick_s()).round() as u32;
+    let t0 = Instant::now();
+    for _ in 0..ticks {
+        b.step();
+    }
+    let rate = (ticks * cfg.substeps) as f64 / t0.elapsed().as_secs_f64();
+    println!("{mode:?}, {kind:?} joints, {iterations} iterations × {sweeps} sweeps: {rate:.0} steps/s over {seconds} s; pelvis at {:.3} m", b.pelvis_height_m());
+}
