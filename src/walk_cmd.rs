@@ -43,7 +43,11 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
             let g = Genome::from_hex(hex, biomim_ga::walking::genes(exp.walk.sagittal) * coding.bits as usize).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
-            let source = format!("GA step (vi), each genome scored on {} flat trials of {} s from start speeds spread ±2 %{slopes}", w.ga_replicas, w.ga_trial_s);
+            let flat = match w.ga_replicas {
+                1 => format!("1 flat trial of {} s", w.ga_trial_s),
+                n => format!("{n} flat trials of {} s from start speeds spread ±2 %", w.ga_trial_s),
+            };
+            let source = format!("GA step (vi), each genome scored on {flat}{slopes}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (
