@@ -35,6 +35,10 @@ async fn main() -> anyhow::Result<()> {
         return Ok(());
     }
     let n: usize = a[3].parse()?;
+    // The first 100 round trips warm the connection up and are not counted.
+    if n <= 100 {
+        anyhow::bail!("PINGS = {n}: it must be more than 100 (the first 100 are a warm-up)");
+    }
     let spin = Duration::from_micros(a[4].parse()?);
     // 900 B: the size of the walk's state message without the bodies' poses.
     let size: usize = match a.get(5) {
