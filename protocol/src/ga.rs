@@ -201,7 +201,7 @@ pub struct WalkProblem {
     pub solver_iterations: u32,
     /// rapier's projected Gauss–Seidel sweeps within each solver iteration (absent: 1, rapier's
     /// default and what runs made before this option used). Sweeps are cheaper than iterations:
-    /// impulse joints on 2 iterations × 4 sweeps stand still, where 4 × 1 topple.
+    /// impulse joints on 1 iteration × 8 sweeps or 2 × 4 stand still, where 4 × 1 topple.
     #[serde(default = "one_iteration")]
     pub pgs_iterations: u32,
     /// Two more trials per evaluation, walking onto slopes of −this and +this degrees from 2 m

@@ -882,11 +882,13 @@ mod tests {
     use super::*;
 
     /// Every joint kind in both modes, each on its solver settings: impulse joints on the
-    /// experiment's 2 iterations × 4 Gauss–Seidel sweeps and on rapier's default 4 × 1 (the runs
-    /// made before `pgs_iterations`), multibody on the biped's default 1 × 1.
+    /// experiment's 1 iteration × 8 Gauss–Seidel sweeps, on 2 × 4 (it stands too), and on
+    /// rapier's default 4 × 1 (the runs made before `pgs_iterations`), multibody on the biped's
+    /// default 1 × 1.
     fn variants() -> Vec<BipedConfig> {
         let mut v = Vec::new();
         for mode in [Mode::Sagittal, Mode::Free] {
+            v.push(BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, ..BipedConfig::default() });
             v.push(BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: 2, pgs_iterations: 4, ..BipedConfig::default() });
             v.push(BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() });
             v.push(BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() });
@@ -949,9 +951,11 @@ mod tests {
         // Impulse joints: 2 s more after the first 2 s (they sway on their ankles, damping ratio
         // ≈ 0.16, and with 4 solver iterations fall within 10 s: examples/standing.rs).
         stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() }, 2.0);
-        // On 2 iterations of 4 Gauss–Seidel sweeps (the experiment's) they stand 10 s in
+        // On 2 iterations of 4 Gauss–Seidel sweeps they stand 10 s in
         // sagittal mode; in free mode they topple even so (examples/standing.rs free).
         stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 2, pgs_iterations: 4, ..BipedConfig::default() }, 10.0);
+        // And on 1 iteration of 8 sweeps, the experiment's.
+        stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, ..BipedConfig::default() }, 10.0);
         // Multibody joints hold exactly: 10 s, in both modes.
         for mode in [Mode::Sagittal, Mode::Free] {
             stands(&BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() }, 10.0);
