@@ -3,12 +3,15 @@
 //! A trial per argument, `key=value` pairs joined by commas; keys: fb (touch feedback on/off),
 //! hip, knee, ankle, trunk, posture, prate, pd, pv, torso, lean (the `Feedback` gains), amp,
 //! speed, ramp, stiff, tempo, free (3-D), slope, pose (start in the pattern's posture), trace
-//! (print every N ticks). The CPG settings are paper.toml's, not the run's.
+//! (print every N ticks), multibody (1: multibody joints), iters and sweeps (rapier's solver
+//! iterations and Gauss–Seidel sweeps per iteration). The biped defaults to the experiment's
+//! (impulse joints, 1 iteration × 8 sweeps, `paper.toml`); the CPG settings are paper.toml's,
+//! not the run's.
 //! E.g. `... 20 fb=0 fb=0,free=1` plays the fitted pattern back in both modes.
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{run_trial, TrialConfig};
 use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
-use biomim_sim_biped::{BipedConfig, Mode};
+use biomim_sim_biped::{BipedConfig, Joints, Mode};
 
 fn main() {
     let a: Vec<String> = std::env::args().collect();
@@ -19,6 +22,8 @@ fn main() {
         let mut fb = Feedback { enabled: true, hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0, ..Feedback::default() };
         let mut slope = 0.0;
         let (mut speed, mut ramp, mut stiff, mut tempo, mut mode, mut trace, mut pose) = (0.0, 1.0, 1.0, 1.0, Mode::Sagittal, 0.0, 0.0);
+        // paper.toml's biped: impulse joints, 1 solver iteration of 8 sweeps.
+        let (mut joint_kind, mut iters, mut sweeps) = (Joints::Impulse, 1, 8);
         for kv in spec.split(',') {
             let (k, x) = kv.split_once('=').unwrap();
             let x: f64 = x.parse().unwrap();
@@ -43,12 +48,15 @@ fn main() {
                 "slope" => slope = x,
                 "pose" => pose = x,
                 "free" => mode = if x != 0.0 { Mode::Free } else { Mode::Sagittal },
+                "multibody" => joint_kind = if x != 0.0 { Joints::Multibody } else { Joints::Impulse },
+                "iters" => iters = x as u32,
+                "sweeps" => sweeps = x as u32,
                 _ => panic!("unknown key {k}"),
             }
         }
         let settings = EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02 * tempo, tau_scale_s: 0.2 * tempo };
         let structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
-        let mut biped = BipedConfig { mode, initial_speed: speed, slope_deg: slope, ..BipedConfig::default() };
+        let mut biped = BipedConfig { mode, initial_speed: speed, slope_deg: slope, joint_kind, solver_iterations: iters, pgs_iterations: sweeps, ..BipedConfig::default() };
         for j in biped.joints.iter_mut() {
             j.k *= stiff;
             j.c *= stiff;
