@@ -430,8 +430,8 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let mut b = biomim_sim_biped::Biped::new(cfg.clone())?;
     let ticks = (seconds / cfg.tick_s()).round() as u64;
     // Whether it stays up: the pelvis height after each tick (one body's position, against the
-    // tick's four physics steps); the figure counts every step either way, but a fallen biped
-    // has other contacts to solve.
+    // tick's physics steps); the figure counts every step either way, but a fallen biped has
+    // other contacts to solve.
     let start = b.pelvis_height_m();
     let mut fell_at = None;
     let t0 = Instant::now();

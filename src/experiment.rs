@@ -168,20 +168,26 @@ pub struct WalkConfig {
 }
 
 impl WalkConfig {
-    /// A flat-ground trial of `trial_s` on this config's biped, `replicas` times per genome.
-    pub fn problem(&self, trial_s: f64, replicas: u32) -> biomim_protocol::ga::WalkProblem {
+    /// One flat-ground trial of `trial_s` on this config's biped (the walking experiment's).
+    pub fn problem(&self, trial_s: f64) -> biomim_protocol::ga::WalkProblem {
         biomim_protocol::ga::WalkProblem {
             trial_s,
             sagittal: self.sagittal,
             slope_deg: 0.0,
             friction: self.friction,
             warm_up_s: self.warm_up_s,
-            replicas,
+            replicas: 1,
             joints: self.joints,
             solver_iterations: self.solver_iterations,
             pgs_iterations: self.pgs_iterations,
             slope_replicas_deg: 0.0,
         }
+    }
+
+    /// What step (vi) scores a genome on: `ga_replicas` flat trials of `ga_trial_s`, and the
+    /// two slope trials of `ga_slope_deg`.
+    pub fn ga_problem(&self) -> biomim_protocol::ga::WalkProblem {
+        biomim_protocol::ga::WalkProblem { replicas: self.ga_replicas, slope_replicas_deg: self.ga_slope_deg, ..self.problem(self.ga_trial_s) }
     }
 }
 
@@ -284,7 +290,7 @@ impl Experiment {
             structure: Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links },
             compare_structures: c.compare_structures,
             walk: self.walk.ga_step.then_some(biomim_ga::engine::WalkStep {
-                trial: biomim_protocol::ga::WalkProblem { slope_replicas_deg: self.walk.ga_slope_deg, ..self.walk.problem(self.walk.ga_trial_s, self.walk.ga_replicas) },
+                trial: self.walk.ga_problem(),
                 population: self.walk.population,
                 generations: self.walk.generations,
             }),

@@ -77,7 +77,7 @@ pub struct WalkRow {
 /// Runs every trial of the experiment; the flat trial with feedback is recorded to `rrd`.
 pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Option<f64>) -> Result<Vec<WalkRow>> {
     let w = &s.exp.walk;
-    let base = w.problem(seconds.unwrap_or(w.trial_s), 1);
+    let base = w.problem(seconds.unwrap_or(w.trial_s));
     let mut rows = Vec::new();
     let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool, speed_scale: f64| -> Result<()> {
         let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, s.posture()?);
@@ -239,7 +239,7 @@ impl WalkSetup {
     /// The simulator side of the flat, feedback trial of `seconds`.
     pub fn trial(&self, seconds: Option<f64>) -> Result<biomim_physics::walk::TrialConfig> {
         let w = &self.exp.walk;
-        let p = w.problem(seconds.unwrap_or(w.trial_s), 1);
+        let p = w.problem(seconds.unwrap_or(w.trial_s));
         Ok(self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture()?))
     }
 

@@ -437,7 +437,7 @@ def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
     return ga
 
 
-PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations(?: × (\d+) PGS sweeps)?\), real-time factor ([\d.]+)")
+PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations × (\d+) PGS sweeps\), real-time factor ([\d.]+)")
 FALL_RE = re.compile(r"biped standing on zero targets for [\d.]+ s: it (stays up|falls at ([\d.]+) s)")
 LOOP_RE = re.compile(r"closed loop in-process: ([\d.]+) control ticks/s")
 
@@ -477,6 +477,10 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
         sys.exit(f"could not parse `bench walk` output:\n{out}")
     ml = LOOP_RE.search(out)
     mf = FALL_RE.search(out)
+    # Required, not optional: when this line went missing (a reading bug, not the binary) the
+    # table said "?" for our falls instead of failing.
+    if not mf:
+        sys.exit(f"`bench walk` printed no 'biped standing on zero targets' line:\n{out}")
     steps = int(round(seconds / (cfg["dt_s"] * cfg["substeps"]))) * int(cfg["substeps"])
     return {
         "steps_per_s": float(mp.group(1)),
@@ -485,11 +489,10 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
         "mode": mp.group(4),
         "joints": mp.group(5),
         "solver_iterations": int(mp.group(6)),
-        # Absent from the line of a binary that predates the option: rapier's default, 1.
-        "pgs_iterations": int(mp.group(7)) if mp.group(7) else 1,
+        "pgs_iterations": int(mp.group(7)),
         "real_time_factor": float(mp.group(8)),
-        # None when the binary predates the report; else the time of the fall, or inf.
-        "fell_at_s": None if mf is None else (float(mf.group(2)) if mf.group(2) else float("inf")),
+        # The time of the fall; None (JSON null) when it stayed up.
+        "fell_at_s": float(mf.group(2)) if mf.group(2) else None,
         "cpu_s_until_first_line": cpu,
         "steps_per_cpu_s": steps / cpu if cpu else None,
         "closed_loop_ticks_per_s": float(ml.group(1)) if ml else None,
@@ -580,8 +583,8 @@ def main() -> int:
     o = _options(ref.model)
     print(f"MuJoCo {mujoco.__version__}: {o['integrator']}, {o['solver']}, {o['cone']}, {o['iterations']} iterations, "
           f"tolerance {o['tolerance']:g} (all defaults but the integrator); biomim = rapier3d via `biomim bench walk`, "
-          f"{ours_runs[0].get('joints', '?')} joints, {ours_runs[0].get('solver_iterations', '?')} solver iterations × "
-          f"{ours_runs[0].get('pgs_iterations', '?')} PGS sweeps "
+          f"{ours_runs[0]['joints']} joints, {ours_runs[0]['solver_iterations']} solver iterations × "
+          f"{ours_runs[0]['pgs_iterations']} PGS sweeps "
           f"(the run folder's biped)")
     print(f"load average during the run: {min(loads):.2f}..{max(loads):.2f} on {os.cpu_count()} CPUs")
     if max(loads) > 0.75 * (os.cpu_count() or 1):
@@ -591,10 +594,8 @@ def main() -> int:
     print()
     hdr = (f"| {'simulator / variant':60s} | {'pattern':12s} | {'steps/s':>9s} | {'real-time':>9s} | "
            f"{'biomim/this':>11s} | {'steps/CPU-s':>11s} | {'biomim/this':>11s} | {'falls/run':>9s} | {'contacts':>8s} |")
-    falls = [r.get("fell_at_s") for r in ours_runs]
-    if any(f is None for f in falls):
-        ours_falls, ours_falls_note = "?", "this biomim binary does not say whether it stayed up"
-    elif all(f == float("inf") for f in falls):
+    falls = [r["fell_at_s"] for r in ours_runs if r["fell_at_s"] is not None]
+    if not falls:
         ours_falls, ours_falls_note = "0", "it stayed up in every round"
     else:
         first = min(falls)
@@ -677,7 +678,8 @@ def main() -> int:
             "pelvis_within_2cm": height_ok,
         },
     }
-    a.out.write_text(json.dumps(result, indent=2) + "\n")
+    # allow_nan=False: the file stays JSON that strict readers (jq, serde_json) accept.
+    a.out.write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
     print(f"wrote {a.out}")
     return 0
 

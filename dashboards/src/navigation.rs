@@ -291,34 +291,35 @@ pub async fn record_runs(
     let applied = session.declare_subscriber(APPLIED_ALL).with(fifo()).await.map_err(|e| anyhow::anyhow!("subscribe {APPLIED_ALL}: {e}"))?;
     let _ = ready.send(());
     let mut view = NavigationView::default();
-    let mut done: BTreeMap<String, bool> = last_tick.keys().map(|k| (k.clone(), false)).collect();
     // A run is drawn when both its last reading and its last applied heading are in: they come
     // on two subscribers, and either may be taken first (stopping at the applied one alone lost
-    // the last reading now and then: 15,999 of 16,000 in a CI run).
-    let mut last_reading: std::collections::BTreeSet<String> = Default::default();
-    let mut last_applied: std::collections::BTreeSet<String> = Default::default();
-    let finish = |run: &str, done: &mut BTreeMap<String, bool>, last_reading: &std::collections::BTreeSet<String>, last_applied: &std::collections::BTreeSet<String>| {
-        if last_reading.contains(run) && last_applied.contains(run) && done.get(run) == Some(&false) {
-            done.insert(run.to_string(), true);
-            finished.send_modify(|f| {
-                f.insert(run.to_string());
-            });
+    // the last reading now and then: 15,999 of 16,000 in a CI run). `ends` counts, per run,
+    // those of its two last messages that are in.
+    const LAST_MESSAGES: u8 = 2;
+    let mut ends: BTreeMap<String, u8> = last_tick.keys().map(|k| (k.clone(), 0)).collect();
+    let end_of = |run: &str, ends: &mut BTreeMap<String, u8>| {
+        if let Some(n) = ends.get_mut(run) {
+            *n += 1;
+            if *n == LAST_MESSAGES {
+                finished.send_modify(|f| {
+                    f.insert(run.to_string());
+                });
+            }
         }
     };
     let mut logged = 0;
-    while done.values().any(|d| !d) {
+    while ends.values().any(|&n| n < LAST_MESSAGES) {
         tokio::select! {
             r = readings.recv_async() => {
                 let Ok(r) = r else { break };
                 let key = r.key_expr().as_str().to_string();
                 let instance = parse_sonar_reading(&key).map(|(i, _)| i.to_string()).unwrap_or_default();
                 match decode::<SonarReading>(&r.payload().to_bytes()) {
-                    Ok(rd) if done.contains_key(&rd.run_id) => {
+                    Ok(rd) if ends.contains_key(&rd.run_id) => {
                         view.feed_reading(&rec, &session, &instance, &rd).await?;
                         logged += 1;
                         if last_tick.get(&rd.run_id) == Some(&rd.tick) {
-                            last_reading.insert(rd.run_id.clone());
-                            finish(&rd.run_id, &mut done, &last_reading, &last_applied);
+                            end_of(&rd.run_id, &mut ends);
                         }
                     }
                     Ok(_) => {}
@@ -329,12 +330,11 @@ pub async fn record_runs(
                 let Ok(a) = a else { break };
                 let key = a.key_expr().as_str().to_string();
                 match decode::<AppliedHeading>(&a.payload().to_bytes()) {
-                    Ok(a) if done.contains_key(&a.run_id) => {
+                    Ok(a) if ends.contains_key(&a.run_id) => {
                         view.feed_applied(&rec, &session, &a).await?;
                         logged += 1;
                         if last_tick.get(&a.run_id) == Some(&a.tick) {
-                            last_applied.insert(a.run_id.clone());
-                            finish(&a.run_id, &mut done, &last_reading, &last_applied);
+                            end_of(&a.run_id, &mut ends);
                         }
                     }
                     Ok(_) => {}
@@ -342,7 +342,7 @@ pub async fn record_runs(
                 }
             }
             _ = tokio::time::sleep(idle) => {
-                let missing: Vec<&String> = done.iter().filter(|(_, d)| !**d).map(|(k, _)| k).collect();
+                let missing: Vec<&String> = ends.iter().filter(|(_, &n)| n < LAST_MESSAGES).map(|(k, _)| k).collect();
                 tracing::warn!("navigation recording: nothing for {:.0} s; runs not finished: {missing:?}", idle.as_secs_f64());
                 break;
             }

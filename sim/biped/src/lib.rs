@@ -136,9 +136,9 @@ pub struct BipedConfig {
     pub solver_iterations: u32,
     /// rapier's projected Gauss–Seidel sweeps within each solver iteration (its
     /// `num_internal_pgs_iterations`, default 1). A sweep re-solves the constraints without
-    /// rebuilding them, so it costs less than an iteration: impulse joints on 2 iterations × 4
-    /// sweeps stand still at about twice the rate of the 8 × 1 that also stand
-    /// (examples/standing.rs).
+    /// rebuilding them, so it costs less than an iteration: impulse joints stand still on 1
+    /// iteration × 8 sweeps (the experiment's, 51–63k steps/s) and on 2 × 4 (39–51k), where
+    /// rapier's default 4 × 1 topples and 8 × 1 stands at 11–22k (examples/standing.rs).
     #[serde(default = "biomim_protocol::ga::one_iteration")]
     pub pgs_iterations: u32,
     /// Initial joint angles (rad, joint convention) and forward speed (m/s).
@@ -165,9 +165,9 @@ impl Default for BipedConfig {
             friction: 0.9,
             dt_s: 0.0025,
             substeps: 4,
-            // Multibody joints on one solver iteration: the biped stands still on them, where
-            // impulse joints need 8 (examples/standing.rs); a step costs about what an impulse
-            // step on rapier's default 4 iterations does (34–36k against 31–42k steps/s there).
+            // Multibody joints on one solver iteration: the biped stands still on them in both
+            // modes, where impulse joints need 8 iterations or 8 sweeps and stand in sagittal
+            // mode only (examples/standing.rs). The experiment picks its own (`walk.joints`).
             joint_kind: Joints::Multibody,
             solver_iterations: 1,
             pgs_iterations: 1,
