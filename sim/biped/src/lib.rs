@@ -13,8 +13,10 @@
 //! | shank | 0.0433 M | capsule, length 0.246 H | |
 //! | foot | 0.0137 M | heel and toe boxes, length 0.152 H, ankle 0.039 H above the sole | |
 //!
-//! Inertias follow from the shapes at uniform density (rapier's mass properties of the collider
-//! with the stated mass).
+//! Other inertias follow from the shapes at uniform density (rapier's mass properties of the collider
+//! with the stated mass). The four links' inertia is set instead: 0.05 kg·m² each
+//! ([`LINK_INERTIA_KG_M2`]); their boxes' own, 0.0006–0.0018 kg·m², let the free biped fold at the
+//! hips and waist standing still on impulse joints.
 //!
 //! In sagittal mode the two waist links are welded to the upper body (the hinges between them are
 //! locked there): their mass stays at the waist, as one mass-only collider of the upper body. In
@@ -28,8 +30,8 @@
 //! `MotorModel::ForceBased` position motors, so that the gains are
 //! physical (N·m/rad, N·m·s/rad) and the torque is capped: τ = clamp(k(θ* − θ) − c θ̇, ±τ_max).
 //! Standing still on zero targets for 10 s (`examples/standing.rs`): multibody joints stand on
-//! one solver iteration per step; impulse joints need 8 (on rapier's default 4 the biped
-//! topples within 10 s, in free mode even on 8).
+//! one solver iteration per step; impulse joints need 8 iterations, or 1 iteration of 8
+//! Gauss–Seidel sweeps (on rapier's default 4 × 1 the sagittal biped topples within 10 s).
 //! Axes (Y up, X forward, Z to the left): hips, knees, ankles and waist tilt about Z, waist
 //! obliquity about X, waist rotation about Y. Signs: hip flexion, ankle dorsiflexion and waist
 //! tilt are +Z; knee flexion is −Z (the shank swings back). Limits from human ranges (see
@@ -148,6 +150,14 @@ pub struct BipedConfig {
     /// the controller's coronal balance. Sagittal mode has no such joint.
     #[serde(default = "JointSpec::abduction_default")]
     pub hip_abduction: JointSpec,
+    /// Principal inertia (kg·m²) of each light link of the free biped (the two waist links, the
+    /// two hip links), about their centres. 0: their small boxes' own (0.0018 and 0.0006 kg·m²;
+    /// what a file without this field had). On impulse joints those tiny inertias between heavy
+    /// segments let the free biped fold over its hips and waist standing still on every solver
+    /// setting tried; with 0.05 it stands on 1 iteration × 8 sweeps (`examples/standing.rs
+    /// free`). Sagittal mode has no such links (its waist links are welded to the upper body).
+    #[serde(default)]
+    pub link_inertia_kg_m2: f64,
     /// Uneven terrain: boxes of this height (m) scattered every `bump_spacing_m` ahead (0: flat).
     pub bump_height_m: f64,
     pub bump_spacing_m: f64,
@@ -174,11 +184,18 @@ impl Default for BipedConfig {
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
             hip_abduction: JointSpec::abduction_default(),
+            link_inertia_kg_m2: LINK_INERTIA_KG_M2,
             bump_height_m: 0.0,
             bump_spacing_m: 0.5,
         }
     }
 }
+
+/// The free biped's light links' inertia ([`BipedConfig::link_inertia_kg_m2`]): a radius of
+/// gyration of 0.22 m for the 1 kg hip links, 0.13 m for the 3 kg waist links. It adds about 3 %
+/// to the leg's ab/adduction inertia about the hip (≈ 1.5 kg·m²) and to the upper body's
+/// pitch inertia about the hips.
+pub const LINK_INERTIA_KG_M2: f64 = 0.05;
 
 fn default_slope_start() -> f64 {
     2.0
@@ -237,6 +254,9 @@ impl BipedConfig {
         }
         if self.initial_angles.iter().any(|a| !a.is_finite()) || !self.initial_speed.is_finite() {
             return bad("initial_angles and initial_speed must be finite".into());
+        }
+        if !(self.link_inertia_kg_m2.is_finite() && (0.0..=1.0).contains(&self.link_inertia_kg_m2)) {
+            return bad(format!("link_inertia_kg_m2 = {} must be in [0, 1] (0: the links' boxes' own)", self.link_inertia_kg_m2));
         }
         if !(self.bump_height_m.is_finite() && (0.0..=0.1).contains(&self.bump_height_m)) {
             return bad(format!("bump_height_m = {} must be in [0, 0.1]", self.bump_height_m));
@@ -452,9 +472,15 @@ impl Biped {
             (Mode::Sagittal, Joints::Impulse) => LockedAxes::TRANSLATION_LOCKED_Z | LockedAxes::ROTATION_LOCKED_X | LockedAxes::ROTATION_LOCKED_Y,
             _ => LockedAxes::empty(),
         };
-        let mut add_body = |world: &mut PhysicsWorld, name: &str, pos: Vector, phi: f64, shape: ColliderBuilder, mass: f64, half: [f32; 3], lock: LockedAxes| {
+        // A light link's inertia (free mode) is set explicitly; other bodies' follows from the shape.
+        let link_mprops = |mass: f64| (c.link_inertia_kg_m2 > 0.0).then(|| MassProperties::new(Vector::ZERO, mass as f32, Vector::splat(c.link_inertia_kg_m2 as f32)));
+        let mut add_body = |world: &mut PhysicsWorld, name: &str, pos: Vector, phi: f64, shape: ColliderBuilder, mass: f64, half: [f32; 3], lock: LockedAxes, link: bool| {
+            let shape = match link.then(|| link_mprops(mass)).flatten() {
+                Some(m) => shape.mass_properties(m),
+                None => shape.mass(mass as f32),
+            };
             let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).rotation(v3(0.0, 0.0, phi)).can_sleep(false).locked_axes(lock).linvel(v3(c.initial_speed, 0.0, 0.0)));
-            world.colliders.insert_with_parent(shape.mass(mass as f32).friction(c.friction as f32).collision_groups(BODY).build(), b, &mut world.bodies);
+            world.colliders.insert_with_parent(shape.friction(c.friction as f32).collision_groups(BODY).build(), b, &mut world.bodies);
             bodies_list.push((name.to_string(), b, half));
             b
         };
@@ -463,7 +489,7 @@ impl Biped {
         // Free mode: a hip link (a 0.03 m cube at each hip joint, between its ab/adduction and
         // flexion hinges) of 1 kg taken from the pelvis, whose lower corners it sits in.
         let hip_link_mass = if c.mode == Mode::Free { 1.0 } else { 0.0 };
-        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m - 2.0 * hip_link_mass, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked);
+        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m - 2.0 * hip_link_mass, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked, false);
         // Sagittal mode locks the waist's obliquity and rotation, so the two links between the
         // waist hinges are welded to the upper body there: one body and one hinge (tilt) instead
         // of three and three, the links' mass kept where it was (at the waist, on the upper body).
@@ -471,12 +497,12 @@ impl Biped {
         let waist_links = if sagittal {
             None
         } else {
-            let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
-            let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty());
+            let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty(), true);
+            let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty(), true);
             Some((w1, w2))
         };
         let (tx, ty) = rot(q[6], 0.0, upper_h / 2.0);
-        let trunk = add_body(&mut world, "upper_body", v3(tx, pelvis_y + pelvis_h / 2.0 + ty, 0.0), q[6], ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15), upper_m, [0.10, (upper_h / 2.0) as f32, 0.15], LockedAxes::empty());
+        let trunk = add_body(&mut world, "upper_body", v3(tx, pelvis_y + pelvis_h / 2.0 + ty, 0.0), q[6], ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15), upper_m, [0.10, (upper_h / 2.0) as f32, 0.15], LockedAxes::empty(), false);
         if sagittal {
             // The two links (0.03 m cubes, `link_mass` each, both at the waist) as one mass-only
             // collider of twice the mass (the same inertia); it touches nothing.
@@ -497,8 +523,8 @@ impl Biped {
             let (pt, ps, pf, kx, ax) = legs[leg];
             let tc = rot(pt, 0.0, -thigh_l / 2.0);
             let sc = rot(ps, 0.0, -shank_l / 2.0);
-            let thigh = add_body(&mut world, &format!("thigh_{nm}"), v3(tc.0, hip_y + tc.1, z), pt, ColliderBuilder::capsule_y((thigh_l / 2.0 - r_thigh) as f32, r_thigh as f32), 0.1416 * m, [r_thigh as f32, (thigh_l / 2.0) as f32, r_thigh as f32], LockedAxes::empty());
-            let shank = add_body(&mut world, &format!("shank_{nm}"), v3(kx.0 + sc.0, hip_y + kx.1 + sc.1, z), ps, ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32), 0.0433 * m, [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32], LockedAxes::empty());
+            let thigh = add_body(&mut world, &format!("thigh_{nm}"), v3(tc.0, hip_y + tc.1, z), pt, ColliderBuilder::capsule_y((thigh_l / 2.0 - r_thigh) as f32, r_thigh as f32), 0.1416 * m, [r_thigh as f32, (thigh_l / 2.0) as f32, r_thigh as f32], LockedAxes::empty(), false);
+            let shank = add_body(&mut world, &format!("shank_{nm}"), v3(kx.0 + sc.0, hip_y + kx.1 + sc.1, z), ps, ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32), 0.0433 * m, [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32], LockedAxes::empty(), false);
             // Foot body: its origin at the ankle; heel box behind, toe box ahead (ankle at 25 %).
             let foot = world.bodies.insert(RigidBodyBuilder::dynamic().translation(v3(ax.0, hip_y + ax.1, z)).rotation(v3(0.0, 0.0, pf)).can_sleep(false).linvel(v3(c.initial_speed, 0.0, 0.0)));
             let half_w = 0.05f32;
@@ -524,7 +550,7 @@ impl Biped {
             // positive: +X rotation swings the right leg out, −X the left) to the hip link, then
             // flexion from it (free mode).
             let hip_parent = if c.mode == Mode::Free {
-                let link = add_body(&mut world, &format!("hip_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), hip_link_mass, [0.03; 3], LockedAxes::empty());
+                let link = add_body(&mut world, &format!("hip_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), hip_link_mass, [0.03; 3], LockedAxes::empty(), true);
                 abduction_joints.push(Some((pelvis, link, Vector::X, -side as f32, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, 0.0, 0.0))));
                 (link, v3(0.0, 0.0, 0.0))
             } else {
@@ -951,14 +977,40 @@ mod tests {
         // Impulse joints: 2 s more after the first 2 s (they sway on their ankles, damping ratio
         // ≈ 0.16, and with 4 solver iterations fall within 10 s: examples/standing.rs).
         stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 4, ..BipedConfig::default() }, 2.0);
-        // On 2 iterations of 4 Gauss–Seidel sweeps they stand 10 s in
-        // sagittal mode; in free mode they topple even so (examples/standing.rs free).
-        stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 2, pgs_iterations: 4, ..BipedConfig::default() }, 10.0);
-        // And on 1 iteration of 8 sweeps, the experiment's.
-        stands(&BipedConfig { joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, ..BipedConfig::default() }, 10.0);
+        // On 2 iterations of 4 Gauss–Seidel sweeps, and on 1 of 8 (the experiment's), they stand
+        // 10 s in both modes (in free mode on the links' set inertia: below).
+        for mode in [Mode::Sagittal, Mode::Free] {
+            for (iterations, sweeps) in [(2, 4), (1, 8)] {
+                stands(&BipedConfig { mode, joint_kind: Joints::Impulse, solver_iterations: iterations, pgs_iterations: sweeps, ..BipedConfig::default() }, 10.0);
+            }
+        }
         // Multibody joints hold exactly: 10 s, in both modes.
         for mode in [Mode::Sagittal, Mode::Free] {
             stands(&BipedConfig { mode, joint_kind: Joints::Multibody, solver_iterations: 1, ..BipedConfig::default() }, 10.0);
+        }
+    }
+
+    /// Why `link_inertia_kg_m2` exists: with the light links' own box inertia the free biped on
+    /// impulse joints folds over its hips and waist standing still (the pelvis falls below half
+    /// its height within 10 s), on the experiment's solver setting.
+    #[test]
+    fn the_free_biped_folds_on_light_links_without_their_inertia() {
+        let cfg = BipedConfig { mode: Mode::Free, joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, link_inertia_kg_m2: 0.0, ..BipedConfig::default() };
+        let mut b = Biped::new(cfg.clone()).unwrap();
+        let start = b.state().pelvis_pos[1];
+        let mut lowest = start;
+        for _ in 0..(10.0 / cfg.tick_s()).round() as usize {
+            b.step();
+            lowest = lowest.min(b.state().pelvis_pos[1]);
+        }
+        assert!(lowest < 0.5 * start, "pelvis {start} m at the start, lowest {lowest} m");
+    }
+
+    #[test]
+    fn a_bad_link_inertia_is_a_named_error() {
+        for v in [-0.1, f64::NAN, 2.0] {
+            let e = Biped::new(BipedConfig { link_inertia_kg_m2: v, ..BipedConfig::default() }).err().expect("rejected");
+            assert!(e.to_string().contains("link_inertia_kg_m2"), "{e}");
         }
     }
 
