@@ -37,7 +37,13 @@
 //!
 //! Waist: the CPG's waist outputs are pelvis angles in the data; the biped's waist hinges sit
 //! between pelvis and upper body, so they get the oscillating part with the opposite sign
-//! (the upper body counter-rotates to stay upright): target = −(θ − offset).
+//! (the upper body counter-rotates to stay upright): target = −a·(θ − θ̄), a the amplitude
+//! scale and θ̄ the pattern's centre, the midpoint of its range over the second half of the
+//! warm-up (`offset` without a warm-up). The centre is not `offset`: θ = gain·(y_e − y_f) +
+//! offset, and an asymmetric pair's y_e − y_f does not average 0. Measured (`biomim walk
+//! --trace`): with −a·(θ − offset) the waist rotation's target sat at 1.4 to 1.8 rad in the
+//! committed run's walk, and 1.6 to 2.1 rad in a free-mode run's, beyond the ±30° limit: the
+//! free biped's upper body was held at +30° of rotation for the whole walk.
 
 use crate::biped::{BipedCpg, BipedError, GAIN, JOINTS};
 use biomim_protocol::ga::{EvalSettings, Structure};
@@ -132,6 +138,8 @@ pub struct CpgController {
     /// Sign of each joint's gain (which neuron raises the flexion output).
     gain_sign: [f64; 9],
     offset: [f64; 9],
+    /// Centre of each waist joint's pattern θ̄ (module docs: Waist).
+    waist_center: [f64; 3],
     out: [f64; 9],
     /// The previous tick's pitch (for its rate), none before the first tick.
     last_pitch: Option<f64>,
@@ -160,7 +168,8 @@ impl CpgController {
             gain_sign[k] = if params[crate::biped::osc_slot(k, GAIN)] >= 0.0 { 1.0 } else { -1.0 };
             offset[k] = params[crate::biped::osc_slot(k, crate::biped::OFFSET)];
         }
-        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, out: [0.0; 9], last_pitch: None, last_roll: None, lateral0: None, abduction: [0.0; 2] })
+        let waist_center = crate::biped::WAIST.map(|k| offset[k]);
+        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, waist_center, out: [0.0; 9], last_pitch: None, last_roll: None, lateral0: None, abduction: [0.0; 2] })
     }
 
     /// Sets feed from the sensors, steps the network by dt, returns the joint targets (rad, the
@@ -214,8 +223,8 @@ impl CpgController {
         for k in 0..9 {
             t[k] = self.offset[k] + f.amplitude * (self.out[k] - self.offset[k]);
         }
-        for k in crate::biped::WAIST {
-            t[k] = -(t[k] - self.offset[k]);
+        for (k, c) in crate::biped::WAIST.into_iter().zip(self.waist_center) {
+            t[k] = -f.amplitude * (self.out[k] - c);
         }
         let pitch_rate = self.last_pitch.map_or(0.0, |p| (s.trunk_pitch - p) / self.dt);
         self.last_pitch = Some(s.trunk_pitch);
@@ -275,11 +284,22 @@ impl CpgController {
 
     /// Runs the network alone (no feed) for `seconds`, so the walk starts on its limit cycle rather
     /// than in its start-up transient.
+    /// The waist patterns' centres θ̄ are taken over its second half (module docs: Waist).
     pub fn warm_up(&mut self, seconds: f64) {
         self.cpg.net.feed.iter_mut().for_each(|x| *x = 0.0);
         let n = (seconds / self.dt).round() as usize;
-        for _ in 0..n {
+        let mut range = [(f64::INFINITY, f64::NEG_INFINITY); 3];
+        for i in 0..n {
             self.cpg.net.step(self.dt);
+            if i >= n / 2 {
+                self.cpg.angles(&mut self.out);
+                for (r, k) in range.iter_mut().zip(crate::biped::WAIST) {
+                    *r = (r.0.min(self.out[k]), r.1.max(self.out[k]));
+                }
+            }
+        }
+        if n >= 2 {
+            self.waist_center = range.map(|(lo, hi)| 0.5 * (lo + hi));
         }
     }
 

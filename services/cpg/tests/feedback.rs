@@ -118,3 +118,32 @@ fn coronal_balance_levels_the_pelvis_and_places_the_foot_sideways() {
     c.tick(&Sensors { load: [1.0, 0.0], roll: 0.2, lateral: [0.3, 0.0], ..Default::default() }).unwrap();
     assert_eq!(c.abduction(), [0.0; 2]);
 }
+
+/// The waist hinges get the oscillating part of the pattern only (controller docs: Waist): the
+/// targets centre on 0 even where the oscillator pair is asymmetric, so that y_e − y_f does
+/// not average 0 and θ does not centre on `offset`.
+#[test]
+fn waist_targets_centre_on_zero() {
+    let mut p = params();
+    let rotation = biomim_cpg::biped::WAIST[2];
+    // An asymmetric pair: the extensor excites itself, the flexor does not (eq. (1)'s w_ee, w_ff).
+    p[osc_slot(rotation, biomim_cpg::biped::W_EE)] = 1.5;
+    p[osc_slot(rotation, biomim_cpg::biped::OFFSET)] = 0.3;
+    let s = Structure { self_recurrent: true, leg_links: LegLinks::Unidirectional };
+    let fb = Feedback { enabled: false, amplitude: 1.0, ..Feedback::default() };
+    let mut c = CpgController::new(&p, &s, &SETTINGS, fb).unwrap();
+    c.warm_up(3.0);
+    let (mut lo, mut hi, mut raw_lo, mut raw_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for _ in 0..1000 {
+        let t = c.tick(&Sensors::default()).unwrap()[rotation];
+        let theta = c.cpg.angle(rotation);
+        lo = lo.min(t);
+        hi = hi.max(t);
+        raw_lo = raw_lo.min(theta - 0.3);
+        raw_hi = raw_hi.max(theta - 0.3);
+    }
+    let (centre, raw_centre) = (0.5 * (lo + hi), 0.5 * (raw_lo + raw_hi));
+    assert!(hi - lo > 0.1, "the waist rotation oscillates: {lo}..{hi}");
+    assert!(raw_centre.abs() > 0.1 * (raw_hi - raw_lo), "the pair is asymmetric: θ − offset spans {raw_lo}..{raw_hi}");
+    assert!(centre.abs() < 0.02 * (hi - lo), "targets {lo}..{hi} centre on {centre}, not 0");
+}
