@@ -40,7 +40,13 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
     let (tuning, tuning_source) = match vi.and_then(|s| s["best_genome"].as_str()) {
         Some(hex) => {
-            let g = Genome::from_hex(hex, biomim_ga::walking::genes(exp.walk.sagittal) * coding.bits as usize).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
+            let bits = |genes: usize| genes * coding.bits as usize;
+            let mut genes = biomim_ga::walking::genes(exp.walk.sagittal);
+            if !exp.walk.sagittal && hex.len() == bits(biomim_ga::walking::GENES_FREE_V1).div_ceil(4) {
+                // A free run from before the waist gene.
+                genes = biomim_ga::walking::GENES_FREE_V1;
+            }
+            let g = Genome::from_hex(hex, bits(genes)).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
             let flat = match w.ga_replicas {
@@ -183,8 +189,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
     if !s.exp.walk.sagittal {
         writeln!(
             md,
-            "Coronal balance (free mode, beyond the paper): roll servo {:.2} rad/rad of the stance hip's ab/adduction, lateral foot placement {:.2} rad/m and {:.3} rad·s/m.\n",
-            f.roll, f.place_lat_d, f.place_lat_v
+            "Coronal balance (free mode, beyond the paper): roll servo {:.2} rad/rad of the stance hip's ab/adduction, lateral foot placement {:.2} rad/m and {:.3} rad·s/m; waist obliquity and rotation at {:.2} × the pattern's amplitude.\n",
+            f.roll, f.place_lat_d, f.place_lat_v, f.waist
         )?;
     }
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;

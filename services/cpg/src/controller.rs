@@ -95,6 +95,11 @@ pub struct Feedback {
     pub place_lat_d: f64,
     #[serde(default)]
     pub place_lat_v: f64,
+    /// Scales the waist obliquity's and rotation's oscillation on top of `amplitude` (free
+    /// mode; sagittal mode welds those hinges; 1: as fitted). The fitted rotation pattern drifts
+    /// under the feed: with 1 it held the free walker's upper body at its ±30° rotation limit.
+    #[serde(default = "one")]
+    pub waist: f64,
 }
 
 fn one() -> f64 {
@@ -103,7 +108,7 @@ fn one() -> f64 {
 
 impl Default for Feedback {
     fn default() -> Self {
-        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0 }
+        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0, waist: 1.0 }
     }
 }
 
@@ -223,8 +228,10 @@ impl CpgController {
         for k in 0..9 {
             t[k] = self.offset[k] + f.amplitude * (self.out[k] - self.offset[k]);
         }
-        for (k, c) in crate::biped::WAIST.into_iter().zip(self.waist_center) {
-            t[k] = -f.amplitude * (self.out[k] - c);
+        for (i, (k, c)) in crate::biped::WAIST.into_iter().zip(self.waist_center).enumerate() {
+            // Tilt, obliquity, rotation: the last two scaled by `waist`.
+            let scale = if i == 0 { f.amplitude } else { f.amplitude * f.waist };
+            t[k] = -scale * (self.out[k] - c);
         }
         let pitch_rate = self.last_pitch.map_or(0.0, |p| (s.trunk_pitch - p) / self.dt);
         self.last_pitch = Some(s.trunk_pitch);

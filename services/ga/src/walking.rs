@@ -23,9 +23,12 @@
 //! | 15 | free mode only: coronal roll servo (stance hip ab/adduction), rad per rad | |x| / 2 |
 //! | 16 | free mode only: lateral foot placement per m toward the swing side, rad/m | |x| / 3 |
 //! | 17 | free mode only: lateral foot placement per m/s that way, rad·s/m | |x| / 12 |
+//! | 18 | free mode only: waist obliquity and rotation amplitude × | |x| / 6 |
 //!
-//! Sagittal mode has no ab/adduction joint, so its genome is the first 15 genes (and a seeded
-//! sagittal run draws the same genomes as before the coronal genes existed).
+//! Sagittal mode has no ab/adduction joint (and welds the waist's obliquity and rotation), so
+//! its genome is the first 15 genes (and a seeded sagittal run draws the same genomes as before
+//! the free genes existed). A free genome of 18 genes (before gene 18) reads with the waist as
+//! fitted (× 1).
 //!
 //! Every trial starts in the posture of the CPG's pattern (its first targets after the warm-up)
 //! at the start speed, so the walk starts inside its gait.
@@ -58,7 +61,9 @@ use serde::{Deserialize, Serialize};
 
 /// Genes of the sagittal-plane tuning; the free biped's has [`GENES_FREE`].
 pub const GENES: usize = 15;
-pub const GENES_FREE: usize = 18;
+pub const GENES_FREE: usize = 19;
+/// Free genomes written before gene 18 (the waist's amplitude).
+pub const GENES_FREE_V1: usize = 18;
 
 /// Genes of step (vi) for the mode.
 pub fn genes(sagittal: bool) -> usize {
@@ -80,8 +85,8 @@ pub struct WalkTuning {
 
 impl WalkTuning {
     pub fn decode(x: &[f64]) -> Result<Self, String> {
-        if x.len() != GENES && x.len() != GENES_FREE {
-            return Err(format!("{} walk genes, need {GENES} (sagittal) or {GENES_FREE} (free)", x.len()));
+        if ![GENES, GENES_FREE_V1, GENES_FREE].contains(&x.len()) {
+            return Err(format!("{} walk genes, need {GENES} (sagittal) or {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene)", x.len()));
         }
         let coronal = |i: usize, scale: f64| x.get(i).map_or(0.0, |v| v.abs() / scale);
         Ok(Self {
@@ -101,6 +106,7 @@ impl WalkTuning {
                 roll: coronal(15, 2.0),
                 place_lat_d: coronal(16, 3.0),
                 place_lat_v: coronal(17, 12.0),
+                waist: x.get(18).map_or(1.0, |v| v.abs() / 6.0),
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
