@@ -243,6 +243,21 @@ mod tests {
     }
 
     #[test]
+    fn genomes_of_every_length_decode() {
+        let x = |n: usize| (0..n).map(|i| if i == 18 { 3.0 } else { 1.5 }).collect::<Vec<f64>>();
+        // Sagittal (15) and free genomes from before the waist gene (18): the waist as fitted.
+        for n in [GENES, GENES_FREE_V1] {
+            assert_eq!(WalkTuning::decode(&x(n)).unwrap().feedback.waist, 1.0, "{n} genes");
+        }
+        let free = WalkTuning::decode(&x(GENES_FREE)).unwrap().feedback;
+        assert_eq!((free.waist, free.roll), (0.5, 0.75));
+        for n in [14, 16, 17, 20] {
+            let e = WalkTuning::decode(&x(n)).unwrap_err();
+            assert!(e.contains(&format!("{n} walk genes")), "{e}");
+        }
+    }
+
+    #[test]
     fn replicas_spread_the_start_speed_evenly() {
         assert_eq!(replica_speeds(0.5, 1), vec![0.5]);
         let v = replica_speeds(0.5, 3);
