@@ -20,7 +20,7 @@ fn main() {
     };
     let link_inertia_kg_m2 = if std::env::args().nth(2).as_deref() == Some("boxes") { 0.0 } else { LINK_INERTIA_KG_M2 };
     // (solver iterations, Gauss–Seidel sweeps per iteration)
-    let settings = [(8, 1), (4, 1), (2, 1), (1, 1), (2, 4), (1, 8), (8, 4)];
+    let settings = [(8, 1), (4, 1), (2, 1), (1, 1), (2, 4), (1, 8), (8, 4), (1, 2), (1, 4), (2, 2)];
     for kind in [Joints::Impulse, Joints::Multibody] {
         for (iterations, sweeps) in settings {
             let cfg = BipedConfig { mode, link_inertia_kg_m2, joint_kind: kind, solver_iterations: iterations, pgs_iterations: sweeps, ..BipedConfig::default() };
