@@ -110,6 +110,10 @@ enum Cmd {
         /// The traced trial's slope, degrees (uphill positive; it starts 2 m ahead).
         #[arg(long, default_value_t = 0.0, requires = "trace", allow_negative_numbers = true)]
         slope: f64,
+        /// The traced trial's start speed × this (1: the tuned speed; 0.98 and 1.02 are the
+        /// experiment's ±2 % trials).
+        #[arg(long, default_value_t = 1.0, requires = "trace")]
+        speed_scale: f64,
     },
     /// Benchmarks (see the README for the figures).
     Bench {
@@ -421,13 +425,13 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
             };
             if let Some(p) = trace {
-                let m = walk_cmd::trace(&walk_cmd::setup_from_run(&dir)?, seconds, slope, &p)?;
+                let m = walk_cmd::trace(&walk_cmd::setup_from_run(&dir)?, seconds, slope, speed_scale, &p)?;
                 println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
                 return Ok(0);
             }

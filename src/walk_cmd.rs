@@ -133,9 +133,15 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
 /// Writes the trial with feedback (flat, or on a slope) tick by tick as CSV (for plotting a gait outside the
 /// viewer): time, pelvis position and height, trunk tilt, foot loads in body weights, then every
 /// joint's angle and target.
-pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, path: &Path) -> Result<TrialMetrics> {
+/// `speed_scale` multiplies the tuned start speed (as the ±2 % trials do): how far a walk's
+/// survival carries from the start speeds step (vi) scored.
+pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f64, path: &Path) -> Result<TrialMetrics> {
+    if !(speed_scale.is_finite() && (0.5..=1.5).contains(&speed_scale)) {
+        return Err(anyhow!("--speed-scale {speed_scale}: must be in [0.5, 1.5]"));
+    }
     let mut cfg = s.trial(seconds)?;
     cfg.biped.slope_deg = slope_deg;
+    cfg.biped.initial_speed *= speed_scale;
     let mut csv = String::from("time_s,x_m,y_m,z_m,trunk_tilt_rad,pelvis_roll_rad,load_r,load_l");
     for j in biomim_protocol::physics::JOINTS.iter().chain(&["hip_abduction_r", "hip_abduction_l"]) {
         write!(csv, ",{j},{j}_target")?;
