@@ -157,6 +157,20 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     // A rogue controller (eclipse-zenoh) answering NaN, 5 targets, the wrong tick, garbage, errors.
     let ga = small_run(&dir);
     let from = ga.display().to_string();
+    // A start-speed scale out of range is a named error; two in range trace two different walks.
+    let mut p = Proc::biomim(&dir, "trace-bad", &["walk", &from, "--seconds", "1", "--trace", &dir.join("bad.csv").display().to_string(), "--speed-scale", "2"]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+    assert!(p.stderr().contains("--speed-scale 2"), "{}", p.logs());
+    let traces: Vec<String> = ["1", "0.98"]
+        .iter()
+        .map(|f| {
+            let csv = dir.join(format!("trace-{f}.csv"));
+            let mut p = Proc::biomim(&dir, &format!("trace-{f}"), &["walk", &from, "--seconds", "1", "--trace", &csv.display().to_string(), "--speed-scale", f]);
+            assert_eq!(p.wait(Duration::from_secs(60)), 0, "{}", p.logs());
+            read(&csv)
+        })
+        .collect();
+    assert!(traces[0].lines().count() > 50 && traces[0] != traces[1], "the two start speeds traced the same walk");
     let ep = endpoint(free_port());
     let python = venv_bin("python");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/rogue_controller.py");
