@@ -5,7 +5,7 @@
 use crate::experiment::Experiment;
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
-use biomim_ga::genome::{Coding, Genome};
+use biomim_ga::genome::Coding;
 use biomim_ga::walking::WalkTuning;
 use biomim_physics::walk::{run_trial, Push, TrialMetrics};
 use biomim_protocol::ga::{EvalSettings, Structure, WalkProblem};
@@ -40,13 +40,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
     let (tuning, tuning_source) = match vi.and_then(|s| s["best_genome"].as_str()) {
         Some(hex) => {
-            let bits = |genes: usize| genes * coding.bits as usize;
-            let mut genes = biomim_ga::walking::genes(exp.walk.sagittal);
-            if !exp.walk.sagittal && hex.len() == bits(biomim_ga::walking::GENES_FREE_V1).div_ceil(4) {
-                // A free run from before the waist gene.
-                genes = biomim_ga::walking::GENES_FREE_V1;
-            }
-            let g = Genome::from_hex(hex, bits(genes)).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
+            let g = biomim_ga::walking::genome_from_hex(hex, exp.walk.sagittal, &coding).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
             let flat = match w.ga_replicas {

@@ -43,7 +43,7 @@
 //! offset, and an asymmetric pair's y_e − y_f does not average 0. Measured (`biomim walk
 //! --trace`): with −a·(θ − offset) the waist rotation's target sat at 1.4 to 1.8 rad in the
 //! committed run's walk, and 1.6 to 2.1 rad in a free-mode run's, beyond the ±30° limit: the
-//! free biped's upper body was held at +30° of rotation for the whole walk.
+//! free biped's upper body was held at its +30° rotation limit from 0.5 s on (90 % of that walk).
 
 use crate::biped::{BipedCpg, BipedError, GAIN, JOINTS};
 use biomim_protocol::ga::{EvalSettings, Structure};

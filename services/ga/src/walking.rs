@@ -65,6 +65,14 @@ pub const GENES_FREE: usize = 19;
 /// Free genomes written before gene 18 (the waist's amplitude).
 pub const GENES_FREE_V1: usize = 18;
 
+/// A step-(vi) genome of a run in `sagittal` or free mode from its hex (`results.json`): free
+/// genomes from before the waist gene ([`GENES_FREE_V1`]) read too.
+pub fn genome_from_hex(hex: &str, sagittal: bool, coding: &crate::genome::Coding) -> Result<crate::genome::Genome, String> {
+    let bits = |genes: usize| genes * coding.bits as usize;
+    let genes = if !sagittal && hex.len() == bits(GENES_FREE_V1).div_ceil(4) { GENES_FREE_V1 } else { self::genes(sagittal) };
+    crate::genome::Genome::from_hex(hex, bits(genes))
+}
+
 /// Genes of step (vi) for the mode.
 pub fn genes(sagittal: bool) -> usize {
     if sagittal {
@@ -255,6 +263,17 @@ mod tests {
             let e = WalkTuning::decode(&x(n)).unwrap_err();
             assert!(e.contains(&format!("{n} walk genes")), "{e}");
         }
+    }
+
+    #[test]
+    fn run_genomes_read_from_hex_in_both_modes() {
+        let c = crate::genome::Coding::PAPER;
+        let hex = |genes: usize| crate::genome::Genome::from_codes(&vec![2048; genes], &c).to_hex();
+        assert_eq!(genome_from_hex(&hex(GENES), true, &c).unwrap().genes(&c), GENES);
+        assert_eq!(genome_from_hex(&hex(GENES_FREE), false, &c).unwrap().genes(&c), GENES_FREE);
+        assert_eq!(genome_from_hex(&hex(GENES_FREE_V1), false, &c).unwrap().genes(&c), GENES_FREE_V1);
+        // A sagittal run does not take a free genome.
+        assert!(genome_from_hex(&hex(GENES_FREE), true, &c).unwrap_err().contains("hex digits"));
     }
 
     #[test]

@@ -192,9 +192,10 @@ impl Default for BipedConfig {
 }
 
 /// The free biped's light links' inertia ([`BipedConfig::link_inertia_kg_m2`]): a radius of
-/// gyration of 0.22 m for the 1 kg hip links, 0.13 m for the 3 kg waist links. It adds about 3 %
-/// to the leg's ab/adduction inertia about the hip (≈ 1.5 kg·m²) and to the upper body's
-/// pitch inertia about the hips.
+/// gyration of 0.22 m for the 1 kg hip links, 0.13 m for the 3 kg waist links. It adds about 2 %
+/// to the leg's ab/adduction inertia about the hip (≈ 2.7 kg·m² from the segment table: thigh
+/// 0.61, shank 1.30, foot 0.81) and, two waist links' worth, to the upper body's pitch inertia
+/// about the hips (≈ 4.2 kg·m²: 28.4 kg with its centre 0.35 m above them, 0.69 of its own).
 pub const LINK_INERTIA_KG_M2: f64 = 0.05;
 
 fn default_slope_start() -> f64 {
@@ -473,11 +474,11 @@ impl Biped {
             _ => LockedAxes::empty(),
         };
         // A light link's inertia (free mode) is set explicitly; other bodies' follows from the shape.
-        let link_mprops = |mass: f64| (c.link_inertia_kg_m2 > 0.0).then(|| MassProperties::new(Vector::ZERO, mass as f32, Vector::splat(c.link_inertia_kg_m2 as f32)));
         let mut add_body = |world: &mut PhysicsWorld, name: &str, pos: Vector, phi: f64, shape: ColliderBuilder, mass: f64, half: [f32; 3], lock: LockedAxes, link: bool| {
-            let shape = match link.then(|| link_mprops(mass)).flatten() {
-                Some(m) => shape.mass_properties(m),
-                None => shape.mass(mass as f32),
+            let shape = if link && c.link_inertia_kg_m2 > 0.0 {
+                shape.mass_properties(MassProperties::new(Vector::ZERO, mass as f32, Vector::splat(c.link_inertia_kg_m2 as f32)))
+            } else {
+                shape.mass(mass as f32)
             };
             let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).rotation(v3(0.0, 0.0, phi)).can_sleep(false).locked_axes(lock).linvel(v3(c.initial_speed, 0.0, 0.0)));
             world.colliders.insert_with_parent(shape.friction(c.friction as f32).collision_groups(BODY).build(), b, &mut world.bodies);
