@@ -147,6 +147,10 @@ pub struct WalkConfig {
     /// flat trials only).
     #[serde(default)]
     pub ga_slope_deg: f64,
+    /// Step (vi)'s replicas start at speeds drawn anew each generation (±2 %) rather than the
+    /// fixed −2 %, …, +2 %, so a genome cannot pass by memorising its trials (absent: fixed).
+    #[serde(default)]
+    pub ga_fresh_trials: bool,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -181,13 +185,20 @@ impl WalkConfig {
             solver_iterations: self.solver_iterations,
             pgs_iterations: self.pgs_iterations,
             slope_replicas_deg: 0.0,
+            fresh_trials: false,
+            draw: 0,
         }
     }
 
     /// What step (vi) scores a genome on: `ga_replicas` flat trials of `ga_trial_s`, and the
     /// two slope trials of `ga_slope_deg`.
     pub fn ga_problem(&self) -> biomim_protocol::ga::WalkProblem {
-        biomim_protocol::ga::WalkProblem { replicas: self.ga_replicas, slope_replicas_deg: self.ga_slope_deg, ..self.problem(self.ga_trial_s) }
+        biomim_protocol::ga::WalkProblem {
+            replicas: self.ga_replicas,
+            slope_replicas_deg: self.ga_slope_deg,
+            fresh_trials: self.ga_fresh_trials,
+            ..self.problem(self.ga_trial_s)
+        }
     }
 }
 
@@ -329,6 +340,53 @@ mod tests {
         let bad = PAPER_TOML.replace("replay_steps = 2000", "replay_step = 2000");
         let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
         assert!(err.contains("replay_step"), "{err}");
+    }
+
+    /// `walk.ga_fresh_trials`: step (vi) draws its replicas' start speeds anew each generation,
+    /// from (seed, generation) alone, re-scores its elites, and a resumed fit draws the same.
+    #[test]
+    fn fresh_trials_are_drawn_per_generation_and_elites_rescored() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        let fit_at_step_vi = |fresh: bool| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+            (e.walk.population, e.walk.generations, e.walk.ga_fresh_trials) = (10, 3, fresh);
+            let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+            // Steps (i)–(v), one generation each, on made-up errors (the engine never scores).
+            while fit.current().label != "vi" {
+                for i in fit.pending() {
+                    fit.record(i, 0.5 + i as f64 * 0.01);
+                }
+                assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+            }
+            fit
+        };
+        let score_all = |fit: &mut StagedFit| {
+            for i in fit.pending() {
+                fit.record(i, 0.1 + i as f64 * 0.01);
+            }
+            assert!(matches!(fit.advance(), Advance::Generation { .. }));
+        };
+        let draw = |fit: &StagedFit| fit.problem().walk.unwrap().draw;
+
+        let mut fit = fit_at_step_vi(true);
+        let d0 = draw(&fit);
+        assert_ne!(d0, 0);
+        assert_eq!(fit.problem_key(), "s5-g0");
+        score_all(&mut fit);
+        assert_ne!(draw(&fit), d0, "generation 1 walks a new draw");
+        assert_eq!(fit.problem_key(), "s5-g1");
+        assert_eq!(fit.pending().len(), 10, "the elite is scored again on the new draw");
+        // A resumed fit draws what the running one does; a fresh fit of the same seed too.
+        let resumed = StagedFit::restore(fit.checkpoint()).unwrap();
+        assert_eq!(resumed.problem(), fit.problem());
+        assert_eq!(draw(&fit_at_step_vi(true)), d0);
+
+        let mut fixed = fit_at_step_vi(false);
+        assert_eq!((draw(&fixed), fixed.problem_key()), (0, "s5".to_string()));
+        score_all(&mut fixed);
+        assert_eq!(draw(&fixed), 0);
+        assert_eq!(fixed.pending().len(), 9, "fixed replicas keep the elite's error");
     }
 
     #[test]

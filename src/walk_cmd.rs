@@ -47,7 +47,8 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
                 1 => format!("1 flat trial of {} s", w.ga_trial_s),
                 n => format!("{n} flat trials of {} s from start speeds spread ±2 %", w.ga_trial_s),
             };
-            let source = format!("GA step (vi), each genome scored on {flat}{slopes}");
+            let drawn = if w.ga_fresh_trials { ", drawn anew each generation" } else { "" };
+            let source = format!("GA step (vi), each genome scored on {flat}{drawn}{slopes}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (
@@ -114,6 +115,13 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     for f in [-spread, spread] {
         run(format!("flat, feedback, start speed {:+.0} %", f * 100.0), base, true, None, false, 1.0 + f)?;
     }
+    // And from start speeds between them that fixed replicas never score: a walk that survives
+    // only the trajectories step (vi) was scored on falls here (module docs of
+    // biomim_ga::walking; session 6's free walker walked 60 s from −2 % and +2 % and fell from
+    // every speed between).
+    for f in SWEEP {
+        run(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f)?;
+    }
     for &slope in &w.slopes_deg {
         run(format!("slope {slope:+.0}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0)?;
     }
@@ -123,6 +131,11 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     }
     Ok(rows)
 }
+
+/// The start-speed sweep's offsets: every 0.5 % from −1.75 % to +1.75 %, none of them a
+/// start speed of step (vi)'s fixed replicas (−2 %, 0, +2 %).
+pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075, 0.0125, 0.0175];
+const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
 
 /// Writes the trial with feedback (flat, or on a slope) tick by tick as CSV (for plotting a gait outside the
 /// viewer): time, pelvis position and height, trunk tilt, foot loads in body weights, then every
@@ -222,6 +235,22 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
             "\nGoal (with feedback, flat, ≥ 60 s and ≥ 20 strides without a fall): **{}** in {}.",
             if goal { "met" } else { "not met" },
             if s.exp.walk.sagittal { "sagittal-plane mode" } else { "free 3-D" }
+        )?;
+    }
+    let sweep: Vec<&TrialMetrics> = rows.iter().filter(|r| r.trial.starts_with(SWEEP_LABEL)).map(|r| &r.metrics).collect();
+    if !sweep.is_empty() {
+        let walked = sweep.iter().filter(|m| !m.fell).count();
+        let falls: Vec<f64> = sweep.iter().filter(|m| m.fell).map(|m| m.time_s).collect();
+        let range = match falls.iter().cloned().fold(None, |r: Option<(f64, f64)>, t| Some(r.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))) {
+            Some((a, b)) if walked == 0 => format!("; all fall, at {a:.1}–{b:.1} s"),
+            Some((a, b)) => format!("; the other {} fall at {a:.1}–{b:.1} s", falls.len()),
+            None => String::new(),
+        };
+        writeln!(
+            md,
+            "\nStart-speed sweep (flat, feedback, from {} start speeds every 0.5 % between −1.75 % and +1.75 % of the tuned one, none a speed fixed replicas score): **{walked} of {}** walk the whole trial{range}.",
+            sweep.len(),
+            sweep.len()
         )?;
     }
     std::fs::write(run_dir.join("walk.md"), &md).map_err(|e| anyhow!("write walk.md: {e}"))?;

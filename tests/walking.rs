@@ -171,6 +171,19 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         })
         .collect();
     assert!(traces[0].lines().count() > 50 && traces[0] != traces[1], "the two start speeds traced the same walk");
+    // The walking experiment's report: its goal line and the start-speed sweep between the ±2 %
+    // starts, eight trials from eight start speeds (so not one walk eight times).
+    let mut p = Proc::biomim(&dir, "walk-report", &["walk", &from, "--seconds", "2"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("Goal (with feedback, flat"), "{md}");
+    assert!(md.contains("Start-speed sweep") && md.contains(" of 8**"), "{md}");
+    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
+    let sweep: Vec<&serde_json::Value> = v["rows"].as_array().unwrap().iter().filter(|r| r["trial"].as_str().unwrap().contains("start-speed sweep")).collect();
+    assert_eq!(sweep.len(), 8, "{v}");
+    let mut distances: Vec<String> = sweep.iter().map(|r| r["metrics"]["distance_m"].to_string()).collect();
+    distances.dedup();
+    assert!(distances.len() > 1, "the sweep walked one walk: {distances:?}");
     let ep = endpoint(free_port());
     let python = venv_bin("python");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/rogue_controller.py");

@@ -209,6 +209,19 @@ pub struct WalkProblem {
     /// none). A gait tuned on flat ground alone fell within a second of every slope.
     #[serde(default)]
     pub slope_replicas_deg: f64,
+    /// The flat replicas' start speeds drawn anew each generation, uniform over ±2 % of the
+    /// tuned one, instead of the fixed −2 %, …, +2 % (absent: fixed). Every genome of a
+    /// generation walks the same draw, and the elites are scored again on it. Measured: on fixed
+    /// replicas the free biped's best genome walked 60 s from exactly −2 % and +2 % and fell
+    /// within 2.6–21.9 s from 25 start speeds between and around them, some 0.02 % off: the GA
+    /// had memorised the trials it was scored on.
+    #[serde(default)]
+    pub fresh_trials: bool,
+    /// The generation's draw (set by the coordinator from the seed, the step and the
+    /// generation; 0 with fixed replicas). Part of the problem, so any worker scores a genome
+    /// the same.
+    #[serde(default)]
+    pub draw: u64,
 }
 
 fn one_replica() -> u32 {
@@ -415,12 +428,13 @@ mod walk_problem_tests {
     use super::*;
 
     /// A problem written before the joint and solver options reads as that model: impulse
-    /// joints, 4 solver iterations of one Gauss–Seidel sweep each, one replica.
+    /// joints, 4 solver iterations of one Gauss–Seidel sweep each, one replica, fixed.
     #[test]
     fn an_old_problem_reads_as_the_old_model() {
         let p: WalkProblem = serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": true, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0}"#).unwrap();
         assert_eq!((p.joints, p.solver_iterations, p.pgs_iterations, p.replicas), (crate::physics::Joints::Impulse, 4, 1, 1));
         assert_eq!(p.slope_replicas_deg, 0.0);
+        assert_eq!((p.fresh_trials, p.draw), (false, 0), "fixed replicas");
         p.check().unwrap();
     }
 

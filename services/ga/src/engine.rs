@@ -7,7 +7,8 @@
 //! is a [`Checkpoint`], written after every generation; [`StagedFit::restore`] resumes it.
 //!
 //! One generation (paper section I.C): the best `elite_fraction` (10 %) are kept as they are
-//! (with their known errors; they are not evaluated again); the other 90 % are bred from parents
+//! (with their known errors; they are not evaluated again, except in a step (vi) whose trials are
+//! drawn anew each generation, `walk.fresh_trials`, where an old error was earned on other trials); the other 90 % are bred from parents
 //! chosen by roulette over the whole population, in pairs, with the paper's crossover and
 //! mutation. Roulette needs a fitness to maximise: f = 1 / E² ([`FitnessTransform`]).
 
@@ -427,6 +428,7 @@ impl StagedFit {
         }
         self.breed(&order, &errs);
         self.generation += 1;
+        self.draw_trials();
         Advance::Generation { label, step_index, generation, stats }
     }
 
@@ -489,6 +491,7 @@ impl StagedFit {
         let fitted: BTreeSet<usize> = self.inherited_slots(pos).into_iter().collect();
         self.plan = plan_for(&self.config, &sched);
         self.problem = problem_for(&self.config, &sched, &base);
+        self.draw_trials();
         let p = self.config.ga.perturbation;
         let levels = self.coding.levels() as u64;
         let n = self.population_of(pos);
@@ -519,9 +522,10 @@ impl StagedFit {
         let mu = BitMutation { probability: ga.mutation_probability };
         let mut next = Vec::with_capacity(n);
         let mut next_err = Vec::with_capacity(n);
+        let rescore = self.problem.walk.is_some_and(|w| w.fresh_trials);
         for &i in &order[..n_elite] {
             next.push(self.population[i].clone());
-            next_err.push(Some(errs[i]));
+            next_err.push(if rescore { None } else { Some(errs[i]) });
         }
         while next.len() < n {
             let mut a = self.population[wheel.spin(&mut self.rng)].clone();
@@ -538,6 +542,25 @@ impl StagedFit {
         }
         self.population = next;
         self.errors = next_err;
+    }
+
+    /// Step (vi) with `walk.fresh_trials`: the generation's draw of start speeds, a pure
+    /// function of (seed, step label, generation), never 0 (0 marks fixed replicas).
+    fn draw_trials(&mut self) {
+        let label = &self.schedule[self.pos].label;
+        let draw = (self.config.seed ^ fnv1a(label)).wrapping_add((self.generation as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)) | 1;
+        if let Some(w) = self.problem.walk.as_mut() {
+            w.draw = if w.fresh_trials { draw } else { 0 };
+        }
+    }
+
+    /// The key of the problem the current generation is scored on, unique within a run: a
+    /// step's, or with trials drawn per generation, the generation's.
+    pub fn problem_key(&self) -> String {
+        match self.problem.walk {
+            Some(w) if w.fresh_trials => format!("s{}-g{}", self.pos, self.generation),
+            _ => format!("s{}", self.pos),
+        }
     }
 
     fn update_hall_of_fame(&mut self, order: &[usize], errs: &[f64]) {
@@ -594,6 +617,7 @@ impl StagedFit {
         }
         fit.errors = c.errors;
         fit.generation = c.generation;
+        fit.draw_trials();
         fit.rng = Rng::from_state(c.rng);
         fit.logbook = c.logbook;
         fit.hall_of_fame = c.hall_of_fame.iter().map(|(e, h)| Ok((*e, hex(h)?))).collect::<Result<_, FitError>>()?;

@@ -210,7 +210,7 @@ impl Dispatcher<'_> {
                 let indices: Vec<usize> = queue.drain(..size.min(queue.len())).collect();
                 let batch_id = self.next_batch;
                 self.next_batch += 1;
-                let problem_id = format!("{}-s{}", opts.run_id, fit.step_index());
+                let problem_id = format!("{}-{}", opts.run_id, fit.problem_key());
                 let send_problem = self.has_problem.get(w) != Some(&problem_id);
                 if send_problem {
                     self.has_problem.insert(w.clone(), problem_id.clone());

@@ -191,7 +191,8 @@ pub const STANDING_M_PER_S: f64 = 0.1;
 /// problem's ground, then, with `slope_replicas_deg` > 0, the tuned speed onto a slope down and
 /// one up (from the biped's `slope_start_m`, 2 m).
 pub fn replica_trials(v: f64, w: &WalkProblem) -> Vec<(f64, f64)> {
-    let mut t: Vec<(f64, f64)> = replica_speeds(v, w.replicas).into_iter().map(|s| (s, w.slope_deg)).collect();
+    let speeds = if w.fresh_trials { drawn_speeds(v, w.replicas, w.draw) } else { replica_speeds(v, w.replicas) };
+    let mut t: Vec<(f64, f64)> = speeds.into_iter().map(|s| (s, w.slope_deg)).collect();
     if w.slope_replicas_deg > 0.0 {
         t.push((v, -w.slope_replicas_deg));
         t.push((v, w.slope_replicas_deg));
@@ -210,6 +211,14 @@ pub fn replica_speeds(v: f64, n: u32) -> Vec<f64> {
 
 /// Relative spread of the replicas' start speeds (±2 %).
 pub const REPLICA_SPREAD: f64 = 0.02;
+
+/// Start speeds of `n` replicas drawn for generation draw `draw` (`walk.fresh_trials`):
+/// v · (1 + u), u uniform over ±[`REPLICA_SPREAD`], from a stream seeded by the draw alone, so
+/// every genome of the generation, on any worker, walks the same speeds.
+pub fn drawn_speeds(v: f64, n: u32, draw: u64) -> Vec<f64> {
+    let mut rng = crate::rng::Rng::seed(draw);
+    (0..n.max(1)).map(|_| v * (1.0 + rng.range(-REPLICA_SPREAD, REPLICA_SPREAD))).collect()
+}
 
 /// Metres of credit per second walked without a fall (see the module's error).
 pub const SURVIVAL_M_PER_S: f64 = 0.5;
@@ -287,6 +296,20 @@ mod tests {
     }
 
     #[test]
+    fn fresh_replicas_are_drawn_per_generation() {
+        let a = drawn_speeds(1.0, 3, 7);
+        assert_eq!(a, drawn_speeds(1.0, 3, 7), "a draw is a pure function of its number");
+        assert_ne!(a, drawn_speeds(1.0, 3, 8), "another generation walks other speeds");
+        assert!(a.iter().all(|s| (s - 1.0).abs() <= REPLICA_SPREAD), "{a:?}");
+        // Not the fixed grid (−2 %, 0, +2 %).
+        assert!(a.iter().zip(replica_speeds(1.0, 3)).all(|(x, y)| x != &y), "{a:?}");
+        // Over many draws they fill the spread.
+        let all: Vec<f64> = (1..200).flat_map(|d| drawn_speeds(1.0, 3, d)).collect();
+        let (lo, hi) = all.iter().fold((f64::MAX, f64::MIN), |(l, h), &s| (l.min(s), h.max(s)));
+        assert!(lo < 0.981 && hi > 1.019, "{lo} {hi}");
+    }
+
+    #[test]
     fn slope_replicas_add_a_walk_down_and_one_up() {
         let w = WalkProblem {
             trial_s: 60.0,
@@ -299,6 +322,8 @@ mod tests {
             solver_iterations: 2,
             pgs_iterations: 4,
             slope_replicas_deg: 0.0,
+            fresh_trials: false,
+            draw: 0,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);
