@@ -111,3 +111,70 @@ fn interrupted_run_resumes_to_the_identical_result() {
     assert_eq!(best_genomes(&reference), best_genomes(&resumed));
     assert_eq!(reference["summary"]["evaluations"], resumed["summary"]["evaluations"]);
 }
+
+/// Step (vi) with trials drawn anew each generation (`walk.ga_fresh_trials`): the problem
+/// changes every generation, so each generation's problem must reach every worker. Two
+/// worker processes through a router give the one-process run's step (vi) bit for bit, and
+/// the elites are scored again each generation (10 genomes × 3 generations = 30 evaluations,
+/// where fixed replicas would take 10 + 9 + 9).
+#[test]
+fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
+    let dir = temp_dir("fresh-walk");
+    let toml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/paper.toml")).unwrap();
+    let edited = toml
+        .replace("ga_fresh_trials = false", "ga_fresh_trials = true")
+        .replace("population = 160", "population = 10")
+        .replace("generations = 30", "generations = 3")
+        .replace("ga_trial_s = 60.0", "ga_trial_s = 2.0");
+    assert!(edited.contains("ga_fresh_trials = true") && edited.contains("population = 10"), "paper.toml changed shape; update this test");
+    let cfg = dir.join("fresh.toml");
+    std::fs::write(&cfg, edited).unwrap();
+    let cfg_s = cfg.display().to_string();
+    // The fit of FIT (a network that stands long enough for the walks to differ).
+    let fit = ["--generations", "5", "--population", "120", "--seed", "42", "--no-compare"];
+
+    let ep = endpoint(free_port());
+    let single = dir.join("single");
+    let sd = single.display().to_string();
+    let mut args = vec!["run", cfg_s.as_str(), "--listen", &ep, "--workers", "1", "--run-dir", &sd];
+    args.extend_from_slice(&fit);
+    args.extend_from_slice(GA_ONLY);
+    let mut p = Proc::biomim(&dir, "single", &args);
+    assert_eq!(p.wait(Duration::from_secs(240)), 0, "one-process run failed\n{}", p.logs());
+
+    let (router, router_ep) = start_router(&dir);
+    let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    let workers: Vec<Proc> = ["w1", "w2"]
+        .iter()
+        .map(|w| {
+            let mut a = vec!["service", "ga-worker", "--instance", w];
+            a.extend_from_slice(&client);
+            Proc::biomim(&dir, w, &a)
+        })
+        .collect();
+    wait_for(Duration::from_secs(30), "the workers", &workers.iter().collect::<Vec<_>>(), || {
+        workers.iter().all(|w| w.stderr().contains("up (service up")).then_some(())
+    });
+    let multi = dir.join("multi");
+    let md = multi.display().to_string();
+    let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &md];
+    cargs.extend_from_slice(&client);
+    cargs.extend_from_slice(&fit);
+    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    let code = coord.wait(Duration::from_secs(300));
+    let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
+    assert_eq!(code, 0, "coordinator failed\n{}", logs());
+
+    let (a, b) = (results(&single), results(&multi));
+    let vi = |r: &serde_json::Value| r["steps"].as_array().unwrap().iter().find(|s| s["label"] == "vi").cloned().expect("step vi");
+    let (va, vb) = (vi(&a), vi(&b));
+    // Steps (i)–(v): 120, then 108 bred a generation (12 elites kept); step (vi): every genome.
+    let fitted = 5 * (120 + 4 * 108);
+    assert_eq!(a["summary"]["evaluations"].as_u64(), Some(fitted + 30), "elites re-scored each generation");
+    assert_eq!(va["logbook"].as_array().unwrap().len(), 3);
+    let spread = va["logbook"][0]["max"].as_f64().unwrap() - va["logbook"][0]["min"].as_f64().unwrap();
+    assert!(spread > 0.01, "the genomes walked alike; the comparison would be empty: {va}");
+    assert_eq!((&va["best_genome"], &va["logbook"]), (&vb["best_genome"], &vb["logbook"]), "two workers differ from one\n{}", logs());
+    assert_eq!(best_genomes(&a), best_genomes(&b));
+    assert_eq!(a["summary"]["evaluations"], b["summary"]["evaluations"]);
+}
