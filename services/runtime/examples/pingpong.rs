@@ -4,15 +4,20 @@
 //!
 //! `cargo run --release -p biomim-runtime --example pingpong -- serve tcp/127.0.0.1:7601 &`
 //! then `... --example pingpong -- ping tcp/127.0.0.1:7601 5000 300 [BYTES]`.
+//!
+//! `serve-pub` / `ping-pub` do the same round trip as two express puts (state out, targets
+//! back, each to a subscriber) instead of a query and its reply: what a pub/sub lockstep would
+//! cost.
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     let a: Vec<String> = std::env::args().collect();
-    let serve = a.get(1).is_some_and(|x| x == "serve");
+    let serve = a.get(1).is_some_and(|x| x.starts_with("serve"));
+    let pubsub = a.get(1).is_some_and(|x| x.ends_with("-pub"));
     if a.len() < 3 || (!serve && a.len() < 5) {
-        anyhow::bail!("usage: pingpong serve ENDPOINT | pingpong ping ENDPOINT PINGS SPIN_US [BYTES]");
+        anyhow::bail!("usage: pingpong serve[-pub] ENDPOINT | pingpong ping[-pub] ENDPOINT PINGS SPIN_US [BYTES]");
     }
     let ep = a[2].clone();
     let o = biomim_runtime::SessionOptions {
@@ -22,6 +27,18 @@ async fn main() -> anyhow::Result<()> {
         multicast: false,
     };
     let s = biomim_runtime::open(&o).await?;
+    if serve && pubsub {
+        let back = s.declare_publisher("pp/targets").express(true).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+        let _sub = s
+            .declare_subscriber("pp/state")
+            .callback(move |m| {
+                let _ = back.put(m.payload().to_bytes().into_owned()).wait();
+            })
+            .await
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        tokio::time::sleep(Duration::from_secs(3600)).await;
+        return Ok(());
+    }
     if serve {
         let _q = s
             .declare_queryable("pp/tick")
@@ -46,6 +63,36 @@ async fn main() -> anyhow::Result<()> {
         None => 900,
     };
     tokio::time::sleep(Duration::from_millis(500)).await;
+    if pubsub {
+        let out = s.declare_publisher("pp/state").express(true).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+        let sub = s.declare_subscriber("pp/targets").await.map_err(|e| anyhow::anyhow!("{e}"))?;
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let mut v = Vec::new();
+        for i in 0..n {
+            let t0 = Instant::now();
+            out.put(vec![7u8; size]).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut got = None;
+            while t0.elapsed() < spin {
+                if let Ok(Some(x)) = sub.try_recv() {
+                    got = Some(x);
+                    break;
+                }
+                std::hint::spin_loop();
+            }
+            if got.is_none() {
+                got = tokio::time::timeout(Duration::from_secs(5), sub.recv_async()).await.ok().and_then(|r| r.ok());
+            }
+            if got.is_none() {
+                anyhow::bail!("no reply at {i}");
+            }
+            if i >= 100 {
+                v.push(t0.elapsed().as_secs_f64() * 1e6);
+            }
+        }
+        v.sort_by(f64::total_cmp);
+        println!("pub/sub round trip µs: median {:.0}, p10 {:.0}, p90 {:.0} ({} pings, {} B, spin {:?})", v[v.len() / 2], v[v.len() / 10], v[v.len() * 9 / 10], v.len(), size, spin);
+        return Ok(());
+    }
     let q = biomim_runtime::lockstep_querier(&s, "pp/tick", Duration::from_secs(5)).await?;
     let mut v = Vec::new();
     for i in 0..n {
