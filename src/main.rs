@@ -151,7 +151,7 @@ enum ServiceCmd {
         /// The GA run folder whose result (and step (vi) tuning) the trial uses.
         #[arg(long)]
         from: PathBuf,
-        /// The controller instance to query.
+        /// The controller instance to tick.
         #[arg(long, default_value = "cpg")]
         controller: String,
         /// Also run that controller in this process (one process, still over the bus).
@@ -883,13 +883,14 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             let o = res?;
             let m = &o.metrics;
             println!(
-                "walked {:.2} m in {:.1} s ({} ticks), fell: {}, deadline misses: {}, rejected replies: {}, controller lost: {}, round trip median {:.0} µs (90 % {:.0} µs)",
+                "walked {:.2} m in {:.1} s ({} ticks), fell: {}, deadline misses: {}, rejected replies: {}, late replies: {}, controller lost: {}, round trip median {:.0} µs (90 % {:.0} µs)",
                 m.distance_m,
                 m.time_s,
                 o.ticks,
                 m.fell,
                 o.deadline_misses,
                 o.rejected_replies,
+                o.late_replies,
                 o.controller_lost_at.map_or("no".to_string(), |t| format!("at tick {t}")),
                 o.round_trip_us[0],
                 o.round_trip_us[1]

@@ -77,7 +77,7 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     let (one_s, ref_s, ep1) = (one.display().to_string(), reference.display().to_string(), endpoint(free_port()));
     let mut p = Proc::biomim(&dir, "physics-one", &["service", "physics", "--from", &from, "--listen", &ep1, "--local-controller", "--seconds", "6", "--out", &one_s, "--reference-out", &ref_s]);
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
-    // The controller's liveliness token comes only after its queryable: no tick finds nobody.
+    // The controller's liveliness token comes only after its tick subscriber: no tick finds nobody.
     assert!(p.stdout().contains("deadline misses: 0"), "{}", p.logs());
 
     // Two processes.
@@ -198,4 +198,21 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     assert!(ticks > 0);
     assert_eq!(v["rejected_replies"].as_u64(), Some(ticks), "every rogue reply is rejected: {v}");
     assert_eq!(v["deadline_misses"].as_u64(), Some(0));
+    drop(rogue);
+
+    // A controller that answers some ticks after their deadline: each is a miss, and its late
+    // answer, when it comes, is dropped, not taken for the tick in progress (which would be
+    // rejected as targets for another tick, and shift every tick after it).
+    let ep = endpoint(free_port());
+    let late = Proc::spawn(&dir, "late", &python, &[script, &ep, "late", "150"]);
+    wait_for(Duration::from_secs(30), "the late controller", &[&late], || late.stdout().contains("up").then_some(()));
+    let out = dir.join("late.json");
+    let out_s = out.display().to_string();
+    let mut phys = Proc::biomim(&dir, "physics-late", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "late", "--seconds", "1", "--deadline-ms", "100", "--out", &out_s]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), late.logs());
+    let v: serde_json::Value = serde_json::from_str(&read(&out)).unwrap();
+    let (misses, late_n) = (v["deadline_misses"].as_u64().unwrap(), v["late_replies"].as_u64().unwrap());
+    assert!(v["ticks"].as_u64().unwrap() > 15, "{v}");
+    assert!(misses >= 1 && late_n >= 1 && late_n <= misses, "misses {misses}, late {late_n}: {v}");
+    assert_eq!(v["rejected_replies"].as_u64(), Some(0), "a late answer was taken for a later tick: {v}");
 }

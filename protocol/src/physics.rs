@@ -1,6 +1,8 @@
-//! Messages and keys of the walking loop (issue 3): the physics simulator service queries the
-//! CPG controller once per control tick with the walker's state and applies the targets of the
-//! reply; it also publishes every state for dashboards.
+//! Messages and keys of the walking loop (issue 3): the physics simulator service puts the
+//! walker's state to the CPG controller once per control tick and applies the targets the
+//! controller puts back for that tick (two express puts: a query and its reply cost twice the
+//! round trip on this machine, `services/runtime/examples/pingpong.rs`); it also publishes every
+//! state, with the bodies' poses, for dashboards.
 
 use crate::{check_finite, check_id, Message};
 use serde::{Deserialize, Serialize};
@@ -36,9 +38,22 @@ pub const JOINTS: [&str; 9] = [
 ];
 pub const CPG_CONTROLLER: &str = "cpg-controller";
 
-/// Queryable of a CPG controller: a [`WalkerState`] in, [`JointTargets`] for that tick out.
-pub fn controller_tick(instance: &str) -> String {
-    format!("biomim/{CPG_CONTROLLER}/{instance}/tick")
+/// Where the simulator puts each [`WalkerState`] of run `run_id` for CPG controller
+/// `instance`. The run is in the key so that the controller can answer (with a
+/// [`TickRejected`]) even a payload it cannot read.
+pub fn controller_tick(instance: &str, run_id: &str) -> String {
+    format!("biomim/{CPG_CONTROLLER}/{instance}/tick/{run_id}")
+}
+
+/// What a CPG controller subscribes to: the ticks of every run ([`controller_tick`]).
+pub fn controller_ticks(instance: &str) -> String {
+    format!("biomim/{CPG_CONTROLLER}/{instance}/tick/*")
+}
+
+/// Where CPG controller `instance` puts its answer to each tick of run `run_id`:
+/// [`JointTargets`], or a [`TickRejected`] saying why there are none.
+pub fn controller_targets(instance: &str, run_id: &str) -> String {
+    format!("biomim/{CPG_CONTROLLER}/{instance}/targets/{run_id}")
 }
 
 /// Every state the simulator steps to (telemetry: may drop).
@@ -156,6 +171,23 @@ pub struct JointTargets {
     /// controller's coronal balance). None: held where they were (0 at the start).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub abduction: Vec<f64>,
+}
+
+/// A controller's answer to a tick it has no targets for (an unreadable state, a tick out of
+/// order): the simulator holds its last targets and counts the rejection.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TickRejected {
+    pub run_id: String,
+    /// The tick, when the state could be read.
+    pub tick: Option<u64>,
+    pub why: String,
+}
+
+impl Message for TickRejected {
+    const KIND: &'static str = "physics.tick_rejected";
+    fn validate(&self) -> Result<(), String> {
+        check_id("run_id", &self.run_id)
+    }
 }
 
 impl Message for JointTargets {

@@ -1,9 +1,16 @@
 """A misbehaving CPG controller (eclipse-zenoh, not our code): it declares itself alive and answers
 every tick with a bad payload in turn: NaN targets (1e999 overflows to inf: not finite), five
-targets, the wrong tick, not JSON, an error reply. The simulator must reject each, hold its
+targets, the wrong tick, not JSON, a rejection. The simulator must reject each, hold its
 targets, count them, and finish the trial.
 
-usage: rogue_controller.py ENDPOINT INSTANCE
+The lockstep is two puts: the simulator puts each state on biomim/cpg-controller/INSTANCE/tick/RUN
+and the controller puts its answer on biomim/cpg-controller/INSTANCE/targets/RUN.
+
+With LATE_MS (`late` mode) it answers every tick with valid targets, but the ticks 5, 15, 25, ...
+only after sleeping LATE_MS: past the simulator's deadline. The simulator must count the miss,
+drop that answer when it comes (late, for an earlier tick) and not take it for the next tick's.
+
+usage: rogue_controller.py ENDPOINT INSTANCE [LATE_MS]
 """
 import json
 import sys
@@ -12,13 +19,12 @@ import time
 import zenoh
 
 endpoint, instance = sys.argv[1], sys.argv[2]
+late_ms = float(sys.argv[3]) if len(sys.argv) > 3 else None
 conf = zenoh.Config()
 conf.insert_json5("mode", '"peer"')
 conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
 conf.insert_json5("scouting/multicast/enabled", "false")
 session = zenoh.open(conf)
-token = session.liveliness().declare_token(f"biomim/alive/cpg-controller/{instance}")
-key = f"biomim/cpg-controller/{instance}/tick"
 count = [0]
 
 
@@ -27,24 +33,33 @@ def targets(run_id, tick, values):
                        "body": {"run_id": run_id, "tick": tick, "targets": values, "neurons": []}})
 
 
-def on_query(q):
-    body = json.loads(q.payload.to_bytes())["body"]
+def on_state(sample):
+    body = json.loads(sample.payload.to_bytes())["body"]
     run_id, tick = body["run_id"], body["tick"]
+    out = f"biomim/cpg-controller/{instance}/targets/{run_id}"
+    if late_ms is not None:
+        if tick % 10 == 5:
+            time.sleep(late_ms / 1000.0)
+        session.put(out, targets(run_id, tick, [0.0] * 9))
+        return
     k = count[0] % 5
     count[0] += 1
     if k == 0:
-        q.reply(key, targets(run_id, tick, [0.1] * 8 + [1e999]).replace("Infinity", "1e999"))
+        session.put(out, targets(run_id, tick, [0.1] * 8 + [1e999]).replace("Infinity", "1e999"))
     elif k == 1:
-        q.reply(key, targets(run_id, tick, [0.1] * 5))
+        session.put(out, targets(run_id, tick, [0.1] * 5))
     elif k == 2:
-        q.reply(key, targets(run_id, tick + 7, [0.1] * 9))
+        session.put(out, targets(run_id, tick + 7, [0.1] * 9))
     elif k == 3:
-        q.reply(key, b"\x00not json")
+        session.put(out, b"\x00not json")
     else:
-        q.reply_err("rogue controller says no")
+        session.put(out, json.dumps({"schema": 1, "kind": "physics.tick_rejected",
+                                     "body": {"run_id": run_id, "tick": tick, "why": "rogue controller says no"}}))
 
 
-queryable = session.declare_queryable(key, on_query)
+subscriber = session.declare_subscriber(f"biomim/cpg-controller/{instance}/tick/*", on_state)
+# Alive only once it listens, as the real controller: no tick finds nobody.
+token = session.liveliness().declare_token(f"biomim/alive/cpg-controller/{instance}")
 print("rogue controller up", flush=True)
 try:
     while True:

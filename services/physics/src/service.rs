@@ -1,11 +1,16 @@
 //! The physics simulator and CPG controller services, in lockstep over Zenoh (issue 3).
 //!
-//! Each control tick the simulator queries the controller's `tick` queryable with the walker's
-//! state and applies the targets of the reply for that tick. A reply that does not come within
-//! the deadline (or is malformed, or for another tick) leaves the last targets held; the miss is
-//! counted in the simulator's status, never skipped silently. When the controller's liveliness
-//! token goes, the simulator says so (status, log), holds the last targets and walks the trial out
-//! without further queries, so the run ends with a clear outcome instead of hanging.
+//! Each control tick the simulator puts the walker's state to the controller
+//! ([`controller_tick`]) and applies the targets the controller puts back for that tick
+//! ([`controller_targets`]). Two express puts, not a query and its reply: on this VM a query
+//! round trip took about twice a pub/sub one (`services/runtime/examples/pingpong.rs`), and the
+//! round trip is most of a lockstep tick. Targets that do not come within the deadline (or are
+//! malformed, or for another tick, or a [`TickRejected`]) leave the last targets held; the miss
+//! or rejection is counted in the simulator's status, never skipped silently. Targets for an
+//! earlier tick, arriving after that tick's deadline, are dropped and counted as late. When the
+//! controller's liveliness token goes, the simulator says so (status, log), holds the last
+//! targets and walks the trial out without further ticks, so the run ends with a clear outcome
+//! instead of hanging.
 //!
 //! Both sides run the same code as the in-process loop ([`crate::walk::run_trial`]): the same
 //! [`PhysicsSession`] and [`WalkController`], with the state and targets passing through JSON,
@@ -15,10 +20,10 @@ use crate::walk::{PhysicsSession, TrialConfig, TrialMetrics, WalkController, Wal
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
 use biomim_protocol::ga::{EvalSettings, Structure};
-use biomim_protocol::physics::{controller_tick, walker_state, JointTargets, WalkerState, CPG_CONTROLLER};
+use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, WalkerState, CPG_CONTROLLER};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
 use biomim_runtime::zenoh::sample::SampleKind;
-use biomim_runtime::{ReplyError, ServiceCtx, Shutdown, ZResultExt};
+use biomim_runtime::{ServiceCtx, Shutdown, ZResultExt};
 use serde::Serialize;
 use biomim_runtime::zenoh::Wait;
 use std::time::Duration;
@@ -38,29 +43,34 @@ pub struct ControllerSetup {
 /// network; ticks of a run must arrive in order.
 /// `crash_after_ticks` is fault injection for tests: abort (like `kill -9`) on tick N + 1.
 ///
-/// Ticks are answered in zenoh's receive callback ([`ServiceCtx::serve_with`]): a CPG tick takes
-/// microseconds, and handing each query to a task cost a thread wake-up per round trip.
+/// Ticks are answered in zenoh's receive callback ([`ServiceCtx::listen_with`]): a CPG tick
+/// takes microseconds, and handing each state to a task cost a thread wake-up per round trip.
 pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: Shutdown, crash_after_ticks: Option<u64>) -> Result<()> {
-    let key = controller_tick(&ctx.instance);
+    let key = controller_ticks(&ctx.instance);
     ctx.counters.set_work("waiting for the simulator");
-    let state = std::sync::Mutex::new(ControllerState { setup, current: None, crash_after_ticks, instance: ctx.instance.clone() });
+    let state = std::sync::Mutex::new(ControllerState { setup, current: None, crash_after_ticks, instance: ctx.instance.clone(), answers: None });
     let c = ctx.counters.clone();
-    let k = key.clone();
-    let _q = ctx
-        .serve_with(&key, move |query| {
-            let answer = match state.lock() {
-                Ok(mut st) => st.answer(&c, &query),
-                Err(_) => Err("controller state poisoned".to_string()),
+    let session = ctx.session.clone();
+    let instance = ctx.instance.clone();
+    let _sub = ctx
+        .listen_with(&key, move |sample| {
+            let key = sample.key_expr().as_str().to_string();
+            // The run is the key's last chunk (the subscription's `*`).
+            let run_id = key.rsplit('/').next().unwrap_or_default().to_string();
+            let Ok(mut st) = state.lock() else {
+                c.reject(&key, "controller state poisoned");
+                return;
             };
-            let sent = match answer {
-                Ok(payload) => query.reply(k.as_str(), payload).encoding(ENCODING_JSON).express(true).wait(),
-                Err(why) => {
-                    c.reject(&k, &why);
-                    query.reply_err(format!("{k}: {why}")).wait()
+            let bytes = sample.payload().to_bytes();
+            let answer = match st.answer(&c, &run_id, &bytes) {
+                Ok(payload) => payload,
+                Err((tick, why)) => {
+                    c.reject(&key, &why);
+                    encode(&TickRejected { run_id: run_id.clone(), tick, why: format!("{key}: {why}") })
                 }
             };
-            if let Err(e) = sent {
-                tracing::warn!("reply on {k}: {e}");
+            if let Err(e) = st.publisher(&session, &instance, &run_id).and_then(|p| p.put(answer).wait().map_err(|e| e.to_string())) {
+                tracing::warn!("answer to {key}: {e}");
             }
         })
         .await?;
@@ -74,13 +84,29 @@ struct ControllerState {
     current: Option<(String, u64, WalkController)>,
     crash_after_ticks: Option<u64>,
     instance: String,
+    /// The publisher of the run answered last (declared once per run, not per tick).
+    answers: Option<(String, biomim_runtime::zenoh::pubsub::Publisher<'static>)>,
 }
 
 impl ControllerState {
-    /// The targets for one state query (encoded), or why there are none.
-    fn answer(&mut self, c: &biomim_runtime::Counters, query: &biomim_runtime::zenoh::query::Query) -> Result<Vec<u8>, String> {
-        let bytes = query.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-        let state = decode::<WalkerState>(&bytes).map_err(|e| e.to_string())?;
+    /// The publisher of run `run_id`'s answers.
+    fn publisher(&mut self, session: &biomim_runtime::zenoh::Session, instance: &str, run_id: &str) -> Result<&biomim_runtime::zenoh::pubsub::Publisher<'static>, String> {
+        if self.answers.as_ref().is_none_or(|(r, _)| r != run_id) {
+            let key = controller_targets(instance, run_id);
+            let p = session.declare_publisher(key.clone()).encoding(ENCODING_JSON).express(true).congestion_control(biomim_runtime::zenoh::qos::CongestionControl::Block).wait().map_err(|e| format!("declare publisher {key}: {e}"))?;
+            self.answers = Some((run_id.to_string(), p));
+        }
+        Ok(&self.answers.as_ref().expect("just set").1)
+    }
+
+    /// The targets for one state of run `run_id` (encoded), or why there are none (with the
+    /// tick, when the state could be read).
+    fn answer(&mut self, c: &biomim_runtime::Counters, run_id: &str, bytes: &[u8]) -> Result<Vec<u8>, (Option<u64>, String)> {
+        let state = decode::<WalkerState>(bytes).map_err(|e| (None, e.to_string()))?;
+        let tick = Some(state.tick);
+        if state.run_id != run_id {
+            return Err((tick, format!("a state of run {} on the tick key of run {run_id}", state.run_id)));
+        }
         if self.crash_after_ticks.is_some_and(|n| state.tick > n) {
             eprintln!("cpg-controller {}: crashing at tick {} as asked (--crash-after-ticks)", self.instance, state.tick);
             std::process::abort();
@@ -90,16 +116,16 @@ impl ControllerState {
             None => true,
         };
         if fresh && state.tick != 0 {
-            return Err(format!("tick {} of run {} arrived without its predecessors", state.tick, state.run_id));
+            return Err((tick, format!("tick {} of run {} arrived without its predecessors", state.tick, state.run_id)));
         }
         if fresh {
             let s = &self.setup;
-            let ctl = WalkController::new(&s.params, &s.structure, &s.settings, s.feedback, s.warm_up_s, s.ramp_s).map_err(|e| e.to_string())?;
+            let ctl = WalkController::new(&s.params, &s.structure, &s.settings, s.feedback, s.warm_up_s, s.ramp_s).map_err(|e| (tick, e.to_string()))?;
             self.current = Some((state.run_id.clone(), 0, ctl));
             c.set_run_id(Some(state.run_id.clone()));
         }
-        let Some((_, last, ctl)) = self.current.as_mut() else { return Err("no network".into()) };
-        let t = ctl.on_state(&state).map_err(|e| e.to_string())?;
+        let Some((_, last, ctl)) = self.current.as_mut() else { return Err((tick, "no network".into())) };
+        let t = ctl.on_state(&state).map_err(|e| (tick, e.to_string()))?;
         *last = state.tick;
         c.handled();
         if state.tick % 100 == 0 {
@@ -112,7 +138,7 @@ impl ControllerState {
 #[derive(Debug, Clone)]
 pub struct PhysicsOptions {
     pub run_id: String,
-    /// Instance of the CPG controller to query.
+    /// Instance of the CPG controller to tick.
     pub controller: String,
     /// Per-tick deadline for the controller's reply.
     pub deadline: Duration,
@@ -133,11 +159,14 @@ pub struct LockstepOutcome {
     pub ticks: u64,
     pub deadline_misses: u64,
     pub rejected_replies: u64,
+    /// Targets for an earlier tick that came after its deadline (dropped: that tick was already
+    /// counted as a miss).
+    pub late_replies: u64,
     /// Tick at which the controller's liveliness token went, if it did.
     pub controller_lost_at: Option<u64>,
     /// Pelvis position and joint angles after every tick (for comparing runs bit for bit).
     pub trajectory: Vec<[f64; 14]>,
-    /// Round trips to the controller (query sent to reply decoded), µs: median and 90th
+    /// Round trips to the controller (state put to its targets decoded), µs: median and 90th
     /// percentile over the ticks that got a reply.
     pub round_trip_us: [f64; 2],
     /// The simulator's own work per tick (everything but waiting for the reply), µs, median.
@@ -158,11 +187,14 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         _ => return Err(anyhow!("no CPG controller `{}` alive within {:.0} s ({alive_key})", opts.controller, opts.controller_wait.as_secs_f64())),
     }
     let mut sess = PhysicsSession::new(trial, &opts.run_id).map_err(|e: WalkError| anyhow!(e))?;
-    let tick_key = controller_tick(&opts.controller);
-    let querier = biomim_runtime::lockstep_querier(s, &tick_key, opts.deadline).await?;
+    let tick_key = controller_tick(&opts.controller, &opts.run_id);
+    let targets_key = controller_targets(&opts.controller, &opts.run_id);
+    // Subscribed before the first tick goes out: the controller's answer cannot miss us.
+    let answers = s.declare_subscriber(&targets_key).await.zctx("targets subscriber")?;
+    let ticker = biomim_runtime::lockstep_publisher(s, &tick_key).await?;
     let state_key = walker_state(&ctx.instance, &opts.run_id);
     let publisher = s.declare_publisher(&state_key).encoding(ENCODING_JSON).await.zctx("state publisher")?;
-    let (mut misses, mut rejected) = (0u64, 0u64);
+    let (mut misses, mut rejected, mut late) = (0u64, 0u64, 0u64);
     let mut lost_at = None;
     let mut trajectory = Vec::new();
     let (mut round_trips, mut local) = (Vec::new(), Vec::new());
@@ -190,14 +222,14 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         let bodies = std::mem::take(&mut msg.bodies);
         let encoded = encode(&msg);
         let t_sent = std::time::Instant::now();
-        let pending = if lost_at.is_none() { Some(send_tick(&querier, &tick_key, encoded).await) } else { None };
+        let sent = if lost_at.is_none() { Some(ticker.put(encoded).await.map_err(|e| TickError::Bad(format!("put {tick_key}: {e}")))) } else { None };
         msg.bodies = bodies;
         // Telemetry for dashboards: may drop.
         let _ = publisher.put(encode(&msg)).await;
-        if let Some(pending) = pending {
+        if let Some(sent) = sent {
             let t_wait0 = std::time::Instant::now();
-            let answer = match pending {
-                Ok(replies) => wait_tick(replies, opts.spin).await,
+            let answer = match sent {
+                Ok(()) => wait_answer(&answers, &msg.run_id, msg.tick, t_sent + opts.deadline, opts.spin, &mut late).await,
                 Err(e) => Err(e),
             };
             t_wait = t_wait0.elapsed();
@@ -208,15 +240,15 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
                 Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some((t.targets, t.abduction)),
                 Ok(t) => {
                     rejected += 1;
-                    c.reject(&tick_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, msg.tick));
+                    c.reject(&targets_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, msg.tick));
                 }
                 Err(TickError::Deadline) => {
                     misses += 1;
-                    c.reject(&tick_key, &format!("deadline missed at tick {}: last targets held", msg.tick));
+                    c.reject(&targets_key, &format!("deadline missed at tick {}: last targets held", msg.tick));
                 }
                 Err(TickError::Bad(why)) => {
                     rejected += 1;
-                    c.reject(&tick_key, &format!("tick {}: {why}; last targets held", msg.tick));
+                    c.reject(&targets_key, &format!("tick {}: {why}; last targets held", msg.tick));
                 }
             }
         }
@@ -238,7 +270,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
     c.set_work(format!("done: {:.2} m in {:.1} s, fell {}", metrics.distance_m, metrics.time_s, metrics.fell));
     let round_trip_us = [quantile(&mut round_trips, 0.5), quantile(&mut round_trips, 0.9)];
     let local_us = quantile(&mut local, 0.5);
-    Ok(LockstepOutcome { metrics, ticks: sess.tick, deadline_misses: misses, rejected_replies: rejected, controller_lost_at: lost_at, trajectory, round_trip_us, local_us })
+    Ok(LockstepOutcome { metrics, ticks: sess.tick, deadline_misses: misses, rejected_replies: rejected, late_replies: late, controller_lost_at: lost_at, trajectory, round_trip_us, local_us })
 }
 
 /// The q-quantile of `v` (sorted in place), NaN when empty.
@@ -255,18 +287,32 @@ enum TickError {
     Bad(String),
 }
 
-type Replies = biomim_runtime::zenoh::handlers::FifoChannelHandler<biomim_runtime::zenoh::query::Reply>;
-
-async fn send_tick(q: &biomim_runtime::zenoh::query::Querier<'_>, key: &str, payload: Vec<u8>) -> Result<Replies, TickError> {
-    q.get().payload(payload).encoding(ENCODING_JSON).await.map_err(|e| TickError::Bad(format!("get {key}: {e}")))
-}
-
-async fn wait_tick(replies: Replies, spin: Duration) -> Result<JointTargets, TickError> {
-    biomim_runtime::first_reply_spinning::<JointTargets>(replies, spin).await.map_err(|e| match e {
-        ReplyError::None => TickError::Deadline,
-        ReplyError::Error(e) => TickError::Bad(format!("controller error: {e}")),
-        ReplyError::Invalid(e) => TickError::Bad(e),
-    })
+/// The controller's answer to tick `tick` of run `run_id`: the first message on the targets
+/// key that is not for an earlier tick of the run (those come late, after their own deadline:
+/// dropped and counted in `late`). Anything else ends the wait: targets (the caller checks their
+/// tick and run), a [`TickRejected`], or a payload that is neither.
+async fn wait_answer(
+    answers: &biomim_runtime::zenoh::handlers::FifoChannelHandler<biomim_runtime::zenoh::sample::Sample>,
+    run_id: &str,
+    tick: u64,
+    deadline: std::time::Instant,
+    spin: Duration,
+    late: &mut u64,
+) -> Result<JointTargets, TickError> {
+    loop {
+        let Some(sample) = biomim_runtime::next_sample_spinning(answers, spin, deadline).await else { return Err(TickError::Deadline) };
+        let bytes = sample.payload().to_bytes();
+        match decode::<JointTargets>(&bytes) {
+            Ok(t) if t.run_id == run_id && t.tick < tick => *late += 1,
+            Ok(t) => return Ok(t),
+            Err(biomim_protocol::ProtocolError::Kind { .. }) => match decode::<TickRejected>(&bytes) {
+                Ok(r) if r.run_id == run_id && r.tick.is_some_and(|k| k < tick) => *late += 1,
+                Ok(r) => return Err(TickError::Bad(format!("controller rejected it: {}", r.why))),
+                Err(e) => return Err(TickError::Bad(e.to_string())),
+            },
+            Err(e) => return Err(TickError::Bad(e.to_string())),
+        }
+    }
 }
 
 /// One tick of a trajectory: pelvis position, the nine joint angles, the two hip ab/adduction

@@ -256,17 +256,17 @@ impl ServiceCtx {
 }
 
 impl ServiceCtx {
-    /// Declares the service's work queryable on `key` answered by `handler` in zenoh's receive
-    /// callback, then announces the service. For lockstep loops: the answer goes out from the
-    /// thread that read the query, without a hand-over to a task (one thread wake-up less per
-    /// round trip). `handler` must be quick and must not block.
-    pub async fn serve_with<F>(&self, key: &str, handler: F) -> Result<zenoh::query::Queryable<()>>
+    /// Subscribes `handler` to `key` in zenoh's receive callback, then announces the service.
+    /// For lockstep loops: the answer goes out from the thread that read the sample, without a
+    /// hand-over to a task (one thread wake-up less per round trip). `handler` must be quick
+    /// and must not block.
+    pub async fn listen_with<F>(&self, key: &str, handler: F) -> Result<zenoh::pubsub::Subscriber<()>>
     where
-        F: Fn(zenoh::query::Query) + Send + Sync + 'static,
+        F: Fn(zenoh::sample::Sample) + Send + Sync + 'static,
     {
-        let q = self.session.declare_queryable(key).callback(handler).await.map_err(|e| anyhow!("declare {key}: {e}"))?;
+        let sub = self.session.declare_subscriber(key).callback(handler).await.map_err(|e| anyhow!("declare subscriber {key}: {e}"))?;
         self.announce().await?;
-        Ok(q)
+        Ok(sub)
     }
 }
 
@@ -436,8 +436,40 @@ impl<T, E: std::fmt::Display> ZResultExt<T> for std::result::Result<T, E> {
 #[allow(unused_imports)]
 use Context as _;
 
-/// A querier for lockstep round trips (the physics simulator asking the CPG controller, the sonar
-/// world asking the navigator): declared once, not per tick; express (not batched: one message
+/// A publisher for lockstep round trips done as two puts (the physics simulator and the CPG
+/// controller): express (not batched: one message waits for no others), and blocking rather
+/// than dropping under congestion, so that no tick is lost on the way.
+pub async fn lockstep_publisher(session: &Session, key: &str) -> Result<zenoh::pubsub::Publisher<'static>> {
+    session
+        .declare_publisher(key.to_string())
+        .encoding(ENCODING_JSON)
+        .express(true)
+        .congestion_control(CongestionControl::Block)
+        .await
+        .map_err(|e| anyhow!("declare publisher {key}: {e}"))
+}
+
+/// The next sample of a lockstep subscriber, polled for up to `spin` before sleeping on it (a
+/// reply that comes within `spin` is picked up without a thread wake-up); None once `deadline`
+/// passes or the subscriber is gone.
+pub async fn next_sample_spinning(
+    samples: &zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+    spin: std::time::Duration,
+    deadline: std::time::Instant,
+) -> Option<zenoh::sample::Sample> {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed() < spin {
+        match samples.try_recv() {
+            Ok(Some(s)) => return Some(s),
+            Ok(None) => std::hint::spin_loop(),
+            Err(_) => return None,
+        }
+    }
+    let left = deadline.saturating_duration_since(std::time::Instant::now());
+    tokio::time::timeout(left, samples.recv_async()).await.ok().and_then(|r| r.ok())
+}
+
+/// A querier for lockstep round trips (the sonar world asking the navigator): declared once, not per tick; express (not batched: one message
 /// waits for no others); no consolidation, so the reply is handed over as it arrives rather than
 /// when the query's final message comes.
 pub async fn lockstep_querier(session: &Session, key: &str, deadline: std::time::Duration) -> Result<zenoh::query::Querier<'static>> {
