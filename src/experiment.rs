@@ -151,6 +151,10 @@ pub struct WalkConfig {
     /// fixed −2 %, …, +2 %, so a genome cannot pass by memorising its trials (absent: fixed).
     #[serde(default)]
     pub ga_fresh_trials: bool,
+    /// The balance layer measures in the pelvis' heading frame rather than the world's (free
+    /// mode; absent: the world's).
+    #[serde(default)]
+    pub heading_frame: bool,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -187,6 +191,7 @@ impl WalkConfig {
             slope_replicas_deg: 0.0,
             fresh_trials: false,
             draw: 0,
+            heading_frame: self.heading_frame,
         }
     }
 

@@ -56,6 +56,9 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
             "defaults (the run has no step vi)".to_string(),
         ),
     };
+    // The controller side measures as the trials do (`WalkTuning::trial` sets it there).
+    let mut tuning = tuning;
+    tuning.feedback.heading_frame = exp.walk.heading_frame;
     let c = &exp.cpg;
     let settings = EvalSettings {
         dt_s: c.dt_s,
@@ -138,7 +141,7 @@ pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075,
 const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
 
 /// Writes the trial with feedback (flat, or on a slope) tick by tick as CSV (for plotting a gait outside the
-/// viewer): time, pelvis position and height, trunk tilt, foot loads in body weights, then every
+/// viewer): time, pelvis position and height, trunk tilt, pelvis roll and heading, foot loads in body weights, then every
 /// joint's angle and target.
 /// `speed_scale` multiplies the tuned start speed (as the ±2 % trials do): how far a walk's
 /// survival carries from the start speeds step (vi) scored.
@@ -149,15 +152,16 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
     let mut cfg = s.trial(seconds)?;
     cfg.biped.slope_deg = slope_deg;
     cfg.biped.initial_speed *= speed_scale;
-    let mut csv = String::from("time_s,x_m,y_m,z_m,trunk_tilt_rad,pelvis_roll_rad,load_r,load_l");
+    let mut csv = String::from("time_s,x_m,y_m,z_m,trunk_tilt_rad,pelvis_roll_rad,pelvis_yaw_rad,load_r,load_l");
     for j in biomim_protocol::physics::JOINTS.iter().chain(&["hip_abduction_r", "hip_abduction_l"]) {
         write!(csv, ",{j},{j}_target")?;
     }
     csv.push('\n');
     let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, "trace", |st, t| {
         let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
-        let roll = biomim_physics::walk::sensors(st).roll;
-        let _ = write!(csv, "{:.3},{:.4},{:.4},{:.4},{:.4},{roll:.4},{:.3},{:.3}", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.pelvis_pos[2], st.trunk_tilt, load(0), load(1));
+        let roll = biomim_physics::walk::sensors(st, false).roll;
+        let yaw = biomim_physics::walk::heading(st.pelvis_rot);
+        let _ = write!(csv, "{:.3},{:.4},{:.4},{:.4},{:.4},{roll:.4},{yaw:.4},{:.3},{:.3}", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.pelvis_pos[2], st.trunk_tilt, load(0), load(1));
         for (a, b) in st.angles.iter().zip(&t.targets) {
             let _ = write!(csv, ",{a:.4},{b:.4}");
         }

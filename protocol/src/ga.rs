@@ -222,6 +222,10 @@ pub struct WalkProblem {
     /// the same.
     #[serde(default)]
     pub draw: u64,
+    /// The controller's balance layer measures in the pelvis' heading frame
+    /// (`Feedback::heading_frame`; absent: the world's).
+    #[serde(default)]
+    pub heading_frame: bool,
 }
 
 fn one_replica() -> u32 {
@@ -434,7 +438,7 @@ mod walk_problem_tests {
         let p: WalkProblem = serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": true, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0}"#).unwrap();
         assert_eq!((p.joints, p.solver_iterations, p.pgs_iterations, p.replicas), (crate::physics::Joints::Impulse, 4, 1, 1));
         assert_eq!(p.slope_replicas_deg, 0.0);
-        assert_eq!((p.fresh_trials, p.draw), (false, 0), "fixed replicas");
+        assert_eq!((p.fresh_trials, p.draw, p.heading_frame), (false, 0, false), "fixed replicas, world frame");
         p.check().unwrap();
     }
 

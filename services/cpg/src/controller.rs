@@ -100,6 +100,13 @@ pub struct Feedback {
     /// under the feed: with 1 it held the free walker's upper body at its ±30° rotation limit.
     #[serde(default = "one")]
     pub waist: f64,
+    /// Measure the balance layer's distances, speeds, pitch and roll in the pelvis' heading
+    /// frame (its yaw taken out) rather than the world's (free mode; absent: the world's, as
+    /// every run before this option). The free walkers' pelvis faces 0.2–0.4 rad off the walk's
+    /// +X for most of a walk (`biomim walk RUN --trace`), so world-frame "ahead" and "lateral"
+    /// mix the two.
+    #[serde(default)]
+    pub heading_frame: bool,
 }
 
 fn one() -> f64 {
@@ -108,7 +115,7 @@ fn one() -> f64 {
 
 impl Default for Feedback {
     fn default() -> Self {
-        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0, waist: 1.0 }
+        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0, waist: 1.0, heading_frame: false }
     }
 }
 

@@ -115,6 +115,8 @@ impl WalkTuning {
                 place_lat_d: coronal(16, 3.0),
                 place_lat_v: coronal(17, 12.0),
                 waist: x.get(18).map_or(1.0, |v| v.abs() / 6.0),
+                // The problem's, set in `trial` (not a gene).
+                heading_frame: false,
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -148,7 +150,8 @@ impl WalkTuning {
             j.k *= self.stiffness_scale;
             j.c *= self.stiffness_scale;
         }
-        TrialConfig { duration_s: w.trial_s, warm_up_s: w.warm_up_s, ramp_s: self.ramp_s, biped, feedback: self.feedback, push: None }
+        let feedback = Feedback { heading_frame: w.heading_frame, ..self.feedback };
+        TrialConfig { duration_s: w.trial_s, warm_up_s: w.warm_up_s, ramp_s: self.ramp_s, biped, feedback, push: None }
     }
 }
 
@@ -324,6 +327,7 @@ mod tests {
             slope_replicas_deg: 0.0,
             fresh_trials: false,
             draw: 0,
+            heading_frame: false,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);

@@ -67,7 +67,7 @@ fn main() {
         let cfg = TrialConfig { duration_s: secs, warm_up_s: 3.0, ramp_s: ramp, biped, feedback: fb, push: None };
         let m = run_trial(&params, &structure, &settings, &cfg, "sweep", |st, t| {
             if trace > 0.0 && st.tick % (trace as u64) == 0 {
-                let s = biomim_physics::walk::sensors(st);
+                let s = biomim_physics::walk::sensors(st, false);
                 let d = |v: &[f64]| v.iter().map(|x| format!("{:5.2}", x)).collect::<Vec<_>>().join(" ");
                 println!("t={:5.2} x={:5.2} y={:4.2} tilt={:5.2} pitch={:5.2} load={:4.2},{:4.2} ang[{}] tgt[{}]", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.trunk_tilt, s.trunk_pitch, s.load[0], s.load[1], d(&st.angles[..7]), d(&t.targets[..7]));
             }

@@ -65,32 +65,57 @@ pub enum WalkError {
     Config(String),
 }
 
-/// Sensors for the controller from the walker's state message.
-pub fn sensors(s: &WalkerState) -> Sensors {
-    let q = s.pelvis_rot;
+/// The pelvis' heading (yaw about +Y, rad) from its rotation (x, y, z, w): the angle of its
+/// forward axis (local +X) on the ground, positive toward −Z (a rotation by ψ about +Y takes +X
+/// to (cos ψ, 0, −sin ψ)). 0 while it faces the walk's +X.
+pub fn heading(q: [f64; 4]) -> f64 {
+    let (x, y, z, w) = (q[0], q[1], q[2], q[3]);
+    let fx = 1.0 - 2.0 * (y * y + z * z);
+    let fz = 2.0 * (x * z - w * y);
+    (-fz).atan2(fx)
+}
+
+/// Sensors for the controller from the walker's state message, in the world frame (the walk
+/// along +X), or with `heading_frame` in the pelvis' heading frame: every horizontal distance
+/// and speed turned by −[`heading`], and pitch and roll taken from the pelvis' rotation with
+/// its yaw removed. At heading 0 the two are the same.
+pub fn sensors(s: &WalkerState, heading_frame: bool) -> Sensors {
+    let psi = if heading_frame { heading(s.pelvis_rot) } else { 0.0 };
+    let (sin, cos) = psi.sin_cos();
+    // The heading frame's forward axis is (cos ψ, 0, −sin ψ), its left axis (sin ψ, 0, cos ψ).
+    let fwd = |v: [f64; 3]| if heading_frame { v[0] * cos - v[2] * sin } else { v[0] };
+    let left = |v: [f64; 3]| if heading_frame { v[0] * sin + v[2] * cos } else { v[2] };
+    let q = if heading_frame {
+        // conj(q_yaw) ⊗ q, q_yaw = (0, sin ψ/2, 0, cos ψ/2): the rotation with its yaw removed.
+        let (sh, ch) = (psi / 2.0).sin_cos();
+        let [x, y, z, w] = s.pelvis_rot;
+        [ch * x - sh * z, ch * y - sh * w, ch * z + sh * x, ch * w + sh * y]
+    } else {
+        s.pelvis_rot
+    };
     // Pitch of the pelvis about +Z; rotating about +Z tips the body backward (its up vector goes
     // toward −X), so forward lean is −pitch.
     let pitch_z = 2.0 * (q[3] * q[2] + q[0] * q[1]).atan2(1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]));
     let load = |k: usize| (s.feet[k].heel_force + s.feet[k].toe_force) / s.weight_n;
-    let ahead = |k: usize| s.pelvis_pos[0] - s.ankles[k][0];
+    let rel = |k: usize| [s.pelvis_pos[0] - s.ankles[k][0], 0.0, s.pelvis_pos[2] - s.ankles[k][2]];
     // Roll: the pelvis' left axis (local +Z) in the world; its downward tilt is the roll, left
     // side down positive (a rotation by φ about +X takes +Z to (0, −sin φ, cos φ)).
     let left_y = 2.0 * (q[1] * q[2] - q[3] * q[0]);
     let roll = (-left_y).clamp(-1.0, 1.0).asin();
     // Toward the right is −Z: the pelvis' offset toward each leg's side from the other's ankle.
-    let z = s.pelvis_pos[2];
-    let lateral = [-(z - s.ankles[1][2]), z - s.ankles[0][2]];
+    let lateral = [-left(rel(1)), left(rel(0))];
     let abduction = if s.abduction.len() == 2 { [s.abduction[0], s.abduction[1]] } else { [0.0; 2] };
+    let v = s.pelvis_vel;
     Sensors {
         load: [load(0), load(1)],
         trunk_pitch: -pitch_z,
-        forward_speed: s.pelvis_vel[0],
-        ahead: [ahead(0), ahead(1)],
+        forward_speed: fwd(v),
+        ahead: [fwd(rel(0)), fwd(rel(1))],
         hip_angles: [s.angles[0], s.angles[3]],
         roll,
         abduction,
         lateral,
-        lateral_speed: [-s.pelvis_vel[2], s.pelvis_vel[2]],
+        lateral_speed: [-left(v), left(v)],
     }
 }
 
@@ -138,6 +163,7 @@ pub struct WalkController {
     /// The posture the walk starts in (the pattern's, [`pattern_posture`]); the ramp blends
     /// from it.
     start: [f64; 9],
+    heading_frame: bool,
 }
 
 impl WalkController {
@@ -145,13 +171,13 @@ impl WalkController {
         let mut ctl = CpgController::new(params, structure, settings, feedback)?;
         ctl.warm_up(warm_up_s.max(0.0));
         let start = pattern_posture(params, structure, settings, feedback, warm_up_s)?;
-        Ok(Self { ctl, ramp_ticks: (ramp_s / settings.dt_s).max(0.0), start })
+        Ok(Self { ctl, ramp_ticks: (ramp_s / settings.dt_s).max(0.0), start, heading_frame: feedback.heading_frame })
     }
 
     /// Targets for the state of tick `s.tick`: the CPG stepped once with the state's feedback,
     /// blended in from the start posture over the ramp.
     pub fn on_state(&mut self, s: &WalkerState) -> Result<JointTargets, WalkError> {
-        let mut t = self.ctl.tick(&sensors(s))?;
+        let mut t = self.ctl.tick(&sensors(s, self.heading_frame))?;
         let blend = if self.ramp_ticks > 0.0 { (s.tick as f64 / self.ramp_ticks).min(1.0) } else { 1.0 };
         t.iter_mut().zip(&self.start).for_each(|(x, s0)| *x = s0 + blend * (*x - s0));
         // Ab/adduction ramps in from 0 (the start posture has none).
@@ -365,4 +391,74 @@ pub fn run_trial(
         }
     }
     Ok(phys.metrics())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use biomim_protocol::physics::FootSense;
+
+    /// A walker state with a tilted, rolled pelvis, moving, its ankles apart.
+    fn state(rot: [f64; 4], turn: impl Fn([f64; 3]) -> [f64; 3]) -> WalkerState {
+        WalkerState {
+            run_id: "t".into(),
+            tick: 0,
+            time_s: 0.0,
+            angles: vec![0.1; 9],
+            velocities: vec![0.0; 9],
+            torques: vec![0.0; 9],
+            feet: [FootSense { heel: true, toe: true, heel_force: 300.0, toe_force: 100.0 }, FootSense::default()],
+            pelvis_pos: turn([0.3, 0.95, 0.1]),
+            pelvis_rot: rot,
+            pelvis_vel: turn([1.1, 0.05, -0.2]),
+            trunk_tilt: 0.0,
+            ankles: [turn([0.1, 0.1, -0.12]), turn([0.55, 0.1, 0.15])],
+            pelvis_height_m: 0.95,
+            weight_n: 686.0,
+            applied_targets: Vec::new(),
+            abduction: vec![0.02, -0.03],
+            bodies: Vec::new(),
+        }
+    }
+
+    /// q1 ⊗ q2, (x, y, z, w).
+    fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        [
+            a[3] * b[0] + a[0] * b[3] + a[1] * b[2] - a[2] * b[1],
+            a[3] * b[1] - a[0] * b[2] + a[1] * b[3] + a[2] * b[0],
+            a[3] * b[2] + a[0] * b[1] - a[1] * b[0] + a[2] * b[3],
+            a[3] * b[3] - a[0] * b[0] - a[1] * b[1] - a[2] * b[2],
+        ]
+    }
+
+    /// The same walker turned by ψ about the vertical: in the heading frame its sensors are
+    /// the unturned walker's; in the world frame they are not. Unturned, both frames agree.
+    #[test]
+    fn heading_frame_sensors_do_not_see_the_walkers_yaw() {
+        // Pitch forward 0.2 rad (about −Z) and roll 0.1 rad (about +X).
+        let (p, r) = (-0.1f64, 0.05f64);
+        let pitch = [0.0, 0.0, p.sin(), p.cos()];
+        let roll = [r.sin(), 0.0, 0.0, r.cos()];
+        let rot = mul(pitch, roll);
+        let straight = state(rot, |v| v);
+        let a = sensors(&straight, true);
+        assert_eq!(a, sensors(&straight, false), "at heading 0 the frames agree");
+        assert!((heading(rot)).abs() < 1e-12);
+        for psi in [0.3f64, -0.4, 1.2] {
+            let yaw = [0.0, (psi / 2.0).sin(), 0.0, (psi / 2.0).cos()];
+            let (sin, cos) = psi.sin_cos();
+            // A rotation by ψ about +Y: (x, z) → (x cos ψ + z sin ψ, −x sin ψ + z cos ψ).
+            let turned = state(mul(yaw, rot), |v| [v[0] * cos + v[2] * sin, v[1], -v[0] * sin + v[2] * cos]);
+            assert!((heading(turned.pelvis_rot) - psi).abs() < 1e-12, "heading {} for ψ = {psi}", heading(turned.pelvis_rot));
+            let b = sensors(&turned, true);
+            let close = |x: f64, y: f64| (x - y).abs() < 1e-12;
+            assert!(close(a.trunk_pitch, b.trunk_pitch) && close(a.roll, b.roll) && close(a.forward_speed, b.forward_speed), "ψ = {psi}: {a:?} against {b:?}");
+            for k in 0..2 {
+                assert!(close(a.ahead[k], b.ahead[k]) && close(a.lateral[k], b.lateral[k]) && close(a.lateral_speed[k], b.lateral_speed[k]), "ψ = {psi}: {a:?} against {b:?}");
+            }
+            let w = sensors(&turned, false);
+            let seen: f64 = (0..2).map(|k| (w.ahead[k] - a.ahead[k]).abs() + (w.lateral[k] - a.lateral[k]).abs()).sum();
+            assert!(seen > 0.05, "ψ = {psi}: the world frame sees the turn ({seen})");
+        }
+    }
 }
