@@ -120,15 +120,10 @@ fn interrupted_run_resumes_to_the_identical_result() {
 #[test]
 fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
     let dir = temp_dir("fresh-walk");
-    let toml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/paper.toml")).unwrap();
-    let edited = toml
-        .replace("ga_fresh_trials = false", "ga_fresh_trials = true")
-        .replace("population = 160", "population = 10")
-        .replace("generations = 30", "generations = 3")
-        .replace("ga_trial_s = 60.0", "ga_trial_s = 2.0");
-    assert!(edited.contains("ga_fresh_trials = true") && edited.contains("population = 10"), "paper.toml changed shape; update this test");
-    let cfg = dir.join("fresh.toml");
-    std::fs::write(&cfg, edited).unwrap();
+    let cfg = paper_config(&dir, "fresh.toml", |v| {
+        let w = &mut v["walk"];
+        (w["ga_fresh_trials"], w["population"], w["generations"], w["ga_trial_s"]) = (true.into(), 10.into(), 3.into(), 2.0.into());
+    });
     let cfg_s = cfg.display().to_string();
     // The fit of FIT (a network that stands long enough for the walks to differ).
     let fit = ["--generations", "5", "--population", "120", "--seed", "42", "--no-compare"];

@@ -9,24 +9,20 @@ use common::*;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// A small GA run (with a small step vi) to walk from.
+/// A small GA run (with a small step vi) of the sagittal biped to walk from.
 fn small_run(dir: &Path) -> PathBuf {
-    small_run_with(dir, |t| t)
+    small_run_with(dir, |w| w["sagittal"] = true.into())
 }
 
-/// A small GA run of the paper config changed by `edit`.
-fn small_run_with(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let toml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/paper.toml")).unwrap();
-    let toml = edit(toml)
-        .replace("generations = 100", "generations = 4")
-        .replace("population = 500", "population = 40")
-        .replace("population = 160", "population = 8")
-        .replace("generations = 30", "generations = 2")
-        .replace("ga_trial_s = 60.0", "ga_trial_s = 4.0")
-        .replace("compare_structures = true", "compare_structures = false");
-    assert!(toml.contains("population = 8"), "paper.toml changed shape; update this test");
-    let cfg = dir.join("small.toml");
-    std::fs::write(&cfg, toml).unwrap();
+/// A small GA run of the paper config, its `[walk]` table changed by `edit`.
+fn small_run_with(dir: &Path, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
+    let cfg = paper_config(dir, "small.toml", |v| {
+        (v["ga"]["generations"], v["ga"]["population"]) = (4.into(), 40.into());
+        v["cpg"]["compare_structures"] = false.into();
+        let w = &mut v["walk"];
+        (w["population"], w["generations"], w["ga_trial_s"]) = (8.into(), 2.into(), 4.0.into());
+        edit(w);
+    });
     let run_dir = dir.join("ga");
     let (cfg_s, rd, ep) = (cfg.display().to_string(), run_dir.display().to_string(), endpoint(free_port()));
     let mut p = Proc::biomim(dir, "ga", &["run", &cfg_s, "--listen", &ep, "--run-dir", &rd, "--no-walk", "--no-navigate", "--no-plan"]);
@@ -45,10 +41,7 @@ fn trajectory(p: &Path) -> Vec<Vec<f64>> {
 #[test]
 fn the_free_biped_walks_alike_over_the_bus() {
     let dir = temp_dir("walking-free");
-    let ga = small_run_with(&dir, |t| {
-        assert!(t.contains("sagittal = true"), "paper.toml changed shape; update this test");
-        t.replace("sagittal = true", "sagittal = false")
-    });
+    let ga = small_run_with(&dir, |w| w["sagittal"] = false.into());
     let from = ga.display().to_string();
     let ep = endpoint(free_port());
     let ctl = Proc::biomim(&dir, "controller", &["service", "cpg-controller", "--from", &from, "--listen", &ep, "--instance", "cpg-free"]);

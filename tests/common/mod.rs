@@ -214,3 +214,15 @@ pub fn start_router(dir: &Path) -> (Proc, String) {
     wait_for(Duration::from_secs(30), "the router", &[&router], || router.stderr().contains("router listening").then_some(()));
     (router, ep)
 }
+
+/// `experiments/paper.toml` with `edit` applied to its parsed table, written to `dir/name`:
+/// tests set the keys they need by name, so a change of the defaults does not break them.
+#[allow(dead_code)]
+pub fn paper_config(dir: &Path, name: &str, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/paper.toml")).unwrap();
+    let mut v: toml::Value = toml::from_str(&text).expect("paper.toml");
+    edit(&mut v);
+    let p = dir.join(name);
+    std::fs::write(&p, toml::to_string(&v).unwrap()).unwrap();
+    p
+}
