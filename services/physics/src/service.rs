@@ -93,7 +93,7 @@ impl ControllerState {
     fn publisher(&mut self, session: &biomim_runtime::zenoh::Session, instance: &str, run_id: &str) -> Result<&biomim_runtime::zenoh::pubsub::Publisher<'static>, String> {
         if self.answers.as_ref().is_none_or(|(r, _)| r != run_id) {
             let key = controller_targets(instance, run_id);
-            let p = session.declare_publisher(key.clone()).encoding(ENCODING_JSON).express(true).congestion_control(biomim_runtime::zenoh::qos::CongestionControl::Block).wait().map_err(|e| format!("declare publisher {key}: {e}"))?;
+            let p = biomim_runtime::lockstep_publisher(session, &key).wait().map_err(|e| format!("declare publisher {key}: {e}"))?;
             self.answers = Some((run_id.to_string(), p));
         }
         Ok(&self.answers.as_ref().expect("just set").1)
@@ -191,7 +191,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
     let targets_key = controller_targets(&opts.controller, &opts.run_id);
     // Subscribed before the first tick goes out: the controller's answer cannot miss us.
     let answers = s.declare_subscriber(&targets_key).await.zctx("targets subscriber")?;
-    let ticker = biomim_runtime::lockstep_publisher(s, &tick_key).await?;
+    let ticker = biomim_runtime::lockstep_publisher(s, &tick_key).await.zctx("tick publisher")?;
     let state_key = walker_state(&ctx.instance, &opts.run_id);
     let publisher = s.declare_publisher(&state_key).encoding(ENCODING_JSON).await.zctx("state publisher")?;
     let (mut misses, mut rejected, mut late) = (0u64, 0u64, 0u64);

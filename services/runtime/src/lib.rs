@@ -439,14 +439,10 @@ use Context as _;
 /// A publisher for lockstep round trips done as two puts (the physics simulator and the CPG
 /// controller): express (not batched: one message waits for no others), and blocking rather
 /// than dropping under congestion, so that no tick is lost on the way.
-pub async fn lockstep_publisher(session: &Session, key: &str) -> Result<zenoh::pubsub::Publisher<'static>> {
-    session
-        .declare_publisher(key.to_string())
-        .encoding(ENCODING_JSON)
-        .express(true)
-        .congestion_control(CongestionControl::Block)
-        .await
-        .map_err(|e| anyhow!("declare publisher {key}: {e}"))
+/// `.await` it in a task, or `.wait()` it inside a zenoh callback (the CPG controller declares
+/// its answers' publisher there, once per run).
+pub fn lockstep_publisher<'a>(session: &'a Session, key: &str) -> zenoh::pubsub::PublisherBuilder<'a, 'static> {
+    session.declare_publisher(key.to_string()).encoding(ENCODING_JSON).express(true).congestion_control(CongestionControl::Block)
 }
 
 /// The next sample of a lockstep subscriber, polled for up to `spin` before sleeping on it (a
