@@ -134,6 +134,12 @@ enum ServiceCmd {
         /// Fault injection for tests: abort on receiving batch N + 1.
         #[arg(long, hide = true)]
         crash_after_batches: Option<u64>,
+        /// Fault injection for tests: take batch N + 1 and later ones and never answer them.
+        #[arg(long, hide = true)]
+        stall_after_batches: Option<u64>,
+        /// Fault injection for tests: sleep this many ms per genome before each batch.
+        #[arg(long, hide = true)]
+        delay_per_genome_ms: Option<u64>,
     },
     /// The GA coordinator: runs the staged fit with the workers it finds.
     GaCoordinator {
@@ -827,11 +833,12 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
     let shutdown = Shutdown::new();
     shutdown.on_signals();
     match which {
-        ServiceCmd::GaWorker { session, instance, crash_after_batches } => {
+        ServiceCmd::GaWorker { session, instance, crash_after_batches, stall_after_batches, delay_per_genome_ms } => {
             let s = biomim_runtime::open(&session.options()).await?;
             let inst = instance.unwrap_or_else(|| default_instance("w"));
             let ctx = ServiceCtx::start_serving(&s, service::GA_WORKER, &inst).await?;
-            run_worker(ctx, shutdown, WorkerOptions { crash_after_batches }).await?;
+            let delay_per_genome = delay_per_genome_ms.map(Duration::from_millis);
+            run_worker(ctx, shutdown, WorkerOptions { crash_after_batches, stall_after_batches, delay_per_genome }).await?;
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }

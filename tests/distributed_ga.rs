@@ -173,3 +173,67 @@ fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
     assert_eq!(best_genomes(&a), best_genomes(&b));
     assert_eq!(a["summary"]["evaluations"], b["summary"]["evaluations"]);
 }
+
+/// The coordinator's watchdog (`distribution.batch_timeout_s`): a slow worker's queued batches
+/// are waited for, because their clock starts when the worker can start them; a worker that
+/// takes batches and never answers (alive all the while) has them re-sent to the others. Three
+/// workers through a router: w1 sleeps 30 ms per genome (a batch, at most 10, takes 0.3 s, so its
+/// second batch in flight is answered about 0.6 s after it was sent), w2 is healthy, w3 answers
+/// one batch and then stalls. The timeout is 0.45 s: timed from the sending, w1's second batches
+/// would be re-sent. The result must equal the one-process run, bit for bit.
+#[test]
+fn slow_worker_is_waited_for_and_stalled_worker_replaced() {
+    let dir = temp_dir("watchdog");
+    let reference = one_process_run(&dir);
+    let cfg = paper_config(&dir, "watchdog.toml", |v| {
+        // Batches of at most 10 genomes: w1's take 0.3 s, under the timeout even before the
+        // coordinator has measured a cost.
+        (v["distribution"]["batch_timeout_s"], v["distribution"]["batch_size"]) = (0.45.into(), 10.into());
+    });
+    let cfg_s = cfg.display().to_string();
+
+    let (router, router_ep) = start_router(&dir);
+    let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    let faults: [(&str, &[&str]); 3] = [("w1", &["--delay-per-genome-ms", "30"]), ("w2", &[]), ("w3", &["--stall-after-batches", "1"])];
+    let workers: Vec<Proc> = faults
+        .iter()
+        .map(|(w, fault)| {
+            let mut a = vec!["service", "ga-worker", "--instance", w];
+            a.extend_from_slice(&client);
+            a.extend_from_slice(fault);
+            Proc::biomim(&dir, w, &a)
+        })
+        .collect();
+    wait_for(Duration::from_secs(30), "the workers", &workers.iter().collect::<Vec<_>>(), || {
+        workers.iter().all(|w| w.stderr().contains("up (service up")).then_some(())
+    });
+    let run_dir = dir.join("multi");
+    let rd = run_dir.display().to_string();
+    let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &rd];
+    cargs.extend_from_slice(&client);
+    cargs.extend_from_slice(FIT);
+    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    let code = coord.wait(Duration::from_secs(300));
+    let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
+    assert_eq!(code, 0, "coordinator failed\n{}", logs());
+    assert!(workers[2].stderr().contains("stalling from batch"), "w3 never stalled\n{}", logs());
+    let err = coord.stderr();
+    let requeued: Vec<&str> = err.lines().filter(|l| l.contains("re-queued")).collect();
+    assert!(
+        requeued.iter().any(|l| l.contains("no answer from w3")),
+        "the stalled worker's batches were never re-sent\n{}",
+        logs()
+    );
+    assert!(!requeued.iter().any(|l| l.contains("w1")), "the slow worker's queued batches were re-sent: {requeued:#?}\n{}", logs());
+    // Who answered what (the report's worker list): w3 its one batch, w1 a share.
+    let report = std::fs::read_to_string(run_dir.join("report.md")).unwrap();
+    assert!(report.contains("`w3 (1 batches)`"), "w3 answered other than its one batch\n{report}");
+    assert!(report.contains("`w1 ("), "the slow worker got no work\n{report}");
+
+    let multi = results(&run_dir);
+    assert_eq!(best_genomes(&reference), best_genomes(&multi), "differs from the one-process run\n{}", logs());
+    assert_eq!(reference["summary"]["evaluations"], multi["summary"]["evaluations"]);
+    for (s1, s2) in reference["steps"].as_array().unwrap().iter().zip(multi["steps"].as_array().unwrap()) {
+        assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
+    }
+}

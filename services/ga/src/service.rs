@@ -26,6 +26,11 @@ use tokio::sync::mpsc;
 pub struct WorkerOptions {
     /// Abort the process (no reply, no cleanup, like `kill -9`) on receiving batch N + 1.
     pub crash_after_batches: Option<u64>,
+    /// Stall from batch N + 1 on: take batches and never answer them, alive all the while (a
+    /// hung evaluation; only the coordinator's watchdog can tell).
+    pub stall_after_batches: Option<u64>,
+    /// Sleep this long per genome before evaluating a batch (a slow or loaded host).
+    pub delay_per_genome: Option<Duration>,
 }
 
 /// Runs a GA worker until shutdown. Batches are decoded as they arrive (on the runtime) and
@@ -42,6 +47,7 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
     // this worker (logged when it stops).
     let busy_us = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut first_batch: Option<Instant> = None;
+    let mut stalled = Vec::new();
     let (jobs, job_rx) = std::sync::mpsc::channel::<(Arc<EvalProblem>, EvalBatch, biomim_runtime::zenoh::query::Query)>();
     // The problems this worker was sent, by id (the last few: a step's problem is sent once).
     let mut problems: VecDeque<(String, Arc<EvalProblem>)> = VecDeque::new();
@@ -60,6 +66,9 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
                     batch.generation
                 ));
                 let t = Instant::now();
+                if let Some(d) = opts.delay_per_genome {
+                    std::thread::sleep(d * batch.genomes.len() as u32);
+                }
                 let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| evaluate_batch(&problem, &batch.genomes)));
                 busy.fetch_add(t.elapsed().as_micros() as u64, std::sync::atomic::Ordering::Relaxed);
                 match res {
@@ -127,6 +136,14 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             eprintln!("ga-worker {}: crashing on batch {} as asked (--crash-after-batches)", ctx.instance, batch.batch_id);
             std::process::abort();
         }
+        if opts.stall_after_batches.is_some_and(|n| received > n) {
+            // Held, never answered: the querier sees neither a reply nor the end of replies.
+            if stalled.is_empty() {
+                eprintln!("ga-worker {}: stalling from batch {} on as asked (--stall-after-batches)", ctx.instance, batch.batch_id);
+            }
+            stalled.push(query);
+            continue;
+        }
         if jobs.send((problem, batch, query)).is_err() {
             return Err(anyhow!("ga-worker {}: the evaluation thread stopped", ctx.instance));
         }
@@ -150,7 +167,9 @@ pub struct CoordinatorOptions {
     pub run_dir: PathBuf,
     /// Genomes per batch.
     pub batch_size: usize,
-    /// A batch not answered in this time goes to another worker.
+    /// A batch not answered this long after its worker could start it (the answer to the batch
+    /// ahead of it on that worker, or its sending) goes to another worker; longer for batches
+    /// that take longer ([`Watchdog`]).
     pub batch_timeout: Duration,
     /// Batches in flight per worker (2: the next is queued while one computes).
     pub in_flight: usize,
@@ -169,7 +188,76 @@ pub struct FitOutcome {
 
 struct InFlight {
     indices: Vec<usize>,
+    worker: String,
+    sent: Instant,
 }
+
+/// When a batch out with a worker counts as lost (distribution.batch_timeout_s).
+///
+/// A worker evaluates its batches one at a time in arrival order, and up to `in_flight` wait
+/// there, so a batch's clock starts when its worker could start it: at the answer to the batch
+/// ahead of it, or at its sending if none is ahead. Timing from the sending instead re-sent
+/// batches that were merely queued: in free-mode step (vi) on two workers, where a batch of 25
+/// genomes walks up to 3 × 60 s of simulated time, 4 batches a generation timed out at 60 s and
+/// were computed twice (session 7's runs). And a batch of walkers that all walk the whole trial
+/// takes longer than one whose genomes fall at once, so the limit also grows with the cost per
+/// genome measured on recent answers: `max(batch_timeout, SLACK × cost × genomes)`.
+#[derive(Debug, Default)]
+struct Watchdog {
+    /// Each worker's last answer (any outcome).
+    last_answer: BTreeMap<String, Instant>,
+    /// Seconds per genome of the last answered batches, from their clock's start.
+    costs: VecDeque<f64>,
+    /// Workers whose batch timed out and that have not answered since: sent nothing more.
+    suspect: BTreeSet<String>,
+}
+
+/// How many times the measured cost a batch may take before it counts as lost.
+const SLACK: f64 = 4.0;
+/// Answers the cost estimate remembers (its maximum is taken).
+const COSTS_KEPT: usize = 16;
+
+impl Watchdog {
+    /// When batch `b`'s clock started: its worker's last answer, if that came after its sending.
+    fn clock_start(&self, b: &InFlight) -> Instant {
+        self.last_answer.get(&b.worker).map_or(b.sent, |&t| t.max(b.sent))
+    }
+
+    fn limit(&self, floor: Duration, genomes: usize) -> Duration {
+        let cost = self.costs.iter().copied().fold(0.0, f64::max);
+        floor.max(Duration::from_secs_f64(SLACK * cost * genomes as f64))
+    }
+
+    /// Worker `w` answered batch `b` (or an earlier one, late) now.
+    fn answered(&mut self, w: &str, b: Option<&InFlight>, ok: bool) {
+        let now = Instant::now();
+        if let (Some(b), true) = (b, ok) {
+            let cost = (now - self.clock_start(b)).as_secs_f64() / b.indices.len().max(1) as f64;
+            self.costs.push_back(cost);
+            if self.costs.len() > COSTS_KEPT {
+                self.costs.pop_front();
+            }
+        }
+        self.last_answer.insert(w.to_string(), now);
+        self.suspect.remove(w);
+    }
+
+    /// The batches whose time is up: each worker's oldest (the one it is computing).
+    fn expired(&self, in_flight: &BTreeMap<u64, InFlight>, busy: &BTreeMap<String, BTreeSet<u64>>, floor: Duration) -> Vec<(u64, Duration)> {
+        let now = Instant::now();
+        busy.values()
+            .filter_map(|ids| ids.first())
+            .filter_map(|id| in_flight.get(id).map(|b| (*id, b)))
+            .filter_map(|(id, b)| {
+                let waited = now - self.clock_start(b);
+                (waited > self.limit(floor, b.indices.len())).then_some((id, waited))
+            })
+            .collect()
+    }
+}
+
+/// The zenoh timeout of a batch query: a backstop only, the [`Watchdog`] decides.
+const QUERY_BACKSTOP: Duration = Duration::from_secs(24 * 3600);
 
 enum Event {
     Reply { batch_id: u64, worker: String, result: Result<EvalResult, String> },
@@ -188,6 +276,7 @@ struct Dispatcher<'a> {
     /// The problem id each worker was last sent the problem of: later batches of the step leave
     /// the problem out. Forgotten on any error from the worker and when it goes.
     has_problem: BTreeMap<String, String>,
+    watchdog: Watchdog,
 }
 
 impl Dispatcher<'_> {
@@ -197,7 +286,7 @@ impl Dispatcher<'_> {
         let opts = self.opts;
         'dispatch: for round in 0..opts.in_flight.max(1) {
             for w in workers.iter() {
-                if self.busy.get(w).map_or(0, |b| b.len()) > round {
+                if self.busy.get(w).map_or(0, |b| b.len()) > round || self.watchdog.suspect.contains(w) {
                     continue;
                 }
                 if queue.is_empty() {
@@ -225,8 +314,8 @@ impl Dispatcher<'_> {
                     genomes: indices.iter().map(|&i| fit.genome(i).to_hex()).collect(),
                 };
                 self.busy.entry(w.clone()).or_default().insert(batch_id);
-                self.in_flight.insert(batch_id, InFlight { indices });
-                let (tx, key, timeout, w) = (self.tx.clone(), keys::ga_worker_eval(w), opts.batch_timeout, w.clone());
+                self.in_flight.insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now() });
+                let (tx, key, timeout, w) = (self.tx.clone(), keys::ga_worker_eval(w), QUERY_BACKSTOP, w.clone());
                 let sent = send_to_worker(self.session, &key, encode(&batch), timeout);
                 tokio::spawn(async move {
                     let result = match sent {
@@ -271,7 +360,7 @@ pub async fn run_coordinator(
         .zctx("liveliness subscriber")?;
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut workers: BTreeSet<String> = BTreeSet::new();
-    let mut d = Dispatcher { session, opts, tx, busy: BTreeMap::new(), in_flight: BTreeMap::new(), next_batch: 0, has_problem: BTreeMap::new() };
+    let mut d = Dispatcher { session, opts, tx, busy: BTreeMap::new(), in_flight: BTreeMap::new(), next_batch: 0, has_problem: BTreeMap::new(), watchdog: Watchdog::default() };
     // Genome indices waiting for a batch; re-queued ones go to the front.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut answered: BTreeMap<String, u64> = BTreeMap::new();
@@ -361,8 +450,10 @@ pub async fn run_coordinator(
                 if let Some(b) = d.busy.get_mut(&worker) {
                     b.remove(&batch_id);
                 }
-                let Some(flight) = d.in_flight.remove(&batch_id) else {
-                    continue; // late answer for a batch already re-sent and answered
+                let flight = d.in_flight.remove(&batch_id);
+                d.watchdog.answered(&worker, flight.as_ref(), result.is_ok());
+                let Some(flight) = flight else {
+                    continue; // late answer for a batch already re-sent (the worker lives: it gets work again)
                 };
                 match result {
                     Ok(r) if r.errors.len() == flight.indices.len() && r.run_id == opts.run_id => {
@@ -412,7 +503,26 @@ pub async fn run_coordinator(
                     }
                 }
             }
-            _ = tick.tick() => {}
+            _ = tick.tick() => {
+                for (id, waited) in d.watchdog.expired(&d.in_flight, &d.busy, opts.batch_timeout) {
+                    let Some(flight) = d.in_flight.remove(&id) else { continue };
+                    let w = flight.worker.clone();
+                    tracing::warn!(
+                        batch_id = id,
+                        "batch re-queued: no answer from {w} {:.2} s after it could start the batch (limit {:.2} s for {} genomes); no more batches to {w} until it answers",
+                        waited.as_secs_f64(),
+                        d.watchdog.limit(opts.batch_timeout, flight.indices.len()).as_secs_f64(),
+                        flight.indices.len()
+                    );
+                    c.reject(&keys::ga_worker_eval(&w), &format!("batch {id} unanswered after {:.2} s: re-queued", waited.as_secs_f64()));
+                    if let Some(b) = d.busy.get_mut(&w) {
+                        b.remove(&id);
+                    }
+                    d.has_problem.remove(&w);
+                    d.watchdog.suspect.insert(w);
+                    requeue(&mut queue, flight.indices);
+                }
+            }
             _ = shutdown.wait() => break 'run,
         }
     }
