@@ -478,14 +478,24 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     warm_trial.duration_s = warm_trial.duration_s.min(1.0);
     biomim_physics::service::run_physics(&ctx, &warm_trial, &opts("bench-warm-up".into()), Shutdown::new()).await?;
     // In-process and bus runs alternate, so that the machine's noise falls on both alike.
+    // Two in-process baselines: the experiment's own loop (`biomim walk`: state and targets
+    // handed over as structs), the ratio's; and the same with both passed through JSON as on
+    // the bus (the loop the tests compare trajectories with), shown for what encoding costs.
+    let (mut json_ratios, mut json_us) = (Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
         let mut n_in = 0usize;
         while (n_in as f64) * cfg.tick_s() < seconds {
-            let (_, traj) = biomim_physics::service::in_process_trajectory(&ctl, &trial, "bench")?;
-            n_in += traj.len();
+            n_in += pure_loop_ticks(&ctl, &trial)?;
         }
         let in_rate = n_in as f64 / t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let mut n_json = 0usize;
+        while (n_json as f64) * cfg.tick_s() < seconds {
+            let (_, traj) = biomim_physics::service::in_process_trajectory(&ctl, &trial, "bench")?;
+            n_json += traj.len();
+        }
+        let json_rate = n_json as f64 / t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
         let mut n_bus = 0u64;
         let mut misses = 0;
@@ -504,26 +514,51 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
         println!(
-            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3}",
+            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3})",
             1e6 / in_rate,
+            1e6 / json_rate,
             med(&mut rtt),
             med(&mut local),
-            bus_rate / in_rate
+            bus_rate / in_rate,
+            bus_rate / json_rate
         );
         ratios.push(bus_rate / in_rate);
+        json_ratios.push(bus_rate / json_rate);
+        json_us.push(1e6 / json_rate - 1e6 / in_rate);
     }
     drop(child);
     drop(ctx);
     session.close().await.map_err(|e| anyhow!("close: {e}"))?;
     ratios.sort_by(f64::total_cmp);
+    json_ratios.sort_by(f64::total_cmp);
+    json_us.sort_by(f64::total_cmp);
     println!(
-        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs)",
+        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs); to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process)",
         ratios.len(),
         ratios[ratios.len() / 2],
         ratios[0],
-        ratios[ratios.len() - 1]
+        ratios[ratios.len() - 1],
+        json_ratios[json_ratios.len() / 2],
+        json_us[json_us.len() / 2]
     );
     Ok(0)
+}
+
+/// Ticks of one trial of the experiment's in-process loop ([`biomim_physics::walk::run_trial`]'s:
+/// the controller reads the simulator's state message as a struct), on the setup's controller.
+fn pure_loop_ticks(setup: &biomim_physics::service::ControllerSetup, trial: &biomim_physics::walk::TrialConfig) -> Result<usize> {
+    use biomim_physics::walk::{PhysicsSession, WalkController};
+    let mut phys = PhysicsSession::new(trial, "bench").map_err(|e| anyhow!(e))?;
+    let mut ctl = WalkController::new(&setup.params, &setup.structure, &setup.settings, setup.feedback, setup.warm_up_s, setup.ramp_s).map_err(|e| anyhow!(e))?;
+    let mut n = 0;
+    for _ in 0..phys.ticks() {
+        let t = ctl.on_state(&phys.message()).map_err(|e| anyhow!(e))?;
+        n += 1;
+        if phys.step(Some((&t.targets, &t.abduction))).map_err(|e| anyhow!(e))? {
+            break;
+        }
+    }
+    Ok(n)
 }
 
 async fn bench_navigate(map: &std::path::Path, world: &str, steps: u64) -> Result<u8> {

@@ -194,6 +194,20 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
     let ticker = biomim_runtime::lockstep_publisher(s, &tick_key).await.zctx("tick publisher")?;
     let state_key = walker_state(&ctx.instance, &opts.run_id);
     let publisher = s.declare_publisher(&state_key).encoding(ENCODING_JSON).await.zctx("state publisher")?;
+    // The full state (2.4 KB of JSON with the bodies' poses) is encoded only while someone
+    // subscribes to it (a dashboard, `zenoh subscribe`): kept current by a matching listener,
+    // so a subscriber that comes mid-walk gets the state from then on.
+    let watched = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let w = watched.clone();
+    publisher
+        .matching_listener()
+        .callback(move |m| w.store(m.matching(), std::sync::atomic::Ordering::Relaxed))
+        .background()
+        .await
+        .zctx("state matching listener")?;
+    if publisher.matching_status().await.zctx("state matching status")?.matching() {
+        watched.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
     let (mut misses, mut rejected, mut late) = (0u64, 0u64, 0u64);
     let mut lost_at = None;
     let mut trajectory = Vec::new();
@@ -225,7 +239,9 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         let sent = if lost_at.is_none() { Some(ticker.put(encoded).await.map_err(|e| TickError::Bad(format!("put {tick_key}: {e}")))) } else { None };
         msg.bodies = bodies;
         // Telemetry for dashboards: may drop.
-        let _ = publisher.put(encode(&msg)).await;
+        if watched.load(std::sync::atomic::Ordering::Relaxed) {
+            let _ = publisher.put(encode(&msg)).await;
+        }
         if let Some(sent) = sent {
             let t_wait0 = std::time::Instant::now();
             let answer = match sent {
