@@ -481,7 +481,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     // Two in-process baselines: the experiment's own loop (`biomim walk`: state and targets
     // handed over as structs), the ratio's; and the same with both passed through JSON as on
     // the bus (the loop the tests compare trajectories with), shown for what encoding costs.
-    let (mut json_ratios, mut json_us) = (Vec::new(), Vec::new());
+    let (mut json_ratios, mut json_us, mut watched_ratios) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
         let mut n_in = 0usize;
@@ -509,18 +509,45 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
             local.push(o.local_us);
         }
         let bus_rate = n_bus as f64 / t0.elapsed().as_secs_f64();
+        // The same with someone watching (a subscriber to the full state, as a dashboard is):
+        // the simulator then encodes and puts the 2.4 KB state every tick too.
+        let seen = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let s2 = seen.clone();
+        let watcher = session
+            .declare_subscriber(biomim_protocol::physics::walker_state("bench", "*"))
+            .callback(move |_| {
+                s2.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            })
+            .await
+            .map_err(|e| anyhow!("state subscriber: {e}"))?;
+        let t0 = Instant::now();
+        let mut n_watched = 0u64;
+        while (n_watched as f64) * cfg.tick_s() < seconds {
+            k += 1;
+            let o = biomim_physics::service::run_physics(&ctx, &trial, &opts(format!("bench-{k}")), Shutdown::new()).await?;
+            n_watched += o.ticks;
+            misses += o.deadline_misses;
+        }
+        let watched_rate = n_watched as f64 / t0.elapsed().as_secs_f64();
+        drop(watcher);
+        let seen = seen.load(std::sync::atomic::Ordering::Relaxed);
+        if seen < n_watched {
+            return Err(anyhow!("the watcher saw {seen} states of {n_watched} ticks"));
+        }
+        watched_ratios.push(watched_rate / in_rate);
         let med = |v: &mut Vec<f64>| {
             v.sort_by(f64::total_cmp);
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
         println!(
-            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3})",
+            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3}); watched: {watched_rate:.0} ticks/s, ratio {:.3}",
             1e6 / in_rate,
             1e6 / json_rate,
             med(&mut rtt),
             med(&mut local),
             bus_rate / in_rate,
-            bus_rate / json_rate
+            bus_rate / json_rate,
+            watched_rate / in_rate
         );
         ratios.push(bus_rate / in_rate);
         json_ratios.push(bus_rate / json_rate);
@@ -532,14 +559,16 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     ratios.sort_by(f64::total_cmp);
     json_ratios.sort_by(f64::total_cmp);
     json_us.sort_by(f64::total_cmp);
+    watched_ratios.sort_by(f64::total_cmp);
     println!(
-        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs); to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process)",
+        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs); to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process); with the state watched: {:.3}",
         ratios.len(),
         ratios[ratios.len() / 2],
         ratios[0],
         ratios[ratios.len() - 1],
         json_ratios[json_ratios.len() / 2],
-        json_us[json_us.len() / 2]
+        json_us[json_us.len() / 2],
+        watched_ratios[watched_ratios.len() / 2]
     );
     Ok(0)
 }
