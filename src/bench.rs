@@ -81,6 +81,10 @@ pub enum BenchCmd {
     ExportBiped {
         #[arg(long)]
         out: PathBuf,
+        /// The biped of this GA run folder as `bench walk --from` stands it (mode, joints, solver
+        /// settings, time step); without it the sim crate's default biped.
+        #[arg(long)]
+        from: Option<PathBuf>,
     },
     /// The staged fit with worker processes over Zenoh against the same work in-process.
     Distributed {
@@ -227,10 +231,16 @@ pub async fn run(which: BenchCmd) -> Result<u8> {
         }
         BenchCmd::Walk { from, seconds, repeats, spin_us } => bench_walk(&from, seconds, repeats, spin_us).await,
         BenchCmd::Navigate { map, world, steps } => bench_navigate(&map, &world, steps).await,
-        BenchCmd::ExportBiped { out } => {
-            let b = biomim_sim_biped::Biped::new(biomim_sim_biped::BipedConfig::default())?;
+        BenchCmd::ExportBiped { out, from } => {
+            let cfg = match from {
+                Some(from) => standing_config(&crate::walk_cmd::setup_from_run(&from)?.trial(None)?.biped),
+                None => biomim_sim_biped::BipedConfig::default(),
+            };
+            let b = biomim_sim_biped::Biped::new(cfg)?;
+            let masses: serde_json::Map<String, serde_json::Value> = b.body_masses().into_iter().map(|(n, m)| (n, m.into())).collect();
             let v = serde_json::json!({
                 "config": b.config,
+                "body_masses_kg": masses,
                 "joints": biomim_sim_biped::JOINTS,
                 "bodies": b.state().bodies,
                 "total_mass_kg": b.total_mass(),
@@ -425,8 +435,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     trial.biped.initial_speed = setup.tuning.initial_speed;
     // Physics alone: the experiment's biped (mode, joints, solver iterations) standing on zero
     // targets; every step is counted whether it stands or not.
-    let t = &trial.biped;
-    let cfg = biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() };
+    let cfg = standing_config(&trial.biped);
     let mut b = biomim_sim_biped::Biped::new(cfg.clone())?;
     let ticks = (seconds / cfg.tick_s()).round() as u64;
     // Whether it stays up: the pelvis height after each tick (one body's position, against the
@@ -571,6 +580,13 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         watched_ratios[watched_ratios.len() / 2]
     );
     Ok(0)
+}
+
+/// The biped that `bench walk` stands on zero targets (and `bench export-biped --from` exports):
+/// the experiment's mode, joints, solver settings and time step on the sim crate's defaults
+/// otherwise (straight legs, standing still, flat ground).
+fn standing_config(t: &biomim_sim_biped::BipedConfig) -> biomim_sim_biped::BipedConfig {
+    biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() }
 }
 
 /// Ticks of one trial of the experiment's in-process loop ([`biomim_physics::walk::run_trial`]'s:

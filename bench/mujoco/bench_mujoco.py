@@ -73,9 +73,12 @@ def geometry(cfg: dict) -> dict:
         r_shank=0.045,
         pelvis_h=0.10,
         upper_h=0.50,
-        link_m=0.5,
+        # The waist links (3 kg each, `link_mass` in lib.rs) and, in free mode, the hip links
+        # (1 kg each, between the ab/adduction and flexion hinges, taken from the pelvis).
+        link_m=3.0,
+        hip_link_m=1.0 if cfg["mode"] == "free" else 0.0,
     )
-    g["m_pelvis"] = 0.1117 * m
+    g["m_pelvis"] = 0.1117 * m - 2.0 * g["hip_link_m"]
     g["m_upper"] = 0.4911 * m - 2.0 * g["link_m"]
     g["m_thigh"] = 0.1416 * m
     g["m_shank"] = 0.0433 * m
@@ -109,8 +112,12 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
     sag = cfg["mode"] == "sagittal"
     mu = cfg["friction"]
     slope = math.radians(cfg["slope_deg"])
-    joints = cfg["joints"]
-    spec = dict(zip(JOINTS, joints))
+    spec = joint_specs(cfg)
+    # Free mode: the light links' inertia is set (lib.rs `link_inertia_kg_m2`; 0: their boxes').
+    li = cfg.get("link_inertia_kg_m2", 0.0) if not sag else 0.0
+
+    def link_inertial(mass: float) -> str:
+        return f'<inertial pos="0 0 0" mass="{f(mass)}" diaginertia="{vec(li, li, li)}"/>' if li > 0 else ""
 
     def hinge(name: str, axis_key: str) -> str:
         j = spec[name]
@@ -129,10 +136,14 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
         # and unstable at dt = 2.5 ms for the feet (c·dt/I ≈ 20), see the README.
         f'  <option timestep="{f(cfg["dt_s"])}" gravity="0 -9.81 0" integrator="{integrator}"/>',
         "  <default>",
-        f'    <geom friction="{f(mu)} 0.005 0.0001" condim="3"/>',
+        # Body parts touch the ground only, never each other (lib.rs collision groups): a contact
+        # needs contype of one & conaffinity of the other, so body geoms (2, 1) meet the floor
+        # (1, 1) and not one another. Without it the free model's waist links, which sit inside
+        # the pelvis and the upper body, made 12 contacts more per tick than ours has.
+        f'    <geom friction="{f(mu)} 0.005 0.0001" condim="3" contype="2" conaffinity="1"/>',
         "  </default>",
         "  <worldbody>",
-        f'    <geom name="floor" type="plane" size="0 0 1" zaxis="{vec(*n)}" friction="{f(mu)} 0.005 0.0001"/>',
+        f'    <geom name="floor" type="plane" size="0 0 1" zaxis="{vec(*n)}" friction="{f(mu)} 0.005 0.0001" contype="1" conaffinity="1"/>',
         f'    <body name="pelvis" pos="{vec(0, g["pelvis_y"], 0)}">',
     ]
     if sag:
@@ -153,11 +164,13 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
         # welded to waist_1).
         f'      <body name="waist_1" pos="{vec(0, ph, 0)}">',
         "        " + hinge("waist_tilt", "waist_tilt"),
+        "        " + link_inertial(g["link_m"]),
         f'        <geom name="waist_1" type="box" size="0.03 0.03 0.03" mass="{f(g["link_m"])}"/>',
         '        <body name="waist_2" pos="0 0 0">',
     ]
     if not sag:
         lines.append("          " + hinge("waist_obliquity", "waist_obliquity"))
+        lines.append("          " + link_inertial(g["link_m"]))
     lines += [
         f'          <geom name="waist_2" type="box" size="0.03 0.03 0.03" mass="{f(g["link_m"])}"/>',
         '          <body name="upper_body" pos="0 0 0">',
@@ -176,11 +189,24 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
         tl, sl, rt, rs = g["thigh_l"], g["shank_l"], g["r_thigh"], g["r_shank"]
         hl, tol, ah = g["heel_len"], g["toe_len"], g["ankle_h"]
         fm = g["m_foot"]
+        hip_at = vec(0, -ph, z)
+        close = []
+        if not sag:
+            # Free mode: ab/adduction (about X, outward positive: −side) from the pelvis to the
+            # hip link, then flexion from the link (lib.rs); the link touches nothing.
+            lines += [
+                f'      <body name="hip_{nm}" pos="{hip_at}">',
+                f'        <joint name="hip_abd_{nm}" type="hinge" axis="{vec(-side, 0, 0)}" range="{f(spec["hip_abd_" + nm]["min"])} {f(spec["hip_abd_" + nm]["max"])}" limited="true"'
+                + (f' damping="{f(spec["hip_abd_" + nm]["c"])}"' if actuator == "motor_damped" else "") + "/>",
+                "        " + link_inertial(g["hip_link_m"]),
+                f'        <geom name="hip_{nm}" type="box" size="0.03 0.03 0.03" mass="{f(g["hip_link_m"])}" contype="0" conaffinity="0"/>',
+            ]
+            hip_at, close = "0 0 0", ["      </body>"]
         lines += [
             # Body frames sit at the joints: hip at the pelvis bottom, knee at the thigh bottom,
             # ankle at the shank bottom (lib.rs anchors). Capsules: half-height L/2 − r, radius r,
             # centred on the segment, i.e. from y = −r to y = −(L − r) below the proximal joint.
-            f'      <body name="thigh_{nm}" pos="{vec(0, -ph, z)}">',
+            f'      <body name="thigh_{nm}" pos="{hip_at}">',
             "        " + hinge(f"hip_{nm}", "hip"),
             f'        <geom name="thigh_{nm}" type="capsule" fromto="{vec(0, -rt, 0, 0, -(tl - rt), 0)}" size="{f(rt)}" mass="{f(g["m_thigh"])}"/>',
             f'        <body name="shank_{nm}" pos="{vec(0, -tl, 0)}">',
@@ -193,7 +219,7 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
             "          </body>",
             "        </body>",
             "      </body>",
-        ]
+        ] + close
     lines += ["    </body>", "  </worldbody>", "  <actuator>"]
     for name in actuated(cfg):
         j = spec[name]
@@ -212,10 +238,20 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
 
 
 def actuated(cfg: dict) -> list[str]:
-    """The joints with a hinge in the MJCF (sagittal: the waist obliquity and rotation are locked)."""
+    """The joints with a hinge in the MJCF (sagittal: the waist obliquity and rotation are locked;
+    free: the two hip ab/adduction hinges too)."""
     if cfg["mode"] == "sagittal":
         return [j for j in JOINTS if j not in ("waist_obliquity", "waist_rotation")]
-    return list(JOINTS)
+    return list(JOINTS) + ["hip_abd_r", "hip_abd_l"]
+
+
+def joint_specs(cfg: dict) -> dict:
+    """k, c, τ_max and range per MJCF joint name: the nine of the network, and in free mode the
+    hip ab/adduction (`hip_abduction`, one spec for both sides)."""
+    spec = dict(zip(JOINTS, cfg["joints"]))
+    if cfg["mode"] != "sagittal":
+        spec["hip_abd_r"] = spec["hip_abd_l"] = cfg["hip_abduction"]
+    return spec
 
 
 # ----------------------------------------------------------------------------------------------
@@ -254,7 +290,7 @@ class Sim:
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         names = actuated(self.cfg)
-        spec = dict(zip(JOINTS, self.cfg["joints"]))
+        spec = joint_specs(self.cfg)
         self.names = names
         self.qadr = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in names])
         self.vadr = np.array([self.model.jnt_dofadr[self.model.joint(n).id] for n in names])
@@ -415,10 +451,27 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def export_biped(bin_: Path, tmp: Path) -> dict:
+def export_biped(bin_: Path, tmp: Path, run_dir: Path) -> dict:
+    """The biped that `bench walk --from run_dir` stands (the run's mode, joints, solver settings)."""
     out = tmp / "biped.json"
-    subprocess.run([str(bin_), "bench", "export-biped", "--out", str(out)], check=True, capture_output=True, text=True)
+    subprocess.run([str(bin_), "bench", "export-biped", "--from", str(run_dir), "--out", str(out)], check=True, capture_output=True, text=True)
     return json.loads(out.read_text())
+
+
+def body_mass_deviation(export: dict, sim: "Sim") -> tuple[float, str]:
+    """Largest |mass difference| (kg) of a body between rapier (the export) and MuJoCo, and
+    which. Sagittal mode welds the waist links into rapier's upper body; MuJoCo has them as two
+    welded bodies, so they are summed there."""
+    m = sim.model
+    mj = {m.body(i).name: float(m.body_mass[i]) for i in range(m.nbody)}
+    if export["config"]["mode"] == "sagittal":
+        mj["upper_body"] += mj.pop("waist_1") + mj.pop("waist_2")
+    worst, which = 0.0, ""
+    for name, mass in export["body_masses_kg"].items():
+        d = abs(mass - mj.get(name, 0.0))
+        if d > worst:
+            worst, which = d, name
+    return worst, which
 
 
 def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
@@ -521,7 +574,8 @@ def main() -> int:
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_mujoco_"))
     try:
-        export = export_biped(a.biomim, tmp)
+        run_dir = ensure_run_dir(a.biomim, a.run_dir, tmp)
+        export = export_biped(a.biomim, tmp, run_dir)
         cfg = export["config"]
         if a.write_mjcf:
             a.write_mjcf.write_text(build_mjcf(export, "pd"))
@@ -532,8 +586,7 @@ def main() -> int:
         mujoco.mj_forward(ref.model, ref.data)
         mj_pelvis0 = ref.pelvis_height()
         geom_dev = geometry_deviation(export, ref)
-
-        run_dir = ensure_run_dir(a.biomim, a.run_dir, tmp)
+        mass_dev, mass_dev_body = body_mass_deviation(export, ref)
         # Interleaved repeats (biomim, then every MuJoCo variant × pattern, per round), so that
         # a change in the machine's load during the run hits both sides alike; medians.
         keys = [(v, p) for p in PATTERNS for v in VARIANTS]
@@ -628,6 +681,8 @@ def main() -> int:
     print("Equivalence checks:")
     print(f"  total mass: biomim {ours_mass:.3f} kg, MuJoCo {mj_mass:.3f} kg "
           f"({100 * (mj_mass - ours_mass) / ours_mass:+.3f} %): {'OK' if mass_ok else 'FAIL'} (within 1 %)")
+    print(f"  every body's mass against rapier's: max deviation {1000 * mass_dev:.3f} g ({mass_dev_body or '-'}): "
+          f"{'OK' if mass_dev < 1e-3 else 'FAIL'} (within 1 g)")
     print(f"  initial pelvis height: biomim {ours_pelvis0:.4f} m, MuJoCo {mj_pelvis0:.4f} m")
     print(f"  initial pose, every body's centre against the export: max deviation {1000 * geom_dev:.3f} mm "
           f"({'OK' if geom_dev < 1e-3 else 'FAIL'}, within 1 mm)")
@@ -672,6 +727,8 @@ def main() -> int:
             "pelvis_initial_biomim_m": ours_pelvis0,
             "pelvis_initial_mujoco_m": mj_pelvis0,
             "initial_pose_max_deviation_m": geom_dev,
+            "body_mass_max_deviation_kg": mass_dev,
+            "body_mass_max_deviation_body": mass_dev_body,
             "pelvis_2s_mujoco_m": h2,
             "pelvis_reference_biomim_m": ours_h_ref,
             "pelvis_reference_is": "after 2 s" if ours_h2 is not None else "initial",

@@ -894,6 +894,12 @@ impl Biped {
         self.bodies.iter().map(|(_, h, _)| self.world.bodies[*h].mass() as f64).sum()
     }
 
+    /// Each body's name and mass, kg (what rapier computed from its colliders), for checking a
+    /// model built elsewhere from the same config (bench/mujoco).
+    pub fn body_masses(&self) -> Vec<(String, f64)> {
+        self.bodies.iter().map(|(n, h, _)| (n.clone(), self.world.bodies[*h].mass() as f64)).collect()
+    }
+
     /// The joint targets in effect (after clamping to the limits).
     pub fn targets(&self) -> [f64; 9] {
         self.targets
