@@ -24,6 +24,24 @@ fn one_process_run(dir: &std::path::Path) -> serde_json::Value {
     results(&run_dir)
 }
 
+/// GA worker processes `(instance, extra flags)` with the session flags `client`, once each is
+/// serving.
+fn start_workers(dir: &std::path::Path, client: &[&str], workers: &[(&str, &[&str])]) -> Vec<Proc> {
+    let procs: Vec<Proc> = workers
+        .iter()
+        .map(|(w, extra)| {
+            let mut a = vec!["service", "ga-worker", "--instance", w];
+            a.extend_from_slice(client);
+            a.extend_from_slice(extra);
+            Proc::biomim(dir, w, &a)
+        })
+        .collect();
+    wait_for(Duration::from_secs(30), "the workers", &procs.iter().collect::<Vec<_>>(), || {
+        procs.iter().all(|w| w.stderr().contains("up (service up")).then_some(())
+    });
+    procs
+}
+
 #[test]
 fn killed_worker_gives_the_same_result_as_one_process() {
     let dir = temp_dir("distributed");
@@ -139,17 +157,7 @@ fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
 
     let (router, router_ep) = start_router(&dir);
     let client = ["--mode", "client", "--connect", router_ep.as_str()];
-    let workers: Vec<Proc> = ["w1", "w2"]
-        .iter()
-        .map(|w| {
-            let mut a = vec!["service", "ga-worker", "--instance", w];
-            a.extend_from_slice(&client);
-            Proc::biomim(&dir, w, &a)
-        })
-        .collect();
-    wait_for(Duration::from_secs(30), "the workers", &workers.iter().collect::<Vec<_>>(), || {
-        workers.iter().all(|w| w.stderr().contains("up (service up")).then_some(())
-    });
+    let workers = start_workers(&dir, &client, &[("w1", &[]), ("w2", &[])]);
     let multi = dir.join("multi");
     let md = multi.display().to_string();
     let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &md];
@@ -177,36 +185,27 @@ fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
 /// The coordinator's watchdog (`distribution.batch_timeout_s`): a slow worker's queued batches
 /// are waited for, because their clock starts when the worker can start them; a worker that
 /// takes batches and never answers (alive all the while) has them re-sent to the others. Three
-/// workers through a router: w1 sleeps 30 ms per genome (a batch, at most 10, takes 0.3 s, so its
-/// second batch in flight is answered about 0.6 s after it was sent), w2 is healthy, w3 answers
-/// one batch and then stalls. The timeout is 0.45 s: timed from the sending, w1's second batches
+/// workers through a router, three batches in flight each: w1 sleeps 25 ms per genome (a batch,
+/// at most 8 genomes, takes at most 0.2 s; a generation's first batches have 7, so its third
+/// batch in flight is answered about 0.53 s after it was sent), w2 is healthy, w3 answers one
+/// batch and then stalls. The timeout is 0.45 s: timed from the sending, w1's third batches
 /// would be re-sent. The result must equal the one-process run, bit for bit.
 #[test]
 fn slow_worker_is_waited_for_and_stalled_worker_replaced() {
     let dir = temp_dir("watchdog");
     let reference = one_process_run(&dir);
     let cfg = paper_config(&dir, "watchdog.toml", |v| {
-        // Batches of at most 10 genomes: w1's take 0.3 s, under the timeout even before the
-        // coordinator has measured a cost.
-        (v["distribution"]["batch_timeout_s"], v["distribution"]["batch_size"]) = (0.45.into(), 10.into());
+        // Batches of at most 8 genomes: w1's take at most 0.2 s, under the timeout even before
+        // the coordinator has measured a cost.
+        let d = &mut v["distribution"];
+        (d["batch_timeout_s"], d["batch_size"], d["in_flight"]) = (0.45.into(), 8.into(), 3.into());
     });
     let cfg_s = cfg.display().to_string();
 
     let (router, router_ep) = start_router(&dir);
     let client = ["--mode", "client", "--connect", router_ep.as_str()];
-    let faults: [(&str, &[&str]); 3] = [("w1", &["--delay-per-genome-ms", "30"]), ("w2", &[]), ("w3", &["--stall-after-batches", "1"])];
-    let workers: Vec<Proc> = faults
-        .iter()
-        .map(|(w, fault)| {
-            let mut a = vec!["service", "ga-worker", "--instance", w];
-            a.extend_from_slice(&client);
-            a.extend_from_slice(fault);
-            Proc::biomim(&dir, w, &a)
-        })
-        .collect();
-    wait_for(Duration::from_secs(30), "the workers", &workers.iter().collect::<Vec<_>>(), || {
-        workers.iter().all(|w| w.stderr().contains("up (service up")).then_some(())
-    });
+    let faults: [(&str, &[&str]); 3] = [("w1", &["--delay-per-genome-ms", "25"]), ("w2", &[]), ("w3", &["--stall-after-batches", "1"])];
+    let workers = start_workers(&dir, &client, &faults);
     let run_dir = dir.join("multi");
     let rd = run_dir.display().to_string();
     let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &rd];

@@ -376,7 +376,9 @@ pub async fn run_coordinator(
     let mut t_gen = Instant::now();
     let mut waiting_since = Instant::now();
     let checkpoint_path = opts.run_dir.join("checkpoint.json");
-    let mut tick = tokio::time::interval(Duration::from_millis(500));
+    // The watchdog looks this often: a quarter of the timeout, so that a batch is re-sent within
+    // 1.25 × its limit (at most every 0.5 s, at least every 10 ms).
+    let mut tick = tokio::time::interval((opts.batch_timeout / 4).clamp(Duration::from_millis(10), Duration::from_millis(500)));
 
     'run: while !fit.is_finished() {
         if queue.is_empty() && d.in_flight.is_empty() {
