@@ -242,6 +242,12 @@ impl Watchdog {
         self.suspect.remove(w);
     }
 
+    /// Worker `w` left or joined: nothing it did before counts.
+    fn forget(&mut self, w: &str) {
+        self.last_answer.remove(w);
+        self.suspect.remove(w);
+    }
+
     /// The batches whose time is up: each worker's oldest (the one it is computing).
     fn expired(&self, in_flight: &BTreeMap<u64, InFlight>, busy: &BTreeMap<String, BTreeSet<u64>>, floor: Duration) -> Vec<(u64, Duration)> {
         let now = Instant::now();
@@ -484,12 +490,15 @@ pub async fn run_coordinator(
                 let inst = inst.to_string();
                 match s.kind() {
                     SampleKind::Put => {
+                        // A worker (re)starting under a name that timed out starts clean.
+                        d.watchdog.forget(&inst);
                         if workers.insert(inst.clone()) {
                             tracing::info!(worker = %inst, "GA worker joined");
                         }
                     }
                     SampleKind::Delete => {
                         workers.remove(&inst);
+                        d.watchdog.forget(&inst);
                         d.has_problem.remove(&inst);
                         waiting_since = Instant::now();
                         let lost: Vec<u64> = d.busy.remove(&inst).unwrap_or_default().into_iter().collect();
