@@ -97,6 +97,15 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     assert_eq!(dash.wait(Duration::from_secs(30)), 0, "{}", dash.logs());
     let size = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
     assert!(size > 10_000, "walker recording is {size} bytes\n{}", dash.logs());
+    // The simulator puts the full state only while someone subscribes (a matching listener):
+    // the dashboard, subscribed before the walk, got it, tick for tick (a put may drop under
+    // congestion, so at least half).
+    let states: u64 = dash
+        .stderr()
+        .lines()
+        .find_map(|l| l.split("dashboard: ").nth(1)?.split(' ').next()?.parse().ok())
+        .unwrap_or(0);
+    assert!(2 * states as usize >= c.len(), "the dashboard got {states} walker states of {} ticks\n{}", c.len(), dash.logs());
     let mut verify = Proc::spawn(&dir, "rerun-verify", &venv_bin("rerun"), &["rrd", "verify", &rrd_s]);
     assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());
 

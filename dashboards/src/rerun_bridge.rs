@@ -214,6 +214,7 @@ pub async fn run_ga_dashboard(
     c.set_work("waiting for GA progress");
     let ours = |r: &str| run_id.as_deref().is_none_or(|x| x == r);
     let coord = keys::service::GA_COORDINATOR;
+    let mut walker_states = 0u64;
     loop {
         let m = tokio::select! {
             m = sub.recv_async() => match m { Ok(m) => m, Err(_) => break },
@@ -223,6 +224,7 @@ pub async fn run_ga_dashboard(
                 if let Some(st) = decode_counted::<biomim_protocol::physics::WalkerState>(c, &key, &w.payload().to_bytes()) {
                     if ours(&st.run_id) {
                         c.handled();
+                        walker_states += 1;
                         if !walkers.contains_key(&st.run_id) {
                             match crate::walker::WalkRecorder::with_stream(dash.stream(), &st.run_id, 1) {
                                 Ok(r) => {
@@ -302,6 +304,9 @@ pub async fn run_ga_dashboard(
                 break;
             }
         }
+    }
+    if walker_states > 0 {
+        tracing::info!("dashboard: {walker_states} walker states from the bus, {} walker(s)", walkers.len());
     }
     Ok(dash)
 }
