@@ -25,6 +25,32 @@ pub struct WalkSetup {
 }
 
 /// Reads `results.json` (and its config) of a GA run folder.
+/// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
+/// step-(vi) elite of a free run (seed 2, generation 8) stayed up the 60 s taking 75 strides of
+/// 0.06 m (4.5 m, 0.07 m/s). Every walker found so far strode 0.37–1.44 m (README); adults
+/// about 1.4 m.
+pub const MIN_STRIDE_M: f64 = 0.2;
+
+/// Whether a trial walked all of it: no fall, and strides long enough to go somewhere.
+pub fn walks(m: &TrialMetrics) -> bool {
+    !m.fell && m.stride_length_m >= MIN_STRIDE_M
+}
+
+/// The walking goal's verdict on the flat trial with feedback (issue 3: ≥ 60 s and ≥ 20
+/// strides without falling), with what failed.
+pub fn goal_verdict(m: &TrialMetrics) -> String {
+    if m.fell || m.time_s < 60.0 - 1e-6 {
+        return format!("**not met**: it falls at {:.1} s", m.time_s);
+    }
+    if m.strides < 20 {
+        return format!("**not met**: {} strides", m.strides);
+    }
+    if !walks(m) {
+        return format!("**not met**: it stays up but steps in place ({} strides of {:.2} m, {:.2} m)", m.strides, m.stride_length_m, m.distance_m);
+    }
+    "**met**".to_string()
+}
+
 pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let p = run_dir.join("results.json");
     let text = std::fs::read_to_string(&p).map_err(|e| anyhow!("read {}: {e} (run the GA first: biomim run)", p.display()))?;
@@ -232,18 +258,17 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         )?;
     }
     if let Some(flat) = rows.first() {
-        let m = &flat.metrics;
-        let goal = !m.fell && m.time_s >= 60.0 - 1e-6 && m.strides >= 20;
         writeln!(
             md,
-            "\nGoal (with feedback, flat, ≥ 60 s and ≥ 20 strides without a fall): **{}** in {}.",
-            if goal { "met" } else { "not met" },
+            "\nGoal (with feedback, flat, ≥ 60 s and ≥ 20 strides without a fall, strides of at least {MIN_STRIDE_M} m on average): {} in {}.",
+            goal_verdict(&flat.metrics),
             if s.exp.walk.sagittal { "sagittal-plane mode" } else { "free 3-D" }
         )?;
     }
     let sweep: Vec<&TrialMetrics> = rows.iter().filter(|r| r.trial.starts_with(SWEEP_LABEL)).map(|r| &r.metrics).collect();
     if !sweep.is_empty() {
-        let walked = sweep.iter().filter(|m| !m.fell).count();
+        let walked = sweep.iter().filter(|m| walks(m)).count();
+        let in_place = sweep.iter().filter(|m| !m.fell && !walks(m)).count();
         let falls: Vec<f64> = sweep.iter().filter(|m| m.fell).map(|m| m.time_s).collect();
         let range = match falls.iter().cloned().fold(None, |r: Option<(f64, f64)>, t| Some(r.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))) {
             Some((a, b)) if walked == 0 => format!("; all fall, at {a:.1}–{b:.1} s"),
@@ -252,9 +277,10 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         };
         writeln!(
             md,
-            "\nStart-speed sweep (flat, feedback, from {} start speeds every 0.5 % between −1.75 % and +1.75 % of the tuned one, none a speed fixed replicas score): **{walked} of {}** walk the whole trial{range}.",
+            "\nStart-speed sweep (flat, feedback, from {} start speeds every 0.5 % between −1.75 % and +1.75 % of the tuned one, none a speed fixed replicas score): **{walked} of {}** walk the whole trial{}{range}.",
             sweep.len(),
-            sweep.len()
+            sweep.len(),
+            if in_place > 0 { format!("; {in_place} stay up stepping in place (strides under {MIN_STRIDE_M} m)") } else { String::new() }
         )?;
     }
     std::fs::write(run_dir.join("walk.md"), &md).map_err(|e| anyhow!("write walk.md: {e}"))?;
@@ -285,5 +311,43 @@ impl WalkSetup {
     /// The posture the walk starts in: the CPG pattern's first targets.
     pub fn posture(&self) -> Result<[f64; 9]> {
         biomim_physics::walk::pattern_posture(&self.params, &self.structure, &self.settings, self.tuning.feedback, self.exp.walk.warm_up_s).map_err(|e| anyhow!(e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trial(fell: bool, time_s: f64, strides: u32, stride_length_m: f64) -> TrialMetrics {
+        TrialMetrics {
+            mode: biomim_sim_biped::Mode::Free,
+            feedback: true,
+            slope_deg: 0.0,
+            duration_s: 60.0,
+            fell,
+            time_s,
+            distance_m: strides as f64 * stride_length_m,
+            mean_speed_m_s: strides as f64 * stride_length_m / time_s,
+            strides,
+            stride_period_s: time_s / strides.max(1) as f64,
+            stride_length_m,
+            cost_of_transport: 1.0,
+            pushed: false,
+        }
+    }
+
+    /// The goal is a walk: 60 s, 20 strides, no fall, and strides that go somewhere. Stepping in
+    /// place for the 60 s (seed 2's generation-8 elite: 75 strides of 0.06 m) is not met, and
+    /// says why; the default walker (55 strides of 1.44 m) and the sagittal one (75 of 0.44 m) are.
+    #[test]
+    fn the_goal_wants_a_walk_not_stepping_in_place() {
+        assert_eq!(goal_verdict(&trial(false, 60.0, 55, 1.44)), "**met**");
+        assert_eq!(goal_verdict(&trial(false, 60.0, 75, 0.44)), "**met**");
+        let v = goal_verdict(&trial(false, 60.0, 75, 0.06));
+        assert!(v.starts_with("**not met**") && v.contains("steps in place"), "{v}");
+        assert!(goal_verdict(&trial(true, 26.2, 23, 1.17)).contains("falls at 26.2 s"));
+        assert!(goal_verdict(&trial(false, 60.0, 12, 1.0)).contains("12 strides"));
+        // A walk with no stride measured (NaN) is not a walk either.
+        assert!(!walks(&trial(false, 60.0, 0, f64::NAN)));
     }
 }
