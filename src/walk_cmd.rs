@@ -182,7 +182,10 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
     for j in biomim_protocol::physics::JOINTS.iter().chain(&["hip_abduction_r", "hip_abduction_l"]) {
         write!(csv, ",{j},{j}_target")?;
     }
-    csv.push('\n');
+    // What the balance layer measures: in the pelvis' heading frame with `walk.heading_frame`,
+    // else the world's (the roll column above is always the world's).
+    csv.push_str(",balance_pitch_rad,balance_roll_rad\n");
+    let heading_frame = cfg.feedback.heading_frame;
     let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, "trace", |st, t| {
         let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
         let roll = biomim_physics::walk::sensors(st, false).roll;
@@ -195,7 +198,8 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
         for k in 0..2 {
             let _ = write!(csv, ",{:.4},{:.4}", st.abduction.get(k).copied().unwrap_or(0.0), t.abduction.get(k).copied().unwrap_or(0.0));
         }
-        csv.push('\n');
+        let sensed = biomim_physics::walk::sensors(st, heading_frame);
+        let _ = writeln!(csv, ",{:.4},{:.4}", sensed.trunk_pitch, sensed.roll);
     })?;
     std::fs::write(path, csv).map_err(|e| anyhow!("write {}: {e}", path.display()))?;
     Ok(m)
