@@ -46,7 +46,10 @@ pub fn goal_verdict(m: &TrialMetrics) -> String {
         return format!("**not met**: {} strides", m.strides);
     }
     if !walks(m) {
-        return format!("**not met**: it stays up but steps in place ({} strides of {:.2} m, {:.2} m)", m.strides, m.stride_length_m, m.distance_m);
+        return format!(
+            "**not met**: it stays up, but its {} strides of {:.2} m on average ({:.2} m in all) are shorter than the {MIN_STRIDE_M} m that counts as walking",
+            m.strides, m.stride_length_m, m.distance_m
+        );
     }
     "**met**".to_string()
 }
@@ -264,9 +267,9 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
     if let Some(flat) = rows.first() {
         writeln!(
             md,
-            "\nGoal (with feedback, flat, ≥ 60 s and ≥ 20 strides without a fall, strides of at least {MIN_STRIDE_M} m on average): {} in {}.",
-            goal_verdict(&flat.metrics),
-            if s.exp.walk.sagittal { "sagittal-plane mode" } else { "free 3-D" }
+            "\nGoal (with feedback, flat, ≥ 60 s and ≥ 20 strides without a fall, strides of at least {MIN_STRIDE_M} m on average; {}): {}.",
+            if s.exp.walk.sagittal { "sagittal-plane mode" } else { "free 3-D" },
+            goal_verdict(&flat.metrics)
         )?;
     }
     let sweep: Vec<&TrialMetrics> = rows.iter().filter(|r| r.trial.starts_with(SWEEP_LABEL)).map(|r| &r.metrics).collect();
@@ -284,7 +287,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
             "\nStart-speed sweep (flat, feedback, from {} start speeds every 0.5 % between −1.75 % and +1.75 % of the tuned one, none a speed fixed replicas score): **{walked} of {}** walk the whole trial{}{range}.",
             sweep.len(),
             sweep.len(),
-            if in_place > 0 { format!("; {in_place} stay up stepping in place (strides under {MIN_STRIDE_M} m)") } else { String::new() }
+            if in_place > 0 { format!("; {in_place} stay up on strides under {MIN_STRIDE_M} m") } else { String::new() }
         )?;
     }
     std::fs::write(run_dir.join("walk.md"), &md).map_err(|e| anyhow!("write walk.md: {e}"))?;
@@ -348,7 +351,7 @@ mod tests {
         assert_eq!(goal_verdict(&trial(false, 60.0, 55, 1.44)), "**met**");
         assert_eq!(goal_verdict(&trial(false, 60.0, 75, 0.44)), "**met**");
         let v = goal_verdict(&trial(false, 60.0, 75, 0.06));
-        assert!(v.starts_with("**not met**") && v.contains("steps in place"), "{v}");
+        assert!(v.starts_with("**not met**") && v.contains("shorter than the 0.2 m that counts as walking"), "{v}");
         assert!(goal_verdict(&trial(true, 26.2, 23, 1.17)).contains("falls at 26.2 s"));
         assert!(goal_verdict(&trial(false, 60.0, 12, 1.0)).contains("12 strides"));
         // A walk with no stride measured (NaN) is not a walk either.
