@@ -506,17 +506,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         }
         let json_rate = n_json as f64 / t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
-        let mut n_bus = 0u64;
-        let mut misses = 0;
-        let (mut rtt, mut local) = (Vec::new(), Vec::new());
-        while (n_bus as f64) * cfg.tick_s() < seconds {
-            k += 1;
-            let o = biomim_physics::service::run_physics(&ctx, &trial, &opts(format!("bench-{k}")), Shutdown::new()).await?;
-            n_bus += o.ticks;
-            misses += o.deadline_misses;
-            rtt.push(o.round_trip_us[0]);
-            local.push(o.local_us);
-        }
+        let (n_bus, mut misses, mut rtt, mut local) = bus_ticks(&ctx, &trial, &opts, seconds, &mut k).await?;
         let bus_rate = n_bus as f64 / t0.elapsed().as_secs_f64();
         // The same with someone watching (a subscriber to the full state, as a dashboard is):
         // the simulator then encodes and puts the 2.4 KB state every tick too.
@@ -530,13 +520,8 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
             .await
             .map_err(|e| anyhow!("state subscriber: {e}"))?;
         let t0 = Instant::now();
-        let mut n_watched = 0u64;
-        while (n_watched as f64) * cfg.tick_s() < seconds {
-            k += 1;
-            let o = biomim_physics::service::run_physics(&ctx, &trial, &opts(format!("bench-{k}")), Shutdown::new()).await?;
-            n_watched += o.ticks;
-            misses += o.deadline_misses;
-        }
+        let (n_watched, watched_misses, _, _) = bus_ticks(&ctx, &trial, &opts, seconds, &mut k).await?;
+        misses += watched_misses;
         let watched_rate = n_watched as f64 / t0.elapsed().as_secs_f64();
         drop(watcher);
         let seen = seen.load(std::sync::atomic::Ordering::Relaxed);
@@ -589,21 +574,33 @@ fn standing_config(t: &biomim_sim_biped::BipedConfig) -> biomim_sim_biped::Biped
     biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() }
 }
 
-/// Ticks of one trial of the experiment's in-process loop ([`biomim_physics::walk::run_trial`]'s:
-/// the controller reads the simulator's state message as a struct), on the setup's controller.
+/// Ticks of one trial of the experiment's in-process loop ([`biomim_physics::walk::run_trial`],
+/// what `biomim walk` runs: the controller reads the simulator's state message as a struct).
 fn pure_loop_ticks(setup: &biomim_physics::service::ControllerSetup, trial: &biomim_physics::walk::TrialConfig) -> Result<usize> {
-    use biomim_physics::walk::{PhysicsSession, WalkController};
-    let mut phys = PhysicsSession::new(trial, "bench").map_err(|e| anyhow!(e))?;
-    let mut ctl = WalkController::new(&setup.params, &setup.structure, &setup.settings, setup.feedback, setup.warm_up_s, setup.ramp_s).map_err(|e| anyhow!(e))?;
     let mut n = 0;
-    for _ in 0..phys.ticks() {
-        let t = ctl.on_state(&phys.message()).map_err(|e| anyhow!(e))?;
-        n += 1;
-        if phys.step(Some((&t.targets, &t.abduction))).map_err(|e| anyhow!(e))? {
-            break;
-        }
-    }
+    biomim_physics::walk::run_trial(&setup.params, &setup.structure, &setup.settings, trial, "bench", |_, _| n += 1).map_err(|e| anyhow!(e))?;
     Ok(n)
+}
+
+/// Lockstep trials over the bus until `seconds` of simulated time: (ticks, deadline misses,
+/// the trials' median round trips and own-work medians, µs). `k` numbers the runs.
+async fn bus_ticks(
+    ctx: &ServiceCtx,
+    trial: &biomim_physics::walk::TrialConfig,
+    opts: &impl Fn(String) -> biomim_physics::service::PhysicsOptions,
+    seconds: f64,
+    k: &mut u64,
+) -> Result<(u64, u64, Vec<f64>, Vec<f64>)> {
+    let (mut ticks, mut misses, mut rtt, mut local) = (0u64, 0u64, Vec::new(), Vec::new());
+    while (ticks as f64) * trial.biped.tick_s() < seconds {
+        *k += 1;
+        let o = biomim_physics::service::run_physics(ctx, trial, &opts(format!("bench-{k}")), Shutdown::new()).await?;
+        ticks += o.ticks;
+        misses += o.deadline_misses;
+        rtt.push(o.round_trip_us[0]);
+        local.push(o.local_us);
+    }
+    Ok((ticks, misses, rtt, local))
 }
 
 async fn bench_navigate(map: &std::path::Path, world: &str, steps: u64) -> Result<u8> {

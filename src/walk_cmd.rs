@@ -39,8 +39,11 @@ pub fn walks(m: &TrialMetrics) -> bool {
 /// The walking goal's verdict on the flat trial with feedback (issue 3: ≥ 60 s and ≥ 20
 /// strides without falling), with what failed.
 pub fn goal_verdict(m: &TrialMetrics) -> String {
-    if m.fell || m.time_s < 60.0 - 1e-6 {
+    if m.fell {
         return format!("**not met**: it falls at {:.1} s", m.time_s);
+    }
+    if m.time_s < 60.0 - 1e-6 {
+        return format!("**not met**: the trial is {:.1} s, under the goal's 60 s", m.time_s);
     }
     if m.strides < 20 {
         return format!("**not met**: {} strides", m.strides);
@@ -353,6 +356,9 @@ mod tests {
         let v = goal_verdict(&trial(false, 60.0, 75, 0.06));
         assert!(v.starts_with("**not met**") && v.contains("shorter than the 0.2 m that counts as walking"), "{v}");
         assert!(goal_verdict(&trial(true, 26.2, 23, 1.17)).contains("falls at 26.2 s"));
+        // A short trial (`biomim walk RUN --seconds 2`) that stays up did not fall.
+        let v = goal_verdict(&trial(false, 2.0, 2, 1.0));
+        assert!(v.starts_with("**not met**") && v.contains("the trial is 2.0 s") && !v.contains("falls"), "{v}");
         assert!(goal_verdict(&trial(false, 60.0, 12, 1.0)).contains("12 strides"));
         // A walk with no stride measured (NaN) is not a walk either.
         assert!(!walks(&trial(false, 60.0, 0, f64::NAN)));

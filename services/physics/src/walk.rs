@@ -163,7 +163,6 @@ pub struct WalkController {
     /// The posture the walk starts in (the pattern's, [`pattern_posture`]); the ramp blends
     /// from it.
     start: [f64; 9],
-    heading_frame: bool,
 }
 
 impl WalkController {
@@ -171,13 +170,13 @@ impl WalkController {
         let mut ctl = CpgController::new(params, structure, settings, feedback)?;
         ctl.warm_up(warm_up_s.max(0.0));
         let start = pattern_posture(params, structure, settings, feedback, warm_up_s)?;
-        Ok(Self { ctl, ramp_ticks: (ramp_s / settings.dt_s).max(0.0), start, heading_frame: feedback.heading_frame })
+        Ok(Self { ctl, ramp_ticks: (ramp_s / settings.dt_s).max(0.0), start })
     }
 
     /// Targets for the state of tick `s.tick`: the CPG stepped once with the state's feedback,
     /// blended in from the start posture over the ramp.
     pub fn on_state(&mut self, s: &WalkerState) -> Result<JointTargets, WalkError> {
-        let mut t = self.ctl.tick(&sensors(s, self.heading_frame))?;
+        let mut t = self.ctl.tick(&sensors(s, self.ctl.feedback.heading_frame))?;
         let blend = if self.ramp_ticks > 0.0 { (s.tick as f64 / self.ramp_ticks).min(1.0) } else { 1.0 };
         t.iter_mut().zip(&self.start).for_each(|(x, s0)| *x = s0 + blend * (*x - s0));
         // Ab/adduction ramps in from 0 (the start posture has none).
