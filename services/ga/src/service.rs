@@ -198,8 +198,9 @@ struct InFlight {
 /// there, so a batch's clock starts when its worker could start it: at the answer to the batch
 /// ahead of it, or at its sending if none is ahead. Timing from the sending instead re-sent
 /// batches that were merely queued: in free-mode step (vi) on two workers, where a batch of 25
-/// genomes walks up to 3 × 60 s of simulated time, 4 batches a generation timed out at 60 s and
-/// were computed twice (session 7's runs). And a batch of walkers that all walk the whole trial
+/// genomes walks up to 3 × 60 s of simulated time, batches timed out at 60 s and were computed
+/// twice (4 in session 7's long free generations; in session 8 a resume near the step's end made
+/// no progress for 12 minutes, every batch re-sent). And a batch of walkers that all walk the whole trial
 /// takes longer than one whose genomes fall at once, so the limit also grows with the cost per
 /// genome measured on recent answers: `max(batch_timeout, SLACK × cost × genomes)`.
 #[derive(Debug, Default)]
