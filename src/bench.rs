@@ -472,13 +472,19 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let child = ServiceChild::spawn(args!["service", "cpg-controller", "--from", from, "--listen", &ep, "--instance", "bench-cpg"])?;
     let session = biomim_runtime::open(&SessionOptions { mode: Mode::Peer, listen: vec![], connect: vec![ep], multicast: false }).await?;
     let ctx = ServiceCtx::start(&session, biomim_protocol::physics::PHYSICS, "bench").await?;
-    let opts = |run_id: String| biomim_physics::service::PhysicsOptions {
-        run_id,
-        controller: "bench-cpg".into(),
-        deadline: Duration::from_secs(5),
-        controller_wait: Duration::from_secs(30),
-        spin: Duration::from_micros(spin_us),
+    use biomim_protocol::lockstep::LockstepCodec;
+    let opts_in = |codec: LockstepCodec| {
+        move |run_id: String| biomim_physics::service::PhysicsOptions {
+            run_id,
+            controller: "bench-cpg".into(),
+            deadline: Duration::from_secs(5),
+            controller_wait: Duration::from_secs(30),
+            spin: Duration::from_micros(spin_us),
+            codec,
+        }
     };
+    let opts = opts_in(LockstepCodec::Binary);
+    let opts_json = opts_in(LockstepCodec::Json);
     let mut k = 0;
     let mut ratios = Vec::new();
     // Warm-up, not measured: the controller process's first trial (connection set-up, page
@@ -488,9 +494,10 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     biomim_physics::service::run_physics(&ctx, &warm_trial, &opts("bench-warm-up".into()), Shutdown::new()).await?;
     // In-process and bus runs alternate, so that the machine's noise falls on both alike.
     // Two in-process baselines: the experiment's own loop (`biomim walk`: state and targets
-    // handed over as structs), the ratio's; and the same with both passed through JSON as on
-    // the bus (the loop the tests compare trajectories with), shown for what encoding costs.
-    let (mut json_ratios, mut json_us, mut watched_ratios) = (Vec::new(), Vec::new(), Vec::new());
+    // handed over as structs), the ratio's; and the same with both passed through JSON, shown
+    // for what encoding costs. Over the bus: the default binary lockstep frames, the same with
+    // JSON ticks (`--lockstep-codec json`), and the binary with the full state watched.
+    let (mut json_ratios, mut json_us, mut watched_ratios, mut bus_json_ratios) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
         let mut n_in = 0usize;
@@ -501,13 +508,17 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         let t0 = Instant::now();
         let mut n_json = 0usize;
         while (n_json as f64) * cfg.tick_s() < seconds {
-            let (_, traj) = biomim_physics::service::in_process_trajectory(&ctl, &trial, "bench")?;
+            let (_, traj) = biomim_physics::service::in_process_trajectory(&ctl, &trial, "bench", Some(LockstepCodec::Json))?;
             n_json += traj.len();
         }
         let json_rate = n_json as f64 / t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
         let (n_bus, mut misses, mut rtt, mut local) = bus_ticks(&ctx, &trial, &opts, seconds, &mut k).await?;
         let bus_rate = n_bus as f64 / t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let (n_bus_json, json_misses, mut rtt_json, mut local_json) = bus_ticks(&ctx, &trial, &opts_json, seconds, &mut k).await?;
+        misses += json_misses;
+        let bus_json_rate = n_bus_json as f64 / t0.elapsed().as_secs_f64();
         // The same with someone watching (a subscriber to the full state, as a dashboard is):
         // the simulator then encodes and puts the 2.4 KB state every tick too.
         let seen = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -534,16 +545,20 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
         println!(
-            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3}); watched: {watched_rate:.0} ticks/s, ratio {:.3}",
+            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3}); JSON ticks: {bus_json_rate:.0} ticks/s (round trip {:.0} µs, own work {:.0} µs), ratio {:.3}; watched: {watched_rate:.0} ticks/s, ratio {:.3}",
             1e6 / in_rate,
             1e6 / json_rate,
             med(&mut rtt),
             med(&mut local),
             bus_rate / in_rate,
             bus_rate / json_rate,
+            med(&mut rtt_json),
+            med(&mut local_json),
+            bus_json_rate / in_rate,
             watched_rate / in_rate
         );
         ratios.push(bus_rate / in_rate);
+        bus_json_ratios.push(bus_json_rate / in_rate);
         json_ratios.push(bus_rate / json_rate);
         json_us.push(1e6 / json_rate - 1e6 / in_rate);
     }
@@ -554,12 +569,14 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     json_ratios.sort_by(f64::total_cmp);
     json_us.sort_by(f64::total_cmp);
     watched_ratios.sort_by(f64::total_cmp);
+    bus_json_ratios.sort_by(f64::total_cmp);
     println!(
-        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs); to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process); with the state watched: {:.3}",
+        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs; binary lockstep frames); with JSON ticks: {:.3}; to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process); with the state watched: {:.3}",
         ratios.len(),
         ratios[ratios.len() / 2],
         ratios[0],
         ratios[ratios.len() - 1],
+        bus_json_ratios[bus_json_ratios.len() / 2],
         json_ratios[json_ratios.len() / 2],
         json_us[json_us.len() / 2],
         watched_ratios[watched_ratios.len() / 2]

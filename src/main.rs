@@ -170,6 +170,11 @@ enum ServiceCmd {
         /// a thread wake-up per tick at the price of a busy core while the controller answers.
         #[arg(long, default_value_t = biomim_physics::service::DEFAULT_SPIN_US)]
         spin_us: u64,
+        /// How the ticks go to the controller: `binary` (lockstep frames, every f64 exact) or
+        /// `json` (enveloped JSON, readable with `zenoh subscribe`; serde_json may change a last
+        /// digit, so the walk can differ from `biomim walk`'s). Answers are read in either.
+        #[arg(long, default_value = "binary")]
+        lockstep_codec: biomim_protocol::lockstep::LockstepCodec,
         /// Trial length, simulated s (default: the run's walk.trial_s).
         #[arg(long)]
         seconds: Option<f64>,
@@ -855,13 +860,16 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             code
         }
-        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, seconds, out, reference_out, run_id, instance } => {
+        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, lockstep_codec, seconds, out, reference_out, run_id, instance } => {
             let setup = walk_cmd::setup_from_run(&from)?;
             let trial = setup.trial(seconds)?;
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));
             biomim_protocol::check_id("run id", &run_id).map_err(|e| anyhow!(e))?;
             if let Some(r) = &reference_out {
-                let (m, traj) = biomim_physics::service::in_process_trajectory(&setup.controller(), &trial, &run_id)?;
+                // The binary frames carry every bit: the reference is `biomim walk`'s own loop
+                // (structs). JSON does not: the reference then passes through JSON too.
+                let through = (lockstep_codec == biomim_protocol::lockstep::LockstepCodec::Json).then_some(lockstep_codec);
+                let (m, traj) = biomim_physics::service::in_process_trajectory(&setup.controller(), &trial, &run_id, through)?;
                 std::fs::write(r, serde_json::to_vec(&serde_json::json!({"metrics": m, "trajectory": traj}))?)
                     .map_err(|e| anyhow!("write {}: {e}", r.display()))?;
             }
@@ -879,6 +887,7 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
                 deadline: Duration::from_millis(deadline_ms.max(1)),
                 controller_wait: Duration::from_secs(30),
                 spin: Duration::from_micros(spin_us),
+                codec: lockstep_codec,
             };
             let res = biomim_physics::service::run_physics(&ctx, &trial, &opts, shutdown.clone()).await;
             shutdown.trigger();

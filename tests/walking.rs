@@ -57,6 +57,21 @@ fn the_free_biped_walks_alike_over_the_bus() {
     let most = a.iter().map(|r| r[12].abs().max(r[13].abs())).fold(0.0, f64::max);
     assert!(most > 1e-3, "the hips never ab/adducted (largest angle {most} rad)");
     assert!(phys.stdout().contains("deadline misses: 0"), "{}", phys.stdout());
+    // The same against the same controller process with JSON ticks (`--lockstep-codec json`):
+    // the controller answers in JSON, and the walk equals the in-process loop that passes
+    // through JSON too (serde_json may change a last digit, so not necessarily the one above).
+    let (two_j, ref_j) = (dir.join("two-json.json"), dir.join("ref-json.json"));
+    let (two_js, ref_js) = (two_j.display().to_string(), ref_j.display().to_string());
+    let mut phys = Proc::biomim(&dir, "physics-json", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "cpg-free", "--seconds", "3", "--lockstep-codec", "json", "--out", &two_js, "--reference-out", &ref_js]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
+    let (aj, bj) = (trajectory(&ref_j), trajectory(&two_j));
+    assert_eq!(aj.len(), a.len(), "the JSON walk ran another number of ticks");
+    assert_eq!(aj, bj, "two processes with JSON ticks differ from the in-process loop through JSON");
+    assert!(phys.stdout().contains("deadline misses: 0") && phys.stdout().contains("rejected replies: 0"), "{}", phys.stdout());
+    // A codec the simulator does not have: a clear error naming it.
+    let mut bad = Proc::biomim(&dir, "physics-bad-codec", &["service", "physics", "--from", &from, "--connect", &ep, "--lockstep-codec", "xml"]);
+    assert_ne!(bad.wait(Duration::from_secs(30)), 0);
+    assert!(bad.stderr().contains("`xml`"), "{}", bad.logs());
 }
 
 #[test]
@@ -200,6 +215,12 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     assert!(ticks > 0);
     assert_eq!(v["rejected_replies"].as_u64(), Some(ticks), "every rogue reply is rejected: {v}");
     assert_eq!(v["deadline_misses"].as_u64(), Some(0));
+    // Each kind of bad answer is named in the simulator's log: the cut binary frame by the
+    // field it stops at, the bytes that are neither by JSON's error.
+    let log = phys.stderr();
+    for why in ["number out of range", "5 targets", "expected value", "rogue controller says no", "not a valid lockstep frame for physics.joint_targets: targets"] {
+        assert!(log.contains(why), "no rejection saying `{why}`:\n{log}");
+    }
     drop(rogue);
 
     // A controller that answers some ticks after their deadline: each is a miss, and its late

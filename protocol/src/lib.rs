@@ -8,9 +8,14 @@
 //! payload that is not JSON, has another schema version, another kind, or a body that fails the
 //! message's own [`Message::validate`] (NaN, out-of-range numbers, wrong sizes). The key table is in
 //! `protocol/README.md`.
+//!
+//! One exception, by default: the walking lockstep's two keys carry a binary frame
+//! ([`lockstep`]; the same fields, checked alike), because there every µs of encoding counts
+//! against the in-process loop. `--lockstep-codec json` puts JSON there too.
 
 pub mod ga;
 pub mod keys;
+pub mod lockstep;
 pub mod physics;
 pub mod som;
 pub mod status;
@@ -34,6 +39,8 @@ pub enum ProtocolError {
     Schema { found: u32, expected: u32 },
     #[error("message kind `{found}` where `{expected}` was expected")]
     Kind { found: String, expected: &'static str },
+    #[error("payload is not a valid lockstep frame for {kind}: {detail}")]
+    Frame { kind: &'static str, detail: String },
     #[error("invalid {kind}: {detail}")]
     Invalid { kind: &'static str, detail: String },
 }

@@ -1,10 +1,13 @@
 """A misbehaving CPG controller (eclipse-zenoh, not our code): it declares itself alive and answers
 every tick with a bad payload in turn: NaN targets (1e999 overflows to inf: not finite), five
-targets, the wrong tick, not JSON, a rejection. The simulator must reject each, hold its
-targets, count them, and finish the trial.
+targets, the wrong tick, not JSON, a rejection, a cut binary frame. The simulator must reject
+each, hold its targets, count them, and finish the trial.
 
 The lockstep is two puts: the simulator puts each state on biomim/cpg-controller/INSTANCE/tick/RUN
-and the controller puts its answer on biomim/cpg-controller/INSTANCE/targets/RUN.
+and the controller puts its answer on biomim/cpg-controller/INSTANCE/targets/RUN. The states come
+as binary lockstep frames (protocol/src/lockstep.rs: "BMLS", version, kind, run id, tick, ...),
+or as JSON from a simulator run with --lockstep-codec json; this reads the head of either.
+Answers in JSON are read by the simulator whatever its codec.
 
 With LATE_MS (`late` mode) it answers every tick with valid targets, but the ticks 5, 15, 25, ...
 only after sleeping LATE_MS: past the simulator's deadline. The simulator must count the miss,
@@ -13,6 +16,7 @@ drop that answer when it comes (late, for an earlier tick) and not take it for t
 usage: rogue_controller.py ENDPOINT INSTANCE [LATE_MS]
 """
 import json
+import struct
 import sys
 import time
 
@@ -33,16 +37,24 @@ def targets(run_id, tick, values):
                        "body": {"run_id": run_id, "tick": tick, "targets": values, "neurons": []}})
 
 
+def head(data):
+    """Run id and tick of a state: a lockstep frame's head, or the JSON body's fields."""
+    if data[:4] == b"BMLS":
+        n = data[6]
+        return data[7:7 + n].decode(), struct.unpack_from("<Q", data, 7 + n)[0]
+    body = json.loads(data)["body"]
+    return body["run_id"], body["tick"]
+
+
 def on_state(sample):
-    body = json.loads(sample.payload.to_bytes())["body"]
-    run_id, tick = body["run_id"], body["tick"]
+    run_id, tick = head(sample.payload.to_bytes())
     out = f"biomim/cpg-controller/{instance}/targets/{run_id}"
     if late_ms is not None:
         if tick % 10 == 5:
             time.sleep(late_ms / 1000.0)
         session.put(out, targets(run_id, tick, [0.0] * 9))
         return
-    k = count[0] % 5
+    k = count[0] % 6
     count[0] += 1
     if k == 0:
         session.put(out, targets(run_id, tick, [0.1] * 8 + [1e999]).replace("Infinity", "1e999"))
@@ -52,9 +64,13 @@ def on_state(sample):
         session.put(out, targets(run_id, tick + 7, [0.1] * 9))
     elif k == 3:
         session.put(out, b"\x00not json")
-    else:
+    elif k == 4:
         session.put(out, json.dumps({"schema": 1, "kind": "physics.tick_rejected",
                                      "body": {"run_id": run_id, "tick": tick, "why": "rogue controller says no"}}))
+    else:
+        # A targets frame (kind 2) cut after its tick: no target vector follows.
+        rid = run_id.encode()
+        session.put(out, b"BMLS\x01\x02" + bytes([len(rid)]) + rid + struct.pack("<Q", tick))
 
 
 subscriber = session.declare_subscriber(f"biomim/cpg-controller/{instance}/tick/*", on_state)

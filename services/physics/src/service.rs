@@ -13,14 +13,19 @@
 //! instead of hanging.
 //!
 //! Both sides run the same code as the in-process loop ([`crate::walk::run_trial`]): the same
-//! [`PhysicsSession`] and [`WalkController`], with the state and targets passing through JSON,
-//! which round-trips f64 exactly, so the trajectory is identical in one process or two.
+//! [`PhysicsSession`] and [`WalkController`]. The state and targets pass as binary lockstep
+//! frames ([`biomim_protocol::lockstep`]), which carry every f64's bits, so the trajectory is
+//! the in-process one bit for bit. With [`LockstepCodec::Json`] they pass as JSON, which
+//! serde_json does not always read back to the same bits (a last-digit difference now and
+//! then): that trajectory equals the in-process loop's only when that loop passes through JSON
+//! too ([`in_process_trajectory`] with the same codec).
 
 use crate::walk::{PhysicsSession, TrialConfig, TrialMetrics, WalkController, WalkError};
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
 use biomim_protocol::ga::{EvalSettings, Structure};
-use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, WalkerState, CPG_CONTROLLER};
+use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, CPG_CONTROLLER};
+use biomim_protocol::lockstep::{self, LockstepCodec};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
 use biomim_runtime::zenoh::sample::SampleKind;
 use biomim_runtime::{ServiceCtx, Shutdown, ZResultExt};
@@ -62,14 +67,21 @@ pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: S
                 return;
             };
             let bytes = sample.payload().to_bytes();
-            let answer = match st.answer(&c, &run_id, &bytes) {
+            let (answer, codec) = match st.answer(&c, &run_id, &bytes) {
                 Ok(payload) => payload,
                 Err((tick, why)) => {
                     c.reject(&key, &why);
-                    encode(&TickRejected { run_id: run_id.clone(), tick, why: format!("{key}: {why}") })
+                    (encode(&TickRejected { run_id: run_id.clone(), tick, why: format!("{key}: {why}") }), LockstepCodec::Json)
                 }
             };
-            if let Err(e) = st.publisher(&session, &instance, &run_id).and_then(|p| p.put(answer).wait().map_err(|e| e.to_string())) {
+            let put = |p: &biomim_runtime::zenoh::pubsub::Publisher<'static>| {
+                let mut put = p.put(answer);
+                if codec == LockstepCodec::Json {
+                    put = put.encoding(ENCODING_JSON);
+                }
+                put.wait().map_err(|e| e.to_string())
+            };
+            if let Err(e) = st.publisher(&session, &instance, &run_id).and_then(put) {
                 tracing::warn!("answer to {key}: {e}");
             }
         })
@@ -93,7 +105,7 @@ impl ControllerState {
     fn publisher(&mut self, session: &biomim_runtime::zenoh::Session, instance: &str, run_id: &str) -> Result<&biomim_runtime::zenoh::pubsub::Publisher<'static>, String> {
         if self.answers.as_ref().is_none_or(|(r, _)| r != run_id) {
             let key = controller_targets(instance, run_id);
-            let p = biomim_runtime::lockstep_publisher(session, &key).wait().map_err(|e| format!("declare publisher {key}: {e}"))?;
+            let p = biomim_runtime::lockstep_publisher(session, &key, lockstep::ENCODING_LOCKSTEP).wait().map_err(|e| format!("declare publisher {key}: {e}"))?;
             self.answers = Some((run_id.to_string(), p));
         }
         Ok(&self.answers.as_ref().expect("just set").1)
@@ -101,8 +113,9 @@ impl ControllerState {
 
     /// The targets for one state of run `run_id` (encoded), or why there are none (with the
     /// tick, when the state could be read).
-    fn answer(&mut self, c: &biomim_runtime::Counters, run_id: &str, bytes: &[u8]) -> Result<Vec<u8>, (Option<u64>, String)> {
-        let state = decode::<WalkerState>(bytes).map_err(|e| (None, e.to_string()))?;
+    /// The answer is in the tick's codec: a simulator that ticks in JSON gets JSON back.
+    fn answer(&mut self, c: &biomim_runtime::Counters, run_id: &str, bytes: &[u8]) -> Result<(Vec<u8>, LockstepCodec), (Option<u64>, String)> {
+        let (state, codec) = lockstep::decode_state_any(bytes).map_err(|e| (None, e.to_string()))?;
         let tick = Some(state.tick);
         if state.run_id != run_id {
             return Err((tick, format!("a state of run {} on the tick key of run {run_id}", state.run_id)));
@@ -131,7 +144,7 @@ impl ControllerState {
         if state.tick % 100 == 0 {
             c.set_work(format!("run {} tick {}", state.run_id, state.tick));
         }
-        Ok(encode(&t))
+        Ok((lockstep::encode_targets_as(codec, &t), codec))
     }
 }
 
@@ -146,6 +159,8 @@ pub struct PhysicsOptions {
     pub controller_wait: Duration,
     /// How long to poll for each reply before sleeping on it ([`DEFAULT_SPIN_US`]).
     pub spin: Duration,
+    /// How the ticks are encoded (the answers are read in either codec).
+    pub codec: LockstepCodec,
 }
 
 /// Reply polling of the simulator, µs: a reply that comes within this is picked up without a
@@ -191,7 +206,8 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
     let targets_key = controller_targets(&opts.controller, &opts.run_id);
     // Subscribed before the first tick goes out: the controller's answer cannot miss us.
     let answers = s.declare_subscriber(&targets_key).await.zctx("targets subscriber")?;
-    let ticker = biomim_runtime::lockstep_publisher(s, &tick_key).await.zctx("tick publisher")?;
+    let encoding = if opts.codec == LockstepCodec::Json { ENCODING_JSON } else { lockstep::ENCODING_LOCKSTEP };
+    let ticker = biomim_runtime::lockstep_publisher(s, &tick_key, encoding).await.zctx("tick publisher")?;
     let state_key = walker_state(&ctx.instance, &opts.run_id);
     let publisher = s.declare_publisher(&state_key).encoding(ENCODING_JSON).await.zctx("state publisher")?;
     // The full state (2.4 KB of JSON with the bodies' poses) is encoded only while someone
@@ -234,7 +250,7 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         // 2.4 KB): it is sent first, and the full state goes out as telemetry while the reply is
         // on its way.
         let bodies = std::mem::take(&mut msg.bodies);
-        let encoded = encode(&msg);
+        let encoded = lockstep::encode_state_as(opts.codec, &msg);
         let t_sent = std::time::Instant::now();
         let sent = if lost_at.is_none() { Some(ticker.put(encoded).await.map_err(|e| TickError::Bad(format!("put {tick_key}: {e}")))) } else { None };
         msg.bodies = bodies;
@@ -318,7 +334,9 @@ async fn wait_answer(
     loop {
         let Some(sample) = biomim_runtime::next_sample_spinning(answers, spin, deadline).await else { return Err(TickError::Deadline) };
         let bytes = sample.payload().to_bytes();
-        match decode::<JointTargets>(&bytes) {
+        // A frame, or JSON (a third-party controller may answer so; rejections always are).
+        let read = if lockstep::is_frame(&bytes) { lockstep::decode_targets(&bytes) } else { decode::<JointTargets>(&bytes) };
+        match read {
             Ok(t) if t.run_id == run_id && t.tick < tick => *late += 1,
             Ok(t) => return Ok(t),
             Err(biomim_protocol::ProtocolError::Kind { .. }) => match decode::<TickRejected>(&bytes) {
@@ -341,15 +359,26 @@ fn trajectory_row(st: &biomim_sim_biped::BipedState) -> [f64; 14] {
     row
 }
 
-/// Runs one trial in-process, with the trajectory in the same form as [`run_physics`]'s.
-pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_id: &str) -> Result<(TrialMetrics, Vec<[f64; 14]>), WalkError> {
+/// Runs one trial in-process, with the trajectory in the same form as [`run_physics`]'s. With
+/// a codec, the state and targets pass through it each tick, as over the bus (`None`: handed
+/// over as structs, as `biomim walk` does).
+pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_id: &str, codec: Option<LockstepCodec>) -> Result<(TrialMetrics, Vec<[f64; 14]>), WalkError> {
     let mut phys = PhysicsSession::new(trial, run_id)?;
     let mut ctl = WalkController::new(&setup.params, &setup.structure, &setup.settings, setup.feedback, setup.warm_up_s, setup.ramp_s)?;
     let mut traj = Vec::new();
+    let bad = |e: biomim_protocol::ProtocolError| WalkError::Config(e.to_string());
     for _ in 0..phys.ticks() {
-        // Through JSON, like the bus, so that this is the same computation.
-        let msg: WalkerState = decode(&encode(&phys.message())).map_err(|e| WalkError::Config(e.to_string()))?;
-        let t = ctl.on_state(&msg)?;
+        let mut msg = phys.message();
+        let t = match codec {
+            None => ctl.on_state(&msg)?,
+            Some(codec) => {
+                msg.bodies.clear();
+                let (msg, _) = lockstep::decode_state_any(&lockstep::encode_state_as(codec, &msg)).map_err(bad)?;
+                let t = ctl.on_state(&msg)?;
+                let bytes = lockstep::encode_targets_as(codec, &t);
+                if lockstep::is_frame(&bytes) { lockstep::decode_targets(&bytes) } else { decode::<JointTargets>(&bytes) }.map_err(bad)?
+            }
+        };
         let fell = phys.step(Some((&t.targets, &t.abduction)))?;
         traj.push(trajectory_row(phys.state()));
         if fell {

@@ -440,9 +440,10 @@ use Context as _;
 /// controller): express (not batched: one message waits for no others), and blocking rather
 /// than dropping under congestion, so that no tick is lost on the way.
 /// `.await` it in a task, or `.wait()` it inside a zenoh callback (the CPG controller declares
-/// its answers' publisher there, once per run).
-pub fn lockstep_publisher<'a>(session: &'a Session, key: &str) -> zenoh::pubsub::PublisherBuilder<'a, 'static> {
-    session.declare_publisher(key.to_string()).encoding(ENCODING_JSON).express(true).congestion_control(CongestionControl::Block)
+/// its answers' publisher there, once per run). `encoding` is the payloads' media type (JSON, or
+/// the walking lockstep's binary frames).
+pub fn lockstep_publisher<'a>(session: &'a Session, key: &str, encoding: &str) -> zenoh::pubsub::PublisherBuilder<'a, 'static> {
+    session.declare_publisher(key.to_string()).encoding(zenoh::bytes::Encoding::from(encoding.to_string())).express(true).congestion_control(CongestionControl::Block)
 }
 
 /// The next sample of a lockstep subscriber, polled for up to `spin` before sleeping on it (a
