@@ -114,6 +114,14 @@ enum Cmd {
         /// experiment's ±2 % trials).
         #[arg(long, default_value_t = 1.0, requires = "trace")]
         speed_scale: f64,
+        /// The ground's half width across the walk, m (default 20: the 40 m wide world step (vi)
+        /// scored its genomes in). A walk that drifts this far sideways steps off its edge.
+        #[arg(long)]
+        ground_half_width: Option<f64>,
+        /// Start speeds in the start-speed sweep, spread evenly over ±1.75 % of the tuned one
+        /// (default 8: every 0.5 %). More give a steadier share of starts that walk.
+        #[arg(long)]
+        sweep: Option<usize>,
     },
     /// Benchmarks (see the README for the figures).
     Bench {
@@ -436,17 +444,28 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
             };
+            let mut setup = walk_cmd::setup_from_run(&dir)?;
+            if let Some(w) = ground_half_width {
+                if !(w.is_finite() && (1.0..=1000.0).contains(&w)) {
+                    return Err(anyhow!("--ground-half-width {w}: must be in [1, 1000] m"));
+                }
+                setup.ground_half_width_m = Some(w);
+            }
+            if let Some(n) = sweep {
+                walk_cmd::sweep_offsets(n)?;
+                setup.sweep_starts = n;
+            }
             if let Some(p) = trace {
-                let m = walk_cmd::trace(&walk_cmd::setup_from_run(&dir)?, seconds, slope, speed_scale, &p)?;
+                let m = walk_cmd::trace(&setup, seconds, slope, speed_scale, &p)?;
                 println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
                 return Ok(0);
             }
-            walk(&dir, seconds)?;
+            walk(&dir, &setup, seconds)?;
             Ok(0)
         }
     }
@@ -614,7 +633,7 @@ async fn run(a: RunArgs) -> Result<u8> {
     drop(cctx);
     let code = finish_run(&p.run, &p.config_text, outcome, &format!("biomim {}", std::env::args().skip(1).collect::<Vec<_>>().join(" ")));
     if matches!(code, Ok(0)) && !a.no_walk {
-        walk(&p.run.path, None)?;
+        walk(&p.run.path, &walk_cmd::setup_from_run(&p.run.path)?, None)?;
     }
     if matches!(code, Ok(0)) && !a.no_plan {
         plan(&p.run.path.join("tops"), 10_000)?;
@@ -770,11 +789,10 @@ async fn navigate(dir: &std::path::Path, nav: &experiment::NavigationConfig, tar
 }
 
 /// Runs the walking experiment on a finished run folder and prints its table.
-fn walk(dir: &std::path::Path, seconds: Option<f64>) -> Result<()> {
-    let setup = walk_cmd::setup_from_run(dir)?;
+fn walk(dir: &std::path::Path, setup: &walk_cmd::WalkSetup, seconds: Option<f64>) -> Result<()> {
     let id = dir.file_name().and_then(|n| n.to_str()).unwrap_or("walk").to_string();
-    let rows = walk_cmd::experiment(&setup, &id, Some(&dir.join("walk.rrd")), seconds)?;
-    let md = walk_cmd::write_walk_report(dir, &setup, &rows)?;
+    let rows = walk_cmd::experiment(setup, &id, Some(&dir.join("walk.rrd")), seconds)?;
+    let md = walk_cmd::write_walk_report(dir, setup, &rows)?;
     println!("{md}");
     Ok(())
 }

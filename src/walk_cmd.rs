@@ -22,9 +22,13 @@ pub struct WalkSetup {
     /// Where the tuning came from (step (vi) or the defaults).
     pub tuning_source: String,
     pub exp: Experiment,
+    /// The ground's half width for every trial (`biomim walk --ground-half-width`); None: the
+    /// biped's default, the 40 m wide world step (vi) scored its genomes in.
+    pub ground_half_width_m: Option<f64>,
+    /// Start speeds in the start-speed sweep (`biomim walk --sweep`; 8 by default).
+    pub sweep_starts: usize,
 }
 
-/// Reads `results.json` (and its config) of a GA run folder.
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
 /// step-(vi) elite of a free run (seed 2, generation 8) stayed up the 60 s taking 75 strides of
 /// 0.06 m (4.5 m, 0.07 m/s). Every walker found so far strode 0.37–1.44 m (README); adults
@@ -39,6 +43,9 @@ pub fn walks(m: &TrialMetrics) -> bool {
 /// The walking goal's verdict on the flat trial with feedback (issue 3: ≥ 60 s and ≥ 20
 /// strides without falling), with what failed.
 pub fn goal_verdict(m: &TrialMetrics) -> String {
+    if m.fell && m.off_ground {
+        return format!("**not met**: it walks off the ground's edge at {:.1} s ({:.1} m sideways)", m.time_s, m.sideways_max_m);
+    }
     if m.fell {
         return format!("**not met**: it falls at {:.1} s", m.time_s);
     }
@@ -57,6 +64,12 @@ pub fn goal_verdict(m: &TrialMetrics) -> String {
     "**met**".to_string()
 }
 
+/// The ground's half width the experiment's trials stand on, m.
+fn rows_half_width(s: &WalkSetup) -> f64 {
+    s.ground_half_width_m.unwrap_or_else(|| biomim_sim_biped::BipedConfig::default().ground_half_width_m)
+}
+
+/// Reads `results.json` (and its config) of a GA run folder.
 pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let p = run_dir.join("results.json");
     let text = std::fs::read_to_string(&p).map_err(|e| anyhow!("read {}: {e} (run the GA first: biomim run)", p.display()))?;
@@ -101,7 +114,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
         tau_scale_s: c.tau_scale_s * tuning.tempo,
     };
     let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
-    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp })
+    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep_starts: SWEEP.len() })
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -117,6 +130,9 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     let mut rows = Vec::new();
     let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool, speed_scale: f64| -> Result<()> {
         let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, s.posture()?);
+        if let Some(w) = s.ground_half_width_m {
+            cfg.biped.ground_half_width_m = w;
+        }
         cfg.biped.initial_speed *= speed_scale;
         cfg.feedback.enabled = feedback;
         cfg.push = push;
@@ -154,7 +170,7 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     // only the trajectories step (vi) was scored on falls here (module docs of
     // biomim_ga::walking; session 6's free walker walked 60 s from −2 % and +2 % and fell from
     // every speed between).
-    for f in SWEEP {
+    for f in sweep_offsets(s.sweep_starts)? {
         run(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f)?;
     }
     for &slope in &w.slopes_deg {
@@ -171,6 +187,19 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
 /// start speed of step (vi)'s fixed replicas (−2 %, 0, +2 %).
 pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075, 0.0125, 0.0175];
 const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
+
+/// `n` start-speed offsets evenly spread over −1.75 % to +1.75 % (`biomim walk --sweep N`):
+/// 8 gives [`SWEEP`] itself (those literals: computed offsets can differ from them in the last
+/// bit, and the walks are chaotic). More starts estimate the share of starts that walk better
+/// than the default's 8 (README: it moved between 2 and 10 of 11 flat starts with the ground's
+/// width alone); an odd `n` includes the tuned speed itself.
+pub fn sweep_offsets(n: usize) -> Result<Vec<f64>> {
+    match n {
+        8 => Ok(SWEEP.to_vec()),
+        2..=400 => Ok((0..n).map(|k| -0.0175 + 0.035 * k as f64 / (n - 1) as f64).collect()),
+        _ => Err(anyhow!("--sweep {n}: must be 2 to 400 start speeds")),
+    }
+}
 
 /// Writes the trial with feedback (flat, or on a slope) tick by tick as CSV (for plotting a gait outside the
 /// viewer): time, pelvis position and height, trunk tilt, pelvis roll and heading, foot loads in body weights, then every
@@ -247,24 +276,37 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         )?;
     }
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;
-    writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport |")?;
-    writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|")?;
+    let half_width = rows_half_width(s);
+    writeln!(
+        md,
+        "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); sideways is its largest offset from the line.\n",
+        2.0 * half_width,
+        if s.ground_half_width_m.is_some() { " (set by --ground-half-width; step (vi) scored its genomes on a 40 m wide one)" } else { " (as in step (vi)'s trials)" }
+    )?;
+    writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | sideways (m) |")?;
+    writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let num = |x: f64, d: usize| if x.is_finite() { format!("{x:.d$}") } else { "–".into() };
     for r in rows {
         let m = &r.metrics;
         writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} |",
             r.trial,
             if r.trial.starts_with("push") { if m.pushed { "yes" } else { "no (too few strides)" } } else { "–" },
-            if m.fell { "yes" } else { "no" },
+            match (m.fell, m.off_ground) {
+                (true, true) => "yes, off the edge",
+                (true, false) => "yes",
+                (false, _) => "no",
+            },
             m.time_s,
             num(m.distance_m, 2),
             num(m.mean_speed_m_s, 2),
             m.strides,
             num(m.stride_period_s, 2),
             num(m.stride_length_m, 2),
-            num(m.cost_of_transport, 2)
+            num(m.cost_of_transport, 2),
+            m.heading_end_rad.to_degrees(),
+            m.sideways_max_m
         )?;
     }
     if let Some(flat) = rows.first() {
@@ -280,15 +322,19 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         let walked = sweep.iter().filter(|m| walks(m)).count();
         let in_place = sweep.iter().filter(|m| !m.fell && !walks(m)).count();
         let falls: Vec<f64> = sweep.iter().filter(|m| m.fell).map(|m| m.time_s).collect();
+        let off = sweep.iter().filter(|m| m.fell && m.off_ground).count();
+        let off = if off > 0 { format!(" ({off} of them off the ground's edge)") } else { String::new() };
         let range = match falls.iter().cloned().fold(None, |r: Option<(f64, f64)>, t| Some(r.map_or((t, t), |(a, b)| (a.min(t), b.max(t))))) {
-            Some((a, b)) if walked == 0 => format!("; all fall, at {a:.1}–{b:.1} s"),
-            Some((a, b)) => format!("; the other {} fall at {a:.1}–{b:.1} s", falls.len()),
+            Some((a, b)) if walked == 0 => format!("; all fall, at {a:.1}–{b:.1} s{off}"),
+            Some((a, b)) => format!("; the other {} fall at {a:.1}–{b:.1} s{off}", falls.len()),
             None => String::new(),
         };
         writeln!(
             md,
-            "\nStart-speed sweep (flat, feedback, from {} start speeds every 0.5 % between −1.75 % and +1.75 % of the tuned one, none a speed fixed replicas score): **{walked} of {}** walk the whole trial{}{range}.",
+            "\nStart-speed sweep (flat, feedback, from {} start speeds every {} % between −1.75 % and +1.75 % of the tuned one{}): **{walked} of {}** walk the whole trial{}{range}.",
             sweep.len(),
+            format!("{:.4}", 3.5 / (sweep.len().max(2) - 1) as f64).trim_end_matches('0').trim_end_matches('.'),
+            if sweep.len() % 2 == 0 { ", none a speed fixed replicas score" } else { ", the tuned one among them" },
             sweep.len(),
             if in_place > 0 { format!("; {in_place} stay up on strides under {MIN_STRIDE_M} m") } else { String::new() }
         )?;
@@ -315,7 +361,11 @@ impl WalkSetup {
     pub fn trial(&self, seconds: Option<f64>) -> Result<biomim_physics::walk::TrialConfig> {
         let w = &self.exp.walk;
         let p = w.problem(seconds.unwrap_or(w.trial_s));
-        Ok(self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture()?))
+        let mut t = self.tuning.trial(&p, self.exp.cpg.dt_s, self.posture()?);
+        if let Some(w) = self.ground_half_width_m {
+            t.biped.ground_half_width_m = w;
+        }
+        Ok(t)
     }
 
     /// The posture the walk starts in: the CPG pattern's first targets.
@@ -343,6 +393,21 @@ mod tests {
             stride_length_m,
             cost_of_transport: 1.0,
             pushed: false,
+            heading_end_rad: 0.0,
+            sideways_max_m: 0.0,
+            off_ground: false,
+        }
+    }
+
+    #[test]
+    fn sweep_offsets_are_the_literals_for_8_and_spread_evenly_otherwise() {
+        assert_eq!(sweep_offsets(8).unwrap(), SWEEP.to_vec());
+        let o = sweep_offsets(41).unwrap();
+        assert_eq!((o.len(), o[0], o[40]), (41, -0.0175, 0.0175));
+        assert!(o[20].abs() < 1e-15, "the middle start is the tuned one: {}", o[20]);
+        assert!(o.windows(2).all(|w| (w[1] - w[0] - 0.000875).abs() < 1e-12));
+        for bad in [0, 1, 401] {
+            assert!(sweep_offsets(bad).unwrap_err().to_string().contains(&format!("--sweep {bad}")));
         }
     }
 
@@ -356,6 +421,9 @@ mod tests {
         let v = goal_verdict(&trial(false, 60.0, 75, 0.06));
         assert!(v.starts_with("**not met**") && v.contains("shorter than the 0.2 m that counts as walking"), "{v}");
         assert!(goal_verdict(&trial(true, 26.2, 23, 1.17)).contains("falls at 26.2 s"));
+        // Off the ground's edge, said so (session 8 reported that trace as a plain fall).
+        let off = TrialMetrics { off_ground: true, sideways_max_m: 20.37, ..trial(true, 26.2, 23, 1.17) };
+        assert_eq!(goal_verdict(&off), "**not met**: it walks off the ground's edge at 26.2 s (20.4 m sideways)");
         // A short trial (`biomim walk RUN --seconds 2`) that stays up did not fall.
         let v = goal_verdict(&trial(false, 2.0, 2, 1.0));
         assert!(v.starts_with("**not met**") && v.contains("the trial is 2.0 s") && !v.contains("falls"), "{v}");

@@ -248,6 +248,9 @@ mod tests {
             stride_length_m: f64::NAN,
             cost_of_transport: f64::NAN,
             pushed: false,
+            heading_end_rad: 0.0,
+            sideways_max_m: 0.0,
+            off_ground: false,
         };
         // A walker: 17 m in 46 strides, upright at 60 s: 17 + 30 + 10.
         assert!((credit(&m(false, 60.0, 17.0, 46)) - 57.0).abs() < 1e-12);

@@ -51,6 +51,19 @@ pub struct TrialMetrics {
     pub stride_length_m: f64,
     pub cost_of_transport: f64,
     pub pushed: bool,
+    /// The pelvis' heading at the trial's end (rad, [`heading`]; 0: still facing the walk's +X).
+    /// The free biped has no hip rotation joint, so its walks turn only by its feet pivoting,
+    /// and nothing steers them back (README, session 8's −1.25 % trace).
+    #[serde(default)]
+    pub heading_end_rad: f64,
+    /// The largest sideways (Z) offset of the pelvis from its start, m.
+    #[serde(default)]
+    pub sideways_max_m: f64,
+    /// Whether a foot went past the ground's side edge (`BipedConfig::ground_half_width_m`): a
+    /// fall after it is the walk leaving the world, not the gait failing on it. The 40 m wide
+    /// ground of every run so far ended 7 of the default walker's 21 trials so (session 9).
+    #[serde(default)]
+    pub off_ground: bool,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -201,7 +214,7 @@ impl PhysicsSession {
         config.check()?;
         let biped = Biped::new(config.biped.clone())?;
         let state = biped.state();
-        let monitor = TrialMonitor::new(&state, biped.total_mass());
+        let monitor = TrialMonitor::new(&state, biped.total_mass(), config.biped.ground_half_width_m);
         Ok(Self { biped, monitor, config: config.clone(), tick: 0, pushed: false, state, run_id: run_id.into() })
     }
 
@@ -264,10 +277,15 @@ pub struct TrialMonitor {
     pub strikes: Vec<(f64, f64)>,
     pub time_s: f64,
     pub x: f64,
+    start_z: f64,
+    sideways_max_m: f64,
+    heading: f64,
+    ground_half_width_m: f64,
+    off_ground: bool,
 }
 
 impl TrialMonitor {
-    pub fn new(s0: &BipedState, mass_kg: f64) -> Self {
+    pub fn new(s0: &BipedState, mass_kg: f64, ground_half_width_m: f64) -> Self {
         Self {
             start_height: s0.pelvis_height_m,
             start_x: s0.pelvis_pos[0],
@@ -278,6 +296,11 @@ impl TrialMonitor {
             strikes: Vec::new(),
             time_s: s0.time_s,
             x: s0.pelvis_pos[0],
+            start_z: s0.pelvis_pos[2],
+            sideways_max_m: 0.0,
+            heading: heading(s0.pelvis_rot),
+            ground_half_width_m,
+            off_ground: false,
         }
     }
 
@@ -293,6 +316,12 @@ impl TrialMonitor {
         self.prev_right = right;
         self.time_s = s.time_s;
         self.x = s.pelvis_pos[0];
+        self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
+        self.heading = heading(s.pelvis_rot);
+        // A sole's side past the edge (the feet are 0.05 m half-wide, `FOOT_HALF_WIDTH_M`).
+        if s.ankles.iter().any(|a| a[2].abs() + biomim_sim_biped::FOOT_HALF_WIDTH_M > self.ground_half_width_m) {
+            self.off_ground = true;
+        }
         if s.pelvis_height_m < 0.5 * self.start_height || s.trunk_tilt > 45f64.to_radians() {
             self.fell = true;
         }
@@ -323,6 +352,9 @@ impl TrialMonitor {
             stride_length_m: length,
             cost_of_transport: if d > 0.05 { self.work_j / (self.weight_n * d) } else { f64::NAN },
             pushed,
+            heading_end_rad: self.heading,
+            sideways_max_m: self.sideways_max_m,
+            off_ground: self.off_ground,
         }
     }
 
@@ -396,6 +428,34 @@ pub fn run_trial(
 mod tests {
     use super::*;
     use biomim_protocol::physics::FootSense;
+
+    /// Heading and sideways offset are tracked, and a fall after a sole's side went past the
+    /// ground's edge is marked off the ground; a fall inside the edges is not.
+    #[test]
+    fn a_fall_past_the_edge_is_marked_off_the_ground() {
+        let cfg = BipedConfig { mode: Mode::Free, ..BipedConfig::default() };
+        let s0 = Biped::new(cfg).unwrap().state();
+        let walk = |past_edge: bool| {
+            let mut m = TrialMonitor::new(&s0, 70.0, 20.0);
+            let mut s = s0.clone();
+            // Turned 30° about +Y, 19.9 m to the side: the pelvis inside the edge.
+            let half = 15f64.to_radians();
+            s.pelvis_rot = [0.0, half.sin(), 0.0, half.cos()];
+            s.pelvis_pos[2] = s0.pelvis_pos[2] + 19.9;
+            s.ankles[1][2] = if past_edge { 19.96 } else { 19.94 };
+            assert!(!m.update(&s, 0.01));
+            s.pelvis_height_m = 0.4 * s0.pelvis_height_m;
+            assert!(m.update(&s, 0.01), "the pelvis below half its start height is a fall");
+            let cfg = TrialConfig { duration_s: 1.0, warm_up_s: 0.0, ramp_s: 0.0, biped: BipedConfig::default(), feedback: Feedback::default(), push: None };
+            m.metrics(&cfg, false)
+        };
+        let off = walk(true);
+        assert!(off.fell && off.off_ground, "{off:?}");
+        assert!((off.sideways_max_m - 19.9).abs() < 1e-9, "{off:?}");
+        assert!((off.heading_end_rad - 30f64.to_radians()).abs() < 1e-9, "{off:?}");
+        let inside = walk(false);
+        assert!(inside.fell && !inside.off_ground, "{inside:?}");
+    }
 
     /// A walker state with a tilted, rolled pelvis, moving, its ankles apart.
     fn state(rot: [f64; 4], turn: impl Fn([f64; 3]) -> [f64; 3]) -> WalkerState {

@@ -161,6 +161,14 @@ pub struct BipedConfig {
     /// Uneven terrain: boxes of this height (m) scattered every `bump_spacing_m` ahead (0: flat).
     pub bump_height_m: f64,
     pub bump_spacing_m: f64,
+    /// Half the ground's width across the walk (Z), m: a walk that drifts this far sideways
+    /// walks off its edge and falls (the walking report names such trials). 20, a 40 m wide
+    /// world, is what every run so far had (step (vi) and the experiment), hence the default.
+    /// The width is not neutral inside the edges either: the feet's contacts with a wider box
+    /// differ in the last bits, and the walks, chaotic, part from the narrow world's within
+    /// seconds (`biomim walk RUN --ground-half-width 200`, README).
+    #[serde(default = "default_ground_half_width")]
+    pub ground_half_width_m: f64,
 }
 
 impl Default for BipedConfig {
@@ -187,9 +195,13 @@ impl Default for BipedConfig {
             link_inertia_kg_m2: LINK_INERTIA_KG_M2,
             bump_height_m: 0.0,
             bump_spacing_m: 0.5,
+            ground_half_width_m: default_ground_half_width(),
         }
     }
 }
+
+/// Half the width of each foot's sole boxes (heel and toe), m.
+pub const FOOT_HALF_WIDTH_M: f64 = 0.05;
 
 /// The free biped's light links' inertia ([`BipedConfig::link_inertia_kg_m2`]): a radius of
 /// gyration of 0.22 m for the 1 kg hip links, 0.13 m for the 3 kg waist links. It adds about 2 %
@@ -200,6 +212,10 @@ pub const LINK_INERTIA_KG_M2: f64 = 0.05;
 
 fn default_slope_start() -> f64 {
     2.0
+}
+
+fn default_ground_half_width() -> f64 {
+    20.0
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -232,6 +248,9 @@ impl BipedConfig {
         }
         if !(self.dt_s.is_finite() && self.dt_s > 1e-5 && self.dt_s <= 0.02) {
             return bad(format!("dt_s = {} must be in (1e-5, 0.02]", self.dt_s));
+        }
+        if !(self.ground_half_width_m.is_finite() && (1.0..=1000.0).contains(&self.ground_half_width_m)) {
+            return bad(format!("ground_half_width_m = {} must be in [1, 1000]", self.ground_half_width_m));
         }
         if self.substeps == 0 || self.substeps > 100 {
             return bad(format!("substeps = {} must be in 1..=100", self.substeps));
@@ -440,7 +459,7 @@ impl Biped {
 
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
         let mut ground = Vec::new();
-        let ground_box = |half_len: f64, x: f64| ColliderBuilder::cuboid(half_len as f32, 0.5, 20.0).translation(v3(x, -0.5, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build();
+        let ground_box = |half_len: f64, x: f64| ColliderBuilder::cuboid(half_len as f32, 0.5, c.ground_half_width_m as f32).translation(v3(x, -0.5, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build();
         if c.slope_deg == 0.0 {
             ground.push(world.colliders.insert_with_parent(ground_box(200.0, 0.0), ground_body, &mut world.bodies));
         } else {
@@ -528,7 +547,7 @@ impl Biped {
             let shank = add_body(&mut world, &format!("shank_{nm}"), v3(kx.0 + sc.0, hip_y + kx.1 + sc.1, z), ps, ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32), 0.0433 * m, [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32], LockedAxes::empty(), false);
             // Foot body: its origin at the ankle; heel box behind, toe box ahead (ankle at 25 %).
             let foot = world.bodies.insert(RigidBodyBuilder::dynamic().translation(v3(ax.0, hip_y + ax.1, z)).rotation(v3(0.0, 0.0, pf)).can_sleep(false).linvel(v3(c.initial_speed, 0.0, 0.0)));
-            let half_w = 0.05f32;
+            let half_w = FOOT_HALF_WIDTH_M as f32;
             let fm = 0.0137 * m;
             let heel = ColliderBuilder::cuboid((heel_len / 2.0) as f32, (ankle_h / 2.0) as f32, half_w)
                 .translation(v3(-heel_len / 2.0 + 0.02, -ankle_h / 2.0, 0.0))
