@@ -201,6 +201,20 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let mut distances: Vec<String> = sweep.iter().map(|r| r["metrics"]["distance_m"].to_string()).collect();
     distances.dedup();
     assert!(distances.len() > 1, "the sweep walked one walk: {distances:?}");
+    // The report states its ground's width, and every trial's heading and sideways offset.
+    assert!(md.contains("The ground is 40 m wide") && md.contains("| heading (°) | sideways (m) |"), "{md}");
+    assert!(sweep.iter().all(|r| r["metrics"]["sideways_max_m"].as_f64().is_some_and(|x| x >= 0.0) && r["metrics"]["off_ground"] == false), "{v}");
+    // A wider ground and a 5-start sweep on the command line, said in the report; bad values
+    // are named errors.
+    let mut p = Proc::biomim(&dir, "walk-wide", &["walk", &from, "--seconds", "1", "--ground-half-width", "100", "--sweep", "5"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("The ground is 200 m wide") && md.contains("from 5 start speeds every 0.875 %") && md.contains(" of 5**"), "{md}");
+    for (flag, value) in [("--sweep", "1"), ("--ground-half-width", "0.5")] {
+        let mut p = Proc::biomim(&dir, "walk-bad-flag", &["walk", &from, "--seconds", "1", flag, value]);
+        assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+        assert!(p.stderr().contains(&format!("{flag} {value}")), "{}", p.logs());
+    }
     let ep = endpoint(free_port());
     let python = venv_bin("python");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/rogue_controller.py");
