@@ -155,6 +155,12 @@ pub struct WalkConfig {
     /// mode; absent: the world's).
     #[serde(default)]
     pub heading_frame: bool,
+    /// Half the ground's width across the walk, m, for step (vi)'s trials and the walking
+    /// experiment alike (absent: 20, the 40 m wide world of every run so far). Session 9: on
+    /// it the default walker walked 60 s from 20 of 41 starts, 13 of the 21 falls off the edge;
+    /// on 400 m and 2,000 m wide ground from 34 and 37 (README).
+    #[serde(default = "biomim_protocol::ga::forty_metre_ground")]
+    pub ground_half_width_m: f64,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -192,6 +198,7 @@ impl WalkConfig {
             fresh_trials: false,
             draw: 0,
             heading_frame: self.heading_frame,
+            ground_half_width_m: self.ground_half_width_m,
         }
     }
 

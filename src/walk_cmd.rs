@@ -23,7 +23,7 @@ pub struct WalkSetup {
     pub tuning_source: String,
     pub exp: Experiment,
     /// The ground's half width for every trial (`biomim walk --ground-half-width`); None: the
-    /// biped's default, the 40 m wide world step (vi) scored its genomes in.
+    /// run's `walk.ground_half_width_m`, the world step (vi) scored its genomes in.
     pub ground_half_width_m: Option<f64>,
     /// Start speeds in the start-speed sweep (`biomim walk --sweep`; 8 by default).
     pub sweep_starts: usize,
@@ -66,7 +66,7 @@ pub fn goal_verdict(m: &TrialMetrics) -> String {
 
 /// The ground's half width the experiment's trials stand on, m.
 fn rows_half_width(s: &WalkSetup) -> f64 {
-    s.ground_half_width_m.unwrap_or_else(|| biomim_sim_biped::BipedConfig::default().ground_half_width_m)
+    s.ground_half_width_m.unwrap_or(s.exp.walk.ground_half_width_m)
 }
 
 /// Reads `results.json` (and its config) of a GA run folder.
@@ -281,7 +281,10 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         md,
         "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); sideways is its largest offset from the line.\n",
         2.0 * half_width,
-        if s.ground_half_width_m.is_some() { " (set by --ground-half-width; step (vi) scored its genomes on a 40 m wide one)" } else { " (as in step (vi)'s trials)" }
+        match s.ground_half_width_m {
+            Some(_) => format!(" (set by --ground-half-width; step (vi) scored its genomes on a {:.0} m wide one)", 2.0 * s.exp.walk.ground_half_width_m),
+            None => " (as in step (vi)'s trials)".to_string(),
+        }
     )?;
     writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | sideways (m) |")?;
     writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;

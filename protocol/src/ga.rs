@@ -226,6 +226,16 @@ pub struct WalkProblem {
     /// (`Feedback::heading_frame`; absent: the world's).
     #[serde(default)]
     pub heading_frame: bool,
+    /// Half the ground's width across the walk, m (`BipedConfig::ground_half_width_m`; absent:
+    /// 20, the 40 m wide world of every run before this option). A walk that drifts this far
+    /// sideways steps off the edge and falls.
+    #[serde(default = "forty_metre_ground")]
+    pub ground_half_width_m: f64,
+}
+
+/// Half the width of the ground of the runs made before `ground_half_width_m` existed, m.
+pub fn forty_metre_ground() -> f64 {
+    20.0
 }
 
 fn one_replica() -> u32 {
@@ -265,6 +275,9 @@ impl WalkProblem {
         }
         if !(self.warm_up_s.is_finite() && (0.0..=60.0).contains(&self.warm_up_s)) {
             return Err(format!("walk.warm_up_s = {} must be in [0, 60]", self.warm_up_s));
+        }
+        if !(self.ground_half_width_m.is_finite() && (1.0..=1000.0).contains(&self.ground_half_width_m)) {
+            return Err(format!("walk.ground_half_width_m = {} must be in [1, 1000]", self.ground_half_width_m));
         }
         Ok(())
     }
@@ -439,6 +452,7 @@ mod walk_problem_tests {
         assert_eq!((p.joints, p.solver_iterations, p.pgs_iterations, p.replicas), (crate::physics::Joints::Impulse, 4, 1, 1));
         assert_eq!(p.slope_replicas_deg, 0.0);
         assert_eq!((p.fresh_trials, p.draw, p.heading_frame), (false, 0, false), "fixed replicas, world frame");
+        assert_eq!(p.ground_half_width_m, 20.0, "the 40 m wide ground");
         p.check().unwrap();
     }
 

@@ -142,6 +142,7 @@ impl WalkTuning {
             joint_kind: w.joints,
             solver_iterations: w.solver_iterations,
             pgs_iterations: w.pgs_iterations,
+            ground_half_width_m: w.ground_half_width_m,
             ..BipedConfig::default()
         };
         biped.substeps = ((dt_s / biped.dt_s).round() as u32).max(1);
@@ -331,6 +332,7 @@ mod tests {
             fresh_trials: false,
             draw: 0,
             heading_frame: false,
+            ground_half_width_m: 20.0,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);

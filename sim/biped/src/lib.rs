@@ -163,7 +163,8 @@ pub struct BipedConfig {
     pub bump_spacing_m: f64,
     /// Half the ground's width across the walk (Z), m: a walk that drifts this far sideways
     /// walks off its edge and falls (the walking report names such trials). 20, a 40 m wide
-    /// world, is what every run so far had (step (vi) and the experiment), hence the default.
+    /// world, is what every run so far had (step (vi) and the experiment), hence the default
+    /// (the experiment's config: `walk.ground_half_width_m`).
     /// The width is not neutral inside the edges either: the feet's contacts with a wider box
     /// differ in the last bits, and the walks, chaotic, part from the narrow world's within
     /// seconds (`biomim walk RUN --ground-half-width 200`, README).
