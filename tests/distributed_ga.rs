@@ -236,3 +236,43 @@ fn slow_worker_is_waited_for_and_stalled_worker_replaced() {
         assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
     }
 }
+
+/// Every batch takes longer than `batch_timeout_s` and the coordinator has measured no cost
+/// yet (as a resumed run's coordinator on a loaded machine, session 9): w1 and w2 sleep 10 ms
+/// a genome, so a batch of 8 takes 80 ms against a 50 ms timeout. Each first batch is re-queued;
+/// its late answer must still count (its errors, and its time as the cost the watchdog learns),
+/// or the fit re-queues batch after batch and never ends a generation. The result must equal
+/// the one-process run, bit for bit.
+#[test]
+fn late_answers_count_when_every_batch_outlasts_the_timeout() {
+    let dir = temp_dir("late-answers");
+    let reference = one_process_run(&dir);
+    let cfg = paper_config(&dir, "late.toml", |v| {
+        let d = &mut v["distribution"];
+        (d["batch_timeout_s"], d["batch_size"], d["in_flight"]) = (0.05.into(), 8.into(), 2.into());
+    });
+    let cfg_s = cfg.display().to_string();
+    let (router, router_ep) = start_router(&dir);
+    let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    let slow: &[&str] = &["--delay-per-genome-ms", "10"];
+    let workers = start_workers(&dir, &client, &[("w1", slow), ("w2", slow)]);
+    let run_dir = dir.join("multi");
+    let rd = run_dir.display().to_string();
+    let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &rd];
+    cargs.extend_from_slice(&client);
+    cargs.extend_from_slice(FIT);
+    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    // About 25 s of the workers' sleeping; without the late answers it never ends.
+    let code = coord.wait(Duration::from_secs(150));
+    let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
+    assert_eq!(code, 0, "coordinator failed or never finished\n{}", logs());
+    let err = coord.stderr();
+    assert!(err.contains("re-queued: no answer from"), "no batch outlasted the timeout: the test tested nothing\n{}", logs());
+    assert!(err.contains("late answer to a re-queued batch"), "no late answer was recorded\n{}", logs());
+    let multi = results(&run_dir);
+    assert_eq!(best_genomes(&reference), best_genomes(&multi), "differs from the one-process run\n{}", logs());
+    assert_eq!(reference["summary"]["evaluations"], multi["summary"]["evaluations"]);
+    for (s1, s2) in reference["steps"].as_array().unwrap().iter().zip(multi["steps"].as_array().unwrap()) {
+        assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
+    }
+}

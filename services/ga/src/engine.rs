@@ -366,6 +366,11 @@ impl StagedFit {
         (0..self.errors.len()).filter(|&i| self.errors[i].is_none()).collect()
     }
 
+    /// Whether genome `i` of the generation in progress has its error.
+    pub fn has_error(&self, i: usize) -> bool {
+        self.errors.get(i).is_some_and(Option::is_some)
+    }
+
     /// Records an error. Returns false (and changes nothing) for an index that already has one,
     /// or is out of range: late and duplicate answers are ignored.
     pub fn record(&mut self, i: usize, error: f64) -> bool {

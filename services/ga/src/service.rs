@@ -190,6 +190,9 @@ struct InFlight {
     indices: Vec<usize>,
     worker: String,
     sent: Instant,
+    /// The step and generation the genome indices belong to.
+    step: usize,
+    generation: u32,
 }
 
 /// When a batch out with a worker counts as lost (distribution.batch_timeout_s).
@@ -279,6 +282,13 @@ struct Dispatcher<'a> {
     /// batch queued when it finishes one and the round trip overlaps with computing.
     busy: BTreeMap<String, BTreeSet<u64>>,
     in_flight: BTreeMap<u64, InFlight>,
+    /// Batches the watchdog re-queued, kept so that a late answer still counts: its errors are
+    /// the same whoever computes them (if its generation is still the one in progress), and its
+    /// time is the cost the watchdog must learn. Dropping both once let a resumed run, whose
+    /// coordinator had measured no cost yet and whose every batch took longer than
+    /// `batch_timeout_s`, re-queue batch after batch for 22 minutes with no generation done
+    /// (session 9, seed 2 resumed at generation 15 on a loaded machine).
+    timed_out: BTreeMap<u64, InFlight>,
     next_batch: u64,
     /// The problem id each worker was last sent the problem of: later batches of the step leave
     /// the problem out. Forgotten on any error from the worker and when it goes.
@@ -291,6 +301,8 @@ impl Dispatcher<'_> {
     /// same result).
     fn dispatch(&mut self, fit: &StagedFit, workers: &BTreeSet<String>, queue: &mut VecDeque<usize>) {
         let opts = self.opts;
+        // Genomes a late answer has scored meanwhile go to nobody again.
+        queue.retain(|&i| !fit.has_error(i));
         'dispatch: for round in 0..opts.in_flight.max(1) {
             for w in workers.iter() {
                 if self.busy.get(w).map_or(0, |b| b.len()) > round || self.watchdog.suspect.contains(w) {
@@ -321,7 +333,7 @@ impl Dispatcher<'_> {
                     genomes: indices.iter().map(|&i| fit.genome(i).to_hex()).collect(),
                 };
                 self.busy.entry(w.clone()).or_default().insert(batch_id);
-                self.in_flight.insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now() });
+                self.in_flight.insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now(), step: fit.step_index(), generation: fit.generation() });
                 let (tx, key, timeout, w) = (self.tx.clone(), keys::ga_worker_eval(w), QUERY_BACKSTOP, w.clone());
                 let sent = send_to_worker(self.session, &key, encode(&batch), timeout);
                 tokio::spawn(async move {
@@ -367,7 +379,7 @@ pub async fn run_coordinator(
         .zctx("liveliness subscriber")?;
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut workers: BTreeSet<String> = BTreeSet::new();
-    let mut d = Dispatcher { session, opts, tx, busy: BTreeMap::new(), in_flight: BTreeMap::new(), next_batch: 0, has_problem: BTreeMap::new(), watchdog: Watchdog::default() };
+    let mut d = Dispatcher { session, opts, tx, busy: BTreeMap::new(), in_flight: BTreeMap::new(), timed_out: BTreeMap::new(), next_batch: 0, has_problem: BTreeMap::new(), watchdog: Watchdog::default() };
     // Genome indices waiting for a batch; re-queued ones go to the front.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut answered: BTreeMap<String, u64> = BTreeMap::new();
@@ -388,6 +400,9 @@ pub async fn run_coordinator(
     let mut tick = tokio::time::interval((opts.batch_timeout / 4).clamp(Duration::from_millis(10), Duration::from_millis(500)));
 
     'run: while !fit.is_finished() {
+        queue.retain(|&i| !fit.has_error(i));
+        // The generation ends only with nothing in flight: every answer then belongs to the
+        // generation it was sent in.
         if queue.is_empty() && d.in_flight.is_empty() {
             let pending = fit.pending();
             if pending.is_empty() {
@@ -460,9 +475,23 @@ pub async fn run_coordinator(
                     b.remove(&batch_id);
                 }
                 let flight = d.in_flight.remove(&batch_id);
-                d.watchdog.answered(&worker, flight.as_ref(), result.is_ok());
-                let Some(flight) = flight else {
-                    continue; // late answer for a batch already re-sent (the worker lives: it gets work again)
+                // A late answer, for a batch already re-queued: its time teaches the watchdog
+                // the cost all the same, and its errors count if its generation is current.
+                let late = if flight.is_none() { d.timed_out.remove(&batch_id) } else { None };
+                d.watchdog.answered(&worker, flight.as_ref().or(late.as_ref()), result.is_ok());
+                let flight = match (flight, late) {
+                    (Some(f), _) => f,
+                    (None, Some(f)) if f.step == fit.step_index() && f.generation == fit.generation() => match &result {
+                        Ok(r) if r.errors.len() == f.indices.len() && r.run_id == opts.run_id => {
+                            let fresh = f.indices.iter().zip(&r.errors).filter(|&(&i, &e)| fit.record(i, e)).count();
+                            tracing::info!(%worker, batch_id, "late answer to a re-queued batch: {fresh} of its {} genomes recorded", f.indices.len());
+                            continue;
+                        }
+                        _ => continue,
+                    },
+                    // A generation already done, or a batch never sent: nothing to record (the
+                    // worker lives: it gets work again).
+                    _ => continue,
                 };
                 match result {
                     Ok(r) if r.errors.len() == flight.indices.len() && r.run_id == opts.run_id => {
@@ -500,6 +529,7 @@ pub async fn run_coordinator(
                     SampleKind::Delete => {
                         workers.remove(&inst);
                         d.watchdog.forget(&inst);
+                        d.timed_out.retain(|_, f| f.worker != inst);
                         d.has_problem.remove(&inst);
                         waiting_since = Instant::now();
                         let lost: Vec<u64> = d.busy.remove(&inst).unwrap_or_default().into_iter().collect();
@@ -532,7 +562,8 @@ pub async fn run_coordinator(
                     }
                     d.has_problem.remove(&w);
                     d.watchdog.suspect.insert(w);
-                    requeue(&mut queue, flight.indices);
+                    requeue(&mut queue, flight.indices.clone());
+                    d.timed_out.insert(id, flight);
                 }
             }
             _ = shutdown.wait() => break 'run,
