@@ -281,6 +281,15 @@ pub fn decode_state_any(bytes: &[u8]) -> Result<(WalkerState, LockstepCodec), Pr
     }
 }
 
+/// Targets in either codec, told apart as [`decode_state_any`] does.
+pub fn decode_targets_any(bytes: &[u8]) -> Result<JointTargets, ProtocolError> {
+    if is_frame(bytes) {
+        decode_targets(bytes)
+    } else {
+        crate::decode(bytes)
+    }
+}
+
 /// Targets in the given codec.
 pub fn encode_targets_as(codec: LockstepCodec, t: &JointTargets) -> Vec<u8> {
     match codec {
@@ -327,6 +336,9 @@ mod tests {
         assert_eq!(decode_state(&encode_state(&s)).unwrap(), s);
         let t = targets();
         assert_eq!(decode_targets(&encode_targets(&t)).unwrap(), t);
+        assert_eq!(decode_targets_any(&encode_targets_as(LockstepCodec::Binary, &t)).unwrap(), t);
+        let j = decode_targets_any(&encode_targets_as(LockstepCodec::Json, &t)).unwrap();
+        assert_eq!((j.tick, j.targets.len(), j.neurons.len()), (t.tick, 9, 18));
         let (b, codec) = decode_state_any(&encode_state_as(LockstepCodec::Binary, &s)).unwrap();
         assert_eq!((b, codec), (s.clone(), LockstepCodec::Binary));
         // JSON is told apart and read too, but serde_json (without its `float_roundtrip`

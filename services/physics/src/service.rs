@@ -335,8 +335,7 @@ async fn wait_answer(
         let Some(sample) = biomim_runtime::next_sample_spinning(answers, spin, deadline).await else { return Err(TickError::Deadline) };
         let bytes = sample.payload().to_bytes();
         // A frame, or JSON (a third-party controller may answer so; rejections always are).
-        let read = if lockstep::is_frame(&bytes) { lockstep::decode_targets(&bytes) } else { decode::<JointTargets>(&bytes) };
-        match read {
+        match lockstep::decode_targets_any(&bytes) {
             Ok(t) if t.run_id == run_id && t.tick < tick => *late += 1,
             Ok(t) => return Ok(t),
             Err(biomim_protocol::ProtocolError::Kind { .. }) => match decode::<TickRejected>(&bytes) {
@@ -375,8 +374,7 @@ pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_i
                 msg.bodies.clear();
                 let (msg, _) = lockstep::decode_state_any(&lockstep::encode_state_as(codec, &msg)).map_err(bad)?;
                 let t = ctl.on_state(&msg)?;
-                let bytes = lockstep::encode_targets_as(codec, &t);
-                if lockstep::is_frame(&bytes) { lockstep::decode_targets(&bytes) } else { decode::<JointTargets>(&bytes) }.map_err(bad)?
+                lockstep::decode_targets_any(&lockstep::encode_targets_as(codec, &t)).map_err(bad)?
             }
         };
         let fell = phys.step(Some((&t.targets, &t.abduction)))?;
