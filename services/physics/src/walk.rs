@@ -61,7 +61,7 @@ pub struct TrialMetrics {
     pub sideways_max_m: f64,
     /// Whether a foot went past the ground's side edge (`BipedConfig::ground_half_width_m`): a
     /// fall after it is the walk leaving the world, not the gait failing on it. The 40 m wide
-    /// ground of every run so far ended 7 of the default walker's 21 trials so (session 9).
+    /// ground of every run so far ended 6 of the default walker's 21 trials so (session 9).
     #[serde(default)]
     pub off_ground: bool,
 }
