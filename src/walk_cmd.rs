@@ -188,6 +188,20 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
 pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075, 0.0125, 0.0175];
 const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
 
+/// The Wilson score interval (95 %, z = 1.96) of a share of `k` in `n`: how well `k` of `n`
+/// starts that walk pins down the share of all nearby starts that would (Wilson 1927; it stays
+/// inside [0, 1] and is fair at small n and at 0 or n, unlike the normal approximation).
+pub fn wilson_interval(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (0.0, 1.0);
+    }
+    let (z, n, p) = (1.96f64, n as f64, k as f64 / n as f64);
+    let centre = p + z * z / (2.0 * n);
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    let d = 1.0 + z * z / n;
+    (((centre - half) / d).max(0.0), ((centre + half) / d).min(1.0))
+}
+
 /// `n` start-speed offsets evenly spread over −1.75 % to +1.75 % (`biomim walk --sweep N`):
 /// 8 gives [`SWEEP`] itself (those literals: computed offsets can differ from them in the last
 /// bit, and the walks are chaotic). More starts estimate the share of starts that walk better
@@ -334,11 +348,15 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         };
         writeln!(
             md,
-            "\nStart-speed sweep (flat, feedback, from {} start speeds every {} % between −1.75 % and +1.75 % of the tuned one{}): **{walked} of {}** walk the whole trial{}{range}.",
+            "\nStart-speed sweep (flat, feedback, from {} start speeds every {} % between −1.75 % and +1.75 % of the tuned one{}): **{walked} of {}** walk the whole trial ({}){}{range}.",
             sweep.len(),
             format!("{:.4}", 3.5 / (sweep.len().max(2) - 1) as f64).trim_end_matches('0').trim_end_matches('.'),
             if sweep.len() % 2 == 0 { ", none a speed fixed replicas score" } else { ", the tuned one among them" },
             sweep.len(),
+            {
+                let (lo, hi) = wilson_interval(walked, sweep.len());
+                format!("{:.0} %; 95 % interval {:.0}–{:.0} %", 100.0 * walked as f64 / sweep.len() as f64, 100.0 * lo, 100.0 * hi)
+            },
             if in_place > 0 { format!("; {in_place} stay up on strides under {MIN_STRIDE_M} m") } else { String::new() }
         )?;
     }
@@ -400,6 +418,18 @@ mod tests {
             sideways_max_m: 0.0,
             off_ground: false,
         }
+    }
+
+    /// Against Wilson's formula evaluated separately (Python's `math`, session 9: 20 of 41 gives
+    /// 0.3425–0.6352; 0 of 8 an upper bound of 0.3244, as the tables give).
+    #[test]
+    fn wilson_intervals() {
+        let (lo, hi) = wilson_interval(20, 41);
+        assert!((lo - 0.3425).abs() < 5e-4 && (hi - 0.6352).abs() < 5e-4, "{lo} {hi}");
+        let (lo, hi) = wilson_interval(0, 8);
+        assert!(lo == 0.0 && (hi - 0.3244).abs() < 5e-4, "{lo} {hi}");
+        let (lo, hi) = wilson_interval(8, 8);
+        assert!((lo - 0.6756).abs() < 5e-4 && hi == 1.0, "{lo} {hi}");
     }
 
     #[test]
