@@ -114,8 +114,9 @@ enum Cmd {
         /// experiment's ±2 % trials).
         #[arg(long, default_value_t = 1.0, requires = "trace")]
         speed_scale: f64,
-        /// The ground's half width across the walk, m (default 20: the 40 m wide world step (vi)
-        /// scored its genomes in). A walk that drifts this far sideways steps off its edge.
+        /// The ground's half width across the walk, m (default: the run's
+        /// `walk.ground_half_width_m`, the world step (vi) scored its genomes in; 20 in every run
+        /// so far). A walk that drifts this far sideways steps off its edge.
         #[arg(long)]
         ground_half_width: Option<f64>,
         /// Start speeds in the start-speed sweep, spread evenly over ±1.75 % of the tuned one
@@ -451,14 +452,11 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             };
             let mut setup = walk_cmd::setup_from_run(&dir)?;
             if let Some(w) = ground_half_width {
-                if !(w.is_finite() && (1.0..=1000.0).contains(&w)) {
-                    return Err(anyhow!("--ground-half-width {w}: must be in [1, 1000] m"));
-                }
+                biomim_protocol::ga::check_ground_half_width("the ground's half width", w).map_err(|e| anyhow!("--ground-half-width {w}: {e}"))?;
                 setup.ground_half_width_m = Some(w);
             }
             if let Some(n) = sweep {
-                walk_cmd::sweep_offsets(n)?;
-                setup.sweep_starts = n;
+                setup.sweep = walk_cmd::sweep_offsets(n)?;
             }
             if let Some(p) = trace {
                 let m = walk_cmd::trace(&setup, seconds, slope, speed_scale, &p)?;

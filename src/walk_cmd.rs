@@ -25,8 +25,9 @@ pub struct WalkSetup {
     /// The ground's half width for every trial (`biomim walk --ground-half-width`); None: the
     /// run's `walk.ground_half_width_m`, the world step (vi) scored its genomes in.
     pub ground_half_width_m: Option<f64>,
-    /// Start speeds in the start-speed sweep (`biomim walk --sweep`; 8 by default).
-    pub sweep_starts: usize,
+    /// The start-speed sweep's offsets ([`sweep_offsets`], `biomim walk --sweep`; [`SWEEP`] by
+    /// default).
+    pub sweep: Vec<f64>,
 }
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
@@ -65,7 +66,7 @@ pub fn goal_verdict(m: &TrialMetrics) -> String {
 }
 
 /// The ground's half width the experiment's trials stand on, m.
-fn rows_half_width(s: &WalkSetup) -> f64 {
+fn ground_half_width(s: &WalkSetup) -> f64 {
     s.ground_half_width_m.unwrap_or(s.exp.walk.ground_half_width_m)
 }
 
@@ -114,7 +115,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
         tau_scale_s: c.tau_scale_s * tuning.tempo,
     };
     let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
-    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep_starts: SWEEP.len() })
+    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec() })
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -170,7 +171,7 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
     // only the trajectories step (vi) was scored on falls here (module docs of
     // biomim_ga::walking; session 6's free walker walked 60 s from −2 % and +2 % and fell from
     // every speed between).
-    for f in sweep_offsets(s.sweep_starts)? {
+    for &f in &s.sweep {
         run(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f)?;
     }
     for &slope in &w.slopes_deg {
@@ -290,7 +291,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
         )?;
     }
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;
-    let half_width = rows_half_width(s);
+    let half_width = ground_half_width(s);
     writeln!(
         md,
         "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); sideways is its largest offset from the line.\n",

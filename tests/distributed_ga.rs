@@ -26,6 +26,29 @@ fn one_process_run(dir: &std::path::Path) -> serde_json::Value {
 
 /// GA worker processes `(instance, extra flags)` with the session flags `client`, once each is
 /// serving.
+/// Starts coordinator `c1` (with `config`, if any) on the staged fit `fit`, through `client`,
+/// into `dir/multi`.
+fn start_coordinator(dir: &std::path::Path, config: Option<&str>, client: &[&str], fit: &[&str]) -> (Proc, std::path::PathBuf) {
+    let run_dir = dir.join("multi");
+    let rd = run_dir.display().to_string();
+    let mut cargs = vec!["service", "ga-coordinator"];
+    cargs.extend(config);
+    cargs.extend_from_slice(&["--instance", "c1", "--run-dir", &rd]);
+    cargs.extend_from_slice(client);
+    cargs.extend_from_slice(fit);
+    (Proc::biomim(dir, "coordinator", &cargs), run_dir)
+}
+
+/// The distributed fit equals the one-process run bit for bit: every step's best genome, the
+/// evaluation count (none lost or counted twice) and every generation's error statistics.
+fn assert_same_fit(reference: &serde_json::Value, multi: &serde_json::Value, logs: &str) {
+    assert_eq!(best_genomes(reference), best_genomes(multi), "differs from the one-process run\n{logs}");
+    assert_eq!(reference["summary"]["evaluations"], multi["summary"]["evaluations"]);
+    for (s1, s2) in reference["steps"].as_array().unwrap().iter().zip(multi["steps"].as_array().unwrap()) {
+        assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
+    }
+}
+
 fn start_workers(dir: &std::path::Path, client: &[&str], workers: &[(&str, &[&str])]) -> Vec<Proc> {
     let procs: Vec<Proc> = workers
         .iter()
@@ -62,12 +85,7 @@ fn killed_worker_gives_the_same_result_as_one_process() {
         (w1.stderr().contains("w1 up (service up") && w2.stderr().contains("w2 up (service up")).then_some(())
     });
 
-    let run_dir = dir.join("multi");
-    let rd = run_dir.display().to_string();
-    let mut cargs = vec!["service", "ga-coordinator", "--instance", "c1", "--run-dir", &rd];
-    cargs.extend_from_slice(&client);
-    cargs.extend_from_slice(FIT);
-    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    let (mut coord, run_dir) = start_coordinator(&dir, None, &client, FIT);
     let code = coord.wait(Duration::from_secs(300));
     let w1_running = w1.is_running();
     let all = [&router, &w1, &w2, &coord];
@@ -81,17 +99,8 @@ fn killed_worker_gives_the_same_result_as_one_process() {
         logs()
     );
 
-    let multi = results(&run_dir);
-    let a = best_genomes(&reference);
-    let b = best_genomes(&multi);
-    assert_eq!(a.len(), 5);
-    assert_eq!(a, b, "distributed run differs from the one-process run\n{}", logs());
-    // No evaluation lost or counted twice: the same count as the one-process run.
-    assert_eq!(reference["summary"]["evaluations"], multi["summary"]["evaluations"]);
-    // Every generation's error statistics are identical too.
-    for (s1, s2) in reference["steps"].as_array().unwrap().iter().zip(multi["steps"].as_array().unwrap()) {
-        assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
-    }
+    assert_eq!(best_genomes(&reference).len(), 5);
+    assert_same_fit(&reference, &results(&run_dir), &logs());
 }
 
 #[test]
@@ -158,12 +167,7 @@ fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
     let (router, router_ep) = start_router(&dir);
     let client = ["--mode", "client", "--connect", router_ep.as_str()];
     let workers = start_workers(&dir, &client, &[("w1", &[]), ("w2", &[])]);
-    let multi = dir.join("multi");
-    let md = multi.display().to_string();
-    let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &md];
-    cargs.extend_from_slice(&client);
-    cargs.extend_from_slice(&fit);
-    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    let (mut coord, multi) = start_coordinator(&dir, Some(&cfg_s), &client, &fit);
     let code = coord.wait(Duration::from_secs(300));
     let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
     assert_eq!(code, 0, "coordinator failed\n{}", logs());
@@ -206,12 +210,7 @@ fn slow_worker_is_waited_for_and_stalled_worker_replaced() {
     let client = ["--mode", "client", "--connect", router_ep.as_str()];
     let faults: [(&str, &[&str]); 3] = [("w1", &["--delay-per-genome-ms", "25"]), ("w2", &[]), ("w3", &["--stall-after-batches", "1"])];
     let workers = start_workers(&dir, &client, &faults);
-    let run_dir = dir.join("multi");
-    let rd = run_dir.display().to_string();
-    let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &rd];
-    cargs.extend_from_slice(&client);
-    cargs.extend_from_slice(FIT);
-    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    let (mut coord, run_dir) = start_coordinator(&dir, Some(&cfg_s), &client, FIT);
     let code = coord.wait(Duration::from_secs(300));
     let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
     assert_eq!(code, 0, "coordinator failed\n{}", logs());
@@ -229,12 +228,7 @@ fn slow_worker_is_waited_for_and_stalled_worker_replaced() {
     assert!(report.contains("`w3 (1 batches)`"), "w3 answered other than its one batch\n{report}");
     assert!(report.contains("`w1 ("), "the slow worker got no work\n{report}");
 
-    let multi = results(&run_dir);
-    assert_eq!(best_genomes(&reference), best_genomes(&multi), "differs from the one-process run\n{}", logs());
-    assert_eq!(reference["summary"]["evaluations"], multi["summary"]["evaluations"]);
-    for (s1, s2) in reference["steps"].as_array().unwrap().iter().zip(multi["steps"].as_array().unwrap()) {
-        assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
-    }
+    assert_same_fit(&reference, &results(&run_dir), &logs());
 }
 
 /// Every batch takes longer than `batch_timeout_s` and the coordinator has measured no cost
@@ -256,12 +250,7 @@ fn late_answers_count_when_every_batch_outlasts_the_timeout() {
     let client = ["--mode", "client", "--connect", router_ep.as_str()];
     let slow: &[&str] = &["--delay-per-genome-ms", "10"];
     let workers = start_workers(&dir, &client, &[("w1", slow), ("w2", slow)]);
-    let run_dir = dir.join("multi");
-    let rd = run_dir.display().to_string();
-    let mut cargs = vec!["service", "ga-coordinator", cfg_s.as_str(), "--instance", "c1", "--run-dir", &rd];
-    cargs.extend_from_slice(&client);
-    cargs.extend_from_slice(FIT);
-    let mut coord = Proc::biomim(&dir, "coordinator", &cargs);
+    let (mut coord, run_dir) = start_coordinator(&dir, Some(&cfg_s), &client, FIT);
     // About 25 s of the workers' sleeping; without the late answers it never ends.
     let code = coord.wait(Duration::from_secs(150));
     let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
@@ -269,10 +258,5 @@ fn late_answers_count_when_every_batch_outlasts_the_timeout() {
     let err = coord.stderr();
     assert!(err.contains("re-queued: no answer from"), "no batch outlasted the timeout: the test tested nothing\n{}", logs());
     assert!(err.contains("late answer to a re-queued batch"), "no late answer was recorded\n{}", logs());
-    let multi = results(&run_dir);
-    assert_eq!(best_genomes(&reference), best_genomes(&multi), "differs from the one-process run\n{}", logs());
-    assert_eq!(reference["summary"]["evaluations"], multi["summary"]["evaluations"]);
-    for (s1, s2) in reference["steps"].as_array().unwrap().iter().zip(multi["steps"].as_array().unwrap()) {
-        assert_eq!(s1["logbook"], s2["logbook"], "logbooks differ for step {}", s1["label"]);
-    }
+    assert_same_fit(&reference, &results(&run_dir), &logs());
 }

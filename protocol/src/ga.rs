@@ -238,6 +238,16 @@ pub fn forty_metre_ground() -> f64 {
     20.0
 }
 
+/// Checks a ground half width, m (the config key, the biped's field and `biomim walk
+/// --ground-half-width` alike); `what` names it in the error.
+pub fn check_ground_half_width(what: &str, w: f64) -> Result<(), String> {
+    if w.is_finite() && (1.0..=1000.0).contains(&w) {
+        Ok(())
+    } else {
+        Err(format!("{what} = {w} must be in [1, 1000] m"))
+    }
+}
+
 fn one_replica() -> u32 {
     1
 }
@@ -276,10 +286,7 @@ impl WalkProblem {
         if !(self.warm_up_s.is_finite() && (0.0..=60.0).contains(&self.warm_up_s)) {
             return Err(format!("walk.warm_up_s = {} must be in [0, 60]", self.warm_up_s));
         }
-        if !(self.ground_half_width_m.is_finite() && (1.0..=1000.0).contains(&self.ground_half_width_m)) {
-            return Err(format!("walk.ground_half_width_m = {} must be in [1, 1000]", self.ground_half_width_m));
-        }
-        Ok(())
+        check_ground_half_width("walk.ground_half_width_m", self.ground_half_width_m)
     }
 }
 

@@ -2,7 +2,7 @@
 //! fixed-layout little-endian binary instead of JSON (issue 3's bus benchmark).
 //!
 //! Why a second codec on one channel: a lockstep tick is a round trip in which every µs counts
-//! against the in-process loop, and JSON both ways cost about 23–37 µs per tick in-process
+//! against the in-process loop, and JSON both ways cost about 17–37 µs per tick in-process
 //! (`biomim bench walk`'s "through JSON" loop) against a physics tick of about 90 µs. The frame
 //! carries the same fields as the JSON messages, f64 bits exactly (serde_json's reading of a
 //! printed f64 is not always exact: see the tests), so a walk over the bus is the in-process

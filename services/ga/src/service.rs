@@ -301,8 +301,6 @@ impl Dispatcher<'_> {
     /// same result).
     fn dispatch(&mut self, fit: &StagedFit, workers: &BTreeSet<String>, queue: &mut VecDeque<usize>) {
         let opts = self.opts;
-        // Genomes a late answer has scored meanwhile go to nobody again.
-        queue.retain(|&i| !fit.has_error(i));
         'dispatch: for round in 0..opts.in_flight.max(1) {
             for w in workers.iter() {
                 if self.busy.get(w).map_or(0, |b| b.len()) > round || self.watchdog.suspect.contains(w) {
@@ -400,6 +398,7 @@ pub async fn run_coordinator(
     let mut tick = tokio::time::interval((opts.batch_timeout / 4).clamp(Duration::from_millis(10), Duration::from_millis(500)));
 
     'run: while !fit.is_finished() {
+        // Genomes a late answer has scored meanwhile go to nobody again.
         queue.retain(|&i| !fit.has_error(i));
         // The generation ends only with nothing in flight: every answer then belongs to the
         // generation it was sent in.
@@ -479,38 +478,35 @@ pub async fn run_coordinator(
                 // the cost all the same, and its errors count if its generation is current.
                 let late = if flight.is_none() { d.timed_out.remove(&batch_id) } else { None };
                 d.watchdog.answered(&worker, flight.as_ref().or(late.as_ref()), result.is_ok());
-                let flight = match (flight, late) {
-                    (Some(f), _) => f,
-                    (None, Some(f)) if f.step == fit.step_index() && f.generation == fit.generation() => match &result {
-                        Ok(r) if r.errors.len() == f.indices.len() && r.run_id == opts.run_id => {
-                            let fresh = f.indices.iter().zip(&r.errors).filter(|&(&i, &e)| fit.record(i, e)).count();
-                            tracing::info!(%worker, batch_id, "late answer to a re-queued batch: {fresh} of its {} genomes recorded", f.indices.len());
-                            continue;
-                        }
-                        _ => continue,
-                    },
-                    // A generation already done, or a batch never sent: nothing to record (the
-                    // worker lives: it gets work again).
-                    _ => continue,
-                };
+                // A late answer of a generation already done, or of a batch never sent, has
+                // nothing to record (the worker lives: it gets work again). A late one's
+                // genomes are back in the queue already: they are not re-queued again.
+                let is_late = flight.is_none();
+                let current = |f: &InFlight| f.step == fit.step_index() && f.generation == fit.generation();
+                let Some(flight) = flight.or(late.filter(current)) else { continue };
                 match result {
                     Ok(r) if r.errors.len() == flight.indices.len() && r.run_id == opts.run_id => {
                         c.handled();
                         *answered.entry(worker.clone()).or_default() += 1;
-                        for (&i, &e) in flight.indices.iter().zip(&r.errors) {
-                            fit.record(i, e);
+                        let fresh = flight.indices.iter().zip(&r.errors).filter(|&(&i, &e)| fit.record(i, e)).count();
+                        if is_late {
+                            tracing::info!(%worker, batch_id, "late answer to a re-queued batch: {fresh} of its {} genomes recorded", flight.indices.len());
                         }
                     }
                     Ok(r) => {
                         c.reject(&keys::ga_worker_eval(&worker), &format!(
                             "{} errors for {} genomes (run {})", r.errors.len(), flight.indices.len(), r.run_id));
-                        requeue(&mut queue, flight.indices);
+                        if !is_late {
+                            requeue(&mut queue, flight.indices);
+                        }
                     }
                     Err(why) => {
-                        tracing::warn!(%worker, batch_id, "batch failed, re-queued: {why}");
+                        tracing::warn!(%worker, batch_id, "batch failed, {}: {why}", if is_late { "re-queued already" } else { "re-queued" });
                         // It may have lost (or never had) the problem: the next batch carries it.
                         d.has_problem.remove(&worker);
-                        requeue(&mut queue, flight.indices);
+                        if !is_late {
+                            requeue(&mut queue, flight.indices);
+                        }
                     }
                 }
             }

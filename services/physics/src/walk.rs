@@ -279,7 +279,8 @@ pub struct TrialMonitor {
     pub x: f64,
     start_z: f64,
     sideways_max_m: f64,
-    heading: f64,
+    /// The last state's pelvis rotation (its heading is taken once, in `metrics`).
+    pelvis_rot: [f64; 4],
     ground_half_width_m: f64,
     off_ground: bool,
 }
@@ -298,7 +299,7 @@ impl TrialMonitor {
             x: s0.pelvis_pos[0],
             start_z: s0.pelvis_pos[2],
             sideways_max_m: 0.0,
-            heading: heading(s0.pelvis_rot),
+            pelvis_rot: s0.pelvis_rot,
             ground_half_width_m,
             off_ground: false,
         }
@@ -317,7 +318,7 @@ impl TrialMonitor {
         self.time_s = s.time_s;
         self.x = s.pelvis_pos[0];
         self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
-        self.heading = heading(s.pelvis_rot);
+        self.pelvis_rot = s.pelvis_rot;
         // A sole's side past the edge (the feet are 0.05 m half-wide, `FOOT_HALF_WIDTH_M`).
         if s.ankles.iter().any(|a| a[2].abs() + biomim_sim_biped::FOOT_HALF_WIDTH_M > self.ground_half_width_m) {
             self.off_ground = true;
@@ -352,7 +353,7 @@ impl TrialMonitor {
             stride_length_m: length,
             cost_of_transport: if d > 0.05 { self.work_j / (self.weight_n * d) } else { f64::NAN },
             pushed,
-            heading_end_rad: self.heading,
+            heading_end_rad: heading(self.pelvis_rot),
             sideways_max_m: self.sideways_max_m,
             off_ground: self.off_ground,
         }

@@ -168,7 +168,7 @@ pub struct BipedConfig {
     /// The width is not neutral inside the edges either: the feet's contacts with a wider box
     /// differ in the last bits, and the walks, chaotic, part from the narrow world's within
     /// seconds (`biomim walk RUN --ground-half-width 200`, README).
-    #[serde(default = "default_ground_half_width")]
+    #[serde(default = "biomim_protocol::ga::forty_metre_ground")]
     pub ground_half_width_m: f64,
 }
 
@@ -196,7 +196,7 @@ impl Default for BipedConfig {
             link_inertia_kg_m2: LINK_INERTIA_KG_M2,
             bump_height_m: 0.0,
             bump_spacing_m: 0.5,
-            ground_half_width_m: default_ground_half_width(),
+            ground_half_width_m: biomim_protocol::ga::forty_metre_ground(),
         }
     }
 }
@@ -213,10 +213,6 @@ pub const LINK_INERTIA_KG_M2: f64 = 0.05;
 
 fn default_slope_start() -> f64 {
     2.0
-}
-
-fn default_ground_half_width() -> f64 {
-    20.0
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -250,9 +246,7 @@ impl BipedConfig {
         if !(self.dt_s.is_finite() && self.dt_s > 1e-5 && self.dt_s <= 0.02) {
             return bad(format!("dt_s = {} must be in (1e-5, 0.02]", self.dt_s));
         }
-        if !(self.ground_half_width_m.is_finite() && (1.0..=1000.0).contains(&self.ground_half_width_m)) {
-            return bad(format!("ground_half_width_m = {} must be in [1, 1000]", self.ground_half_width_m));
-        }
+        biomim_protocol::ga::check_ground_half_width("ground_half_width_m", self.ground_half_width_m).map_err(BipedError::Config)?;
         if self.substeps == 0 || self.substeps > 100 {
             return bad(format!("substeps = {} must be in 1..=100", self.substeps));
         }
