@@ -64,6 +64,10 @@ pub enum BenchCmd {
         /// How long the simulator polls for each reply before it sleeps on it, µs.
         #[arg(long, default_value_t = biomim_physics::service::DEFAULT_SPIN_US)]
         spin_us: u64,
+        /// Also measure this many walkers in flight at once against the one controller
+        /// (`biomim service physics --in-flight`): aggregate ticks/s (1: not measured).
+        #[arg(long, default_value_t = 4)]
+        in_flight: usize,
     },
     /// Navigation ticks per second: the pure lockstep loop in-process, and the sonar world
     /// against a SOM navigator in another process over Zenoh.
@@ -229,7 +233,7 @@ pub async fn run(which: BenchCmd) -> Result<u8> {
             eprintln!("wrote {}", out.display());
             Ok(0)
         }
-        BenchCmd::Walk { from, seconds, repeats, spin_us } => bench_walk(&from, seconds, repeats, spin_us).await,
+        BenchCmd::Walk { from, seconds, repeats, spin_us, in_flight } => bench_walk(&from, seconds, repeats, spin_us, in_flight).await,
         BenchCmd::Navigate { map, world, steps } => bench_navigate(&map, &world, steps).await,
         BenchCmd::ExportBiped { out, from } => {
             let cfg = match from {
@@ -428,7 +432,10 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
     Ok((last.best_error, fit.evaluations()))
 }
 
-async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64) -> Result<u8> {
+async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64, in_flight: usize) -> Result<u8> {
+    if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
+        return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
+    }
     let setup = crate::walk_cmd::setup_from_run(from)?;
     // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
     let mut trial = setup.trial(Some(seconds))?;
@@ -498,6 +505,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     // for what encoding costs. Over the bus: the default binary lockstep frames, the same with
     // JSON ticks (`--lockstep-codec json`), and the binary with the full state watched.
     let (mut json_ratios, mut json_us, mut watched_ratios, mut bus_json_ratios) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut many_ratios = Vec::new();
     for _ in 0..repeats.max(1) {
         let t0 = Instant::now();
         let mut n_in = 0usize;
@@ -540,12 +548,23 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
             return Err(anyhow!("the watcher saw {seen} states of {n_watched} ticks"));
         }
         watched_ratios.push(watched_rate / in_rate);
+        // Walkers in flight: the aggregate rate of `in_flight` copies of the trial at once.
+        let many = if in_flight > 1 {
+            let t0 = Instant::now();
+            let (n, m) = bus_ticks_many(&ctx, &trial, &opts, seconds, in_flight, &mut k).await?;
+            misses += m;
+            let rate = n as f64 / t0.elapsed().as_secs_f64();
+            many_ratios.push(rate / in_rate);
+            format!("; {in_flight} walkers in flight: {rate:.0} ticks/s, ratio {:.3}", rate / in_rate)
+        } else {
+            String::new()
+        };
         let med = |v: &mut Vec<f64>| {
             v.sort_by(f64::total_cmp);
             v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
         };
         println!(
-            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3}); JSON ticks: {bus_json_rate:.0} ticks/s (round trip {:.0} µs, own work {:.0} µs), ratio {:.3}; watched: {watched_rate:.0} ticks/s, ratio {:.3}",
+            "closed loop in-process: {in_rate:.0} control ticks/s ({:.0} µs/tick; through JSON {:.0} µs/tick); controller in another process over Zenoh: {bus_rate:.0} ticks/s ({misses} misses; median round trip {:.0} µs, simulator's own work {:.0} µs/tick); ratio {:.3} (to the JSON loop {:.3}); JSON ticks: {bus_json_rate:.0} ticks/s (round trip {:.0} µs, own work {:.0} µs), ratio {:.3}; watched: {watched_rate:.0} ticks/s, ratio {:.3}{many}",
             1e6 / in_rate,
             1e6 / json_rate,
             med(&mut rtt),
@@ -570,8 +589,13 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     json_us.sort_by(f64::total_cmp);
     watched_ratios.sort_by(f64::total_cmp);
     bus_json_ratios.sort_by(f64::total_cmp);
+    many_ratios.sort_by(f64::total_cmp);
+    let many = match many_ratios.len() {
+        0 => String::new(),
+        n => format!("; {in_flight} walkers in flight (aggregate ticks/s): {:.3} (range {:.3}–{:.3})", many_ratios[n / 2], many_ratios[0], many_ratios[n - 1]),
+    };
     println!(
-        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs; binary lockstep frames); with JSON ticks: {:.3}; to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process); with the state watched: {:.3}",
+        "ratio (over Zenoh / in-process), median of {}: {:.3} (range {:.3}–{:.3}; reply polling {spin_us} µs; binary lockstep frames); with JSON ticks: {:.3}; to the in-process loop through JSON: {:.3} (JSON both ways costs {:.0} µs/tick in-process); with the state watched: {:.3}{many}",
         ratios.len(),
         ratios[ratios.len() / 2],
         ratios[0],
@@ -618,6 +642,38 @@ async fn bus_ticks(
         local.push(o.local_us);
     }
     Ok((ticks, misses, rtt, local))
+}
+
+/// Batches of `in_flight` copies of the trial walked at once over the bus until each copy has
+/// `seconds` of simulated time: (ticks of all, deadline misses). Every copy's trajectory must
+/// equal the in-process one (walkers in flight walk as they do alone).
+async fn bus_ticks_many(
+    ctx: &ServiceCtx,
+    trial: &biomim_physics::walk::TrialConfig,
+    opts: &impl Fn(String) -> biomim_physics::service::PhysicsOptions,
+    seconds: f64,
+    in_flight: usize,
+    k: &mut u64,
+) -> Result<(u64, u64)> {
+    let (mut ticks, mut misses, mut per_copy) = (0u64, 0u64, 0u64);
+    while (per_copy as f64) * trial.biped.tick_s() < seconds {
+        let batch: Vec<biomim_physics::service::LockstepTrial> = (0..in_flight)
+            .map(|_| {
+                *k += 1;
+                biomim_physics::service::LockstepTrial { run_id: format!("bench-{k}"), trial: trial.clone() }
+            })
+            .collect();
+        let out = biomim_physics::service::run_physics_many(ctx, &batch, &opts("bench".into()), in_flight, Shutdown::new()).await?;
+        for o in &out {
+            if o.trajectory != out[0].trajectory {
+                return Err(anyhow!("walkers in flight walked apart: copies of one trial gave different trajectories"));
+            }
+            ticks += o.ticks;
+            misses += o.deadline_misses;
+        }
+        per_copy += out[0].ticks;
+    }
+    Ok((ticks, misses))
 }
 
 async fn bench_navigate(map: &std::path::Path, world: &str, steps: u64) -> Result<u8> {

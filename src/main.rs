@@ -193,6 +193,16 @@ enum ServiceCmd {
         /// Also compute the trial in-process (no bus) and write that trajectory here.
         #[arg(long)]
         reference_out: Option<PathBuf>,
+        /// Walk N start speeds spread over ±1.75 % of the tuned one (as `biomim walk --sweep`)
+        /// instead of the one trial; `--out` and `--reference-out` then hold a list, a walk per
+        /// start, and each walk's run id is the run id with `-0`, `-1`, … appended.
+        #[arg(long)]
+        sweep: Option<usize>,
+        /// Walkers of the sweep in flight at once against the controller (1 to 64): the
+        /// simulator steps one while another's state is on its way, so the sweep's ticks/s rise
+        /// (`biomim bench walk --in-flight`); each walk is the one it walks alone, bit for bit.
+        #[arg(long, default_value_t = 4)]
+        in_flight: usize,
         #[arg(long)]
         run_id: Option<String>,
         #[arg(long)]
@@ -876,18 +886,42 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             code
         }
-        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, lockstep_codec, seconds, out, reference_out, run_id, instance } => {
+        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, lockstep_codec, seconds, out, reference_out, sweep, in_flight, run_id, instance } => {
             let setup = walk_cmd::setup_from_run(&from)?;
             let trial = setup.trial(seconds)?;
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));
             biomim_protocol::check_id("run id", &run_id).map_err(|e| anyhow!(e))?;
+            if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
+                return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
+            }
+            // The walks: the one trial, or the sweep's starts (as `biomim walk --sweep`).
+            let offsets = sweep.map(walk_cmd::sweep_offsets).transpose()?;
+            let walks: Vec<(Option<f64>, biomim_physics::service::LockstepTrial)> = match &offsets {
+                None => vec![(None, biomim_physics::service::LockstepTrial { run_id: run_id.clone(), trial: trial.clone() })],
+                Some(o) => o
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &f)| {
+                        let mut t = trial.clone();
+                        t.biped.initial_speed *= 1.0 + f;
+                        (Some(f), biomim_physics::service::LockstepTrial { run_id: format!("{run_id}-{i}"), trial: t })
+                    })
+                    .collect(),
+            };
+            for (_, w) in &walks {
+                biomim_protocol::check_id("run id", &w.run_id).map_err(|e| anyhow!(e))?;
+            }
             if let Some(r) = &reference_out {
                 // The binary frames carry every bit: the reference is `biomim walk`'s own loop
                 // (structs). JSON does not: the reference then passes through JSON too.
                 let through = (lockstep_codec == biomim_protocol::lockstep::LockstepCodec::Json).then_some(lockstep_codec);
-                let (m, traj) = biomim_physics::service::in_process_trajectory(&setup.controller(), &trial, &run_id, through)?;
-                std::fs::write(r, serde_json::to_vec(&serde_json::json!({"metrics": m, "trajectory": traj}))?)
-                    .map_err(|e| anyhow!("write {}: {e}", r.display()))?;
+                let mut refs = Vec::new();
+                for (_, w) in &walks {
+                    let (m, traj) = biomim_physics::service::in_process_trajectory(&setup.controller(), &w.trial, &w.run_id, through)?;
+                    refs.push(serde_json::json!({"run_id": w.run_id, "metrics": m, "trajectory": traj}));
+                }
+                let v = if offsets.is_some() { serde_json::Value::Array(refs) } else { refs.remove(0) };
+                std::fs::write(r, serde_json::to_vec(&v)?).map_err(|e| anyhow!("write {}: {e}", r.display()))?;
             }
             let s = biomim_runtime::open(&session.options()).await?;
             let local = if local_controller {
@@ -905,30 +939,47 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
                 spin: Duration::from_micros(spin_us),
                 codec: lockstep_codec,
             };
-            let res = biomim_physics::service::run_physics(&ctx, &trial, &opts, shutdown.clone()).await;
+            let trials: Vec<_> = walks.iter().map(|(_, w)| w.clone()).collect();
+            let t0 = std::time::Instant::now();
+            let res = biomim_physics::service::run_physics_many(&ctx, &trials, &opts, in_flight.min(trials.len()), shutdown.clone()).await;
+            let wall_s = t0.elapsed().as_secs_f64();
             shutdown.trigger();
             if let Some(t) = local {
                 let _ = t.await;
             }
             drop(ctx);
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
-            let o = res?;
-            let m = &o.metrics;
-            println!(
-                "walked {:.2} m in {:.1} s ({} ticks), fell: {}, deadline misses: {}, rejected replies: {}, late replies: {}, controller lost: {}, round trip median {:.0} µs (90 % {:.0} µs)",
-                m.distance_m,
-                m.time_s,
-                o.ticks,
-                m.fell,
-                o.deadline_misses,
-                o.rejected_replies,
-                o.late_replies,
-                o.controller_lost_at.map_or("no".to_string(), |t| format!("at tick {t}")),
-                o.round_trip_us[0],
-                o.round_trip_us[1]
-            );
+            let outcomes = res?;
+            for ((offset, w), o) in walks.iter().zip(&outcomes) {
+                let m = &o.metrics;
+                let start = offset.map_or(String::new(), |f| format!("{} (start speed {:+.2} %): ", w.run_id, f * 100.0));
+                println!(
+                    "{start}walked {:.2} m in {:.1} s ({} ticks), fell: {}, deadline misses: {}, rejected replies: {}, late replies: {}, controller lost: {}, round trip median {:.0} µs (90 % {:.0} µs)",
+                    m.distance_m,
+                    m.time_s,
+                    o.ticks,
+                    m.fell,
+                    o.deadline_misses,
+                    o.rejected_replies,
+                    o.late_replies,
+                    o.controller_lost_at.map_or("no".to_string(), |t| format!("at tick {t}")),
+                    o.round_trip_us[0],
+                    o.round_trip_us[1]
+                );
+            }
+            if offsets.is_some() {
+                let ticks: u64 = outcomes.iter().map(|o| o.ticks).sum();
+                let whole = outcomes.iter().filter(|o| !o.metrics.fell).count();
+                println!(
+                    "sweep: {whole} of {} starts do not fall; {ticks} ticks in {wall_s:.1} s ({:.0} ticks/s, {} walkers in flight)",
+                    outcomes.len(),
+                    ticks as f64 / wall_s,
+                    in_flight.min(outcomes.len())
+                );
+            }
             if let Some(p) = out {
-                std::fs::write(&p, serde_json::to_vec(&o)?).map_err(|e| anyhow!("write {}: {e}", p.display()))?;
+                let v = if offsets.is_some() { serde_json::to_value(&outcomes)? } else { serde_json::to_value(&outcomes[0])? };
+                std::fs::write(&p, serde_json::to_vec(&v)?).map_err(|e| anyhow!("write {}: {e}", p.display()))?;
             }
             Ok(0)
         }

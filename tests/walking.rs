@@ -106,6 +106,25 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     assert_eq!(a, b, "one process over the bus differs from the in-process loop");
     assert_eq!(a, c, "two processes differ from the in-process loop");
     assert!(phys.stdout().contains("deadline misses: 0"), "{}", phys.stdout());
+    // Three start speeds of the sweep in flight at once against the same controller process:
+    // each walks as it does alone (its own network in the controller, its own keys), bit for
+    // bit, though their ticks interleave on the bus.
+    let (sw, sw_ref) = (dir.join("sweep.json"), dir.join("sweep-ref.json"));
+    let (sw_s, sw_ref_s) = (sw.display().to_string(), sw_ref.display().to_string());
+    let mut phys = Proc::biomim(&dir, "physics-sweep", &["service", "physics", "--from", &from, "--connect", &ep2, "--controller", "cpg-a", "--seconds", "3", "--sweep", "3", "--in-flight", "3", "--run-id", "sw", "--out", &sw_s, "--reference-out", &sw_ref_s]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
+    let (got, want): (serde_json::Value, serde_json::Value) = (serde_json::from_str(&read(&sw)).unwrap(), serde_json::from_str(&read(&sw_ref)).unwrap());
+    let (got, want) = (got.as_array().expect("a list of walks"), want.as_array().expect("a list of references"));
+    assert_eq!((got.len(), want.len()), (3, 3), "walks of the sweep");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        assert_eq!(w["run_id"], format!("sw-{i}"));
+        let (g, w) = (&g["trajectory"], &w["trajectory"]);
+        assert!(g.as_array().is_some_and(|a| a.len() > 10), "walk {i} ran {g}");
+        assert_eq!(g, w, "walk {i} of three in flight differs from the same start walked alone in-process");
+    }
+    assert_ne!(want[0]["trajectory"], want[2]["trajectory"], "the sweep's starts walked alike");
+    assert_eq!(phys.stdout().matches("deadline misses: 0, rejected replies: 0").count(), 3, "{}", phys.stdout());
+    assert!(phys.stdout().contains("3 walkers in flight"), "{}", phys.stdout());
     drop(ctl);
     let mut dash = dash;
     dash.signal(2);
@@ -154,6 +173,21 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     // Ticks after the loss were simulated with held targets (unless the walker fell first).
     let ticks = v["ticks"].as_u64().unwrap();
     assert!(ticks >= at, "{ticks} ticks, lost at {at}");
+    drop(ctl);
+
+    // The same with two walkers in flight: both report the loss and walk out their trials.
+    let ep4 = endpoint(free_port());
+    let ctl = Proc::biomim(&dir, "dying-controller-2", &["service", "cpg-controller", "--from", &from, "--listen", &ep4, "--instance", "cpg-c", "--crash-after-ticks", "20"]);
+    let mut phys = Proc::biomim(&dir, "physics-lost-2", &["service", "physics", "--from", &from, "--connect", &ep4, "--controller", "cpg-c", "--seconds", "3", "--sweep", "2", "--in-flight", "2", "--deadline-ms", "300", "--out", &lost_s]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
+    let v: serde_json::Value = serde_json::from_str(&read(&lost)).unwrap();
+    let walks = v.as_array().expect("a list of walks");
+    assert_eq!(walks.len(), 2);
+    for w in walks {
+        let at = w["controller_lost_at"].as_u64().unwrap_or_else(|| panic!("controller loss not reported: {w}\n{}", phys.logs()));
+        assert!((21..60).contains(&at), "lost at tick {at}");
+    }
+    assert_eq!(phys.stdout().matches("controller lost: at tick").count(), 2, "{}", phys.stdout());
 }
 
 #[test]
@@ -174,6 +208,14 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     // A rogue controller (eclipse-zenoh) answering NaN, 5 targets, the wrong tick, garbage, errors.
     let ga = small_run(&dir);
     let from = ga.display().to_string();
+    // A sweep of one start, or no walker in flight: named errors, before any walk.
+    for (flags, named) in [(["--sweep", "1", "--in-flight", "2"], "--sweep 1"), (["--sweep", "2", "--in-flight", "0"], "--in-flight 0"), (["--sweep", "2", "--in-flight", "65"], "--in-flight 65")] {
+        let mut args = vec!["service", "physics", "--from", &from, "--local-controller"];
+        args.extend(flags);
+        let mut p = Proc::biomim(&dir, "physics-bad-sweep", &args);
+        assert_eq!(p.wait(Duration::from_secs(30)), 1, "{}", p.logs());
+        assert!(p.stderr().contains(named), "{named}: {}", p.logs());
+    }
     // A start-speed scale out of range is a named error; two in range trace two different walks.
     let mut p = Proc::biomim(&dir, "trace-bad", &["walk", &from, "--seconds", "1", "--trace", &dir.join("bad.csv").display().to_string(), "--speed-scale", "2"]);
     assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());

@@ -53,7 +53,7 @@ pub struct ControllerSetup {
 pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: Shutdown, crash_after_ticks: Option<u64>) -> Result<()> {
     let key = controller_ticks(&ctx.instance);
     ctx.counters.set_work("waiting for the simulator");
-    let state = std::sync::Mutex::new(ControllerState { setup, current: None, crash_after_ticks, instance: ctx.instance.clone(), answers: None });
+    let state = std::sync::Mutex::new(ControllerState { setup, runs: Default::default(), answered: 0, crash_after_ticks, instance: ctx.instance.clone() });
     let c = ctx.counters.clone();
     let session = ctx.session.clone();
     let instance = ctx.instance.clone();
@@ -67,21 +67,23 @@ pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: S
                 return;
             };
             let bytes = sample.payload().to_bytes();
-            let (answer, codec) = match st.answer(&c, &run_id, &bytes) {
-                Ok(payload) => payload,
+            let result = match st.answer(&c, &session, &run_id, &bytes) {
+                Ok((answer, codec, p)) => {
+                    let mut put = p.put(answer);
+                    if codec == LockstepCodec::Json {
+                        put = put.encoding(ENCODING_JSON);
+                    }
+                    put.wait().map_err(|e| e.to_string())
+                }
                 Err((tick, why)) => {
                     c.reject(&key, &why);
-                    (encode(&TickRejected { run_id: run_id.clone(), tick, why: format!("{key}: {why}") }), LockstepCodec::Json)
+                    // A rejection goes out as JSON on the run's targets key, from a publisher of
+                    // its own (a run that never got a network has none).
+                    let msg = encode(&TickRejected { run_id: run_id.clone(), tick, why: format!("{key}: {why}") });
+                    session.put(controller_targets(&instance, &run_id), msg).encoding(ENCODING_JSON).wait().map_err(|e| e.to_string())
                 }
             };
-            let put = |p: &biomim_runtime::zenoh::pubsub::Publisher<'static>| {
-                let mut put = p.put(answer);
-                if codec == LockstepCodec::Json {
-                    put = put.encoding(ENCODING_JSON);
-                }
-                put.wait().map_err(|e| e.to_string())
-            };
-            if let Err(e) = st.publisher(&session, &instance, &run_id).and_then(put) {
+            if let Err(e) = result {
                 tracing::warn!("answer to {key}: {e}");
             }
         })
@@ -90,31 +92,36 @@ pub async fn run_controller(ctx: ServiceCtx, setup: ControllerSetup, shutdown: S
     Ok(())
 }
 
-/// The controller service's state between ticks: the network of the run in progress.
+/// Most runs whose networks the controller keeps at once: walkers in flight, from one simulator
+/// ([`MAX_IN_FLIGHT`]) or several. Beyond it the run ticked longest ago is dropped (a tick of it
+/// would then be rejected as arriving without its predecessors).
+pub const MAX_CONTROLLER_RUNS: usize = 4 * MAX_IN_FLIGHT;
+
+/// One run's network in the controller, with its answers' publisher.
+struct ControllerRun {
+    last_tick: u64,
+    ctl: WalkController,
+    /// Declared once per run, not per tick.
+    answers: biomim_runtime::zenoh::pubsub::Publisher<'static>,
+    /// When it was last ticked (a count of the ticks answered), for dropping the oldest.
+    used: u64,
+}
+
+/// The controller service's state between ticks: the networks of the runs in progress, one per
+/// run, so that walkers in flight together ([`run_physics_many`]) each walk as they would alone.
 struct ControllerState {
     setup: ControllerSetup,
-    current: Option<(String, u64, WalkController)>,
+    runs: std::collections::HashMap<String, ControllerRun>,
+    answered: u64,
     crash_after_ticks: Option<u64>,
     instance: String,
-    /// The publisher of the run answered last (declared once per run, not per tick).
-    answers: Option<(String, biomim_runtime::zenoh::pubsub::Publisher<'static>)>,
 }
 
 impl ControllerState {
-    /// The publisher of run `run_id`'s answers.
-    fn publisher(&mut self, session: &biomim_runtime::zenoh::Session, instance: &str, run_id: &str) -> Result<&biomim_runtime::zenoh::pubsub::Publisher<'static>, String> {
-        if self.answers.as_ref().is_none_or(|(r, _)| r != run_id) {
-            let key = controller_targets(instance, run_id);
-            let p = biomim_runtime::lockstep_publisher(session, &key, lockstep::ENCODING_LOCKSTEP).wait().map_err(|e| format!("declare publisher {key}: {e}"))?;
-            self.answers = Some((run_id.to_string(), p));
-        }
-        Ok(&self.answers.as_ref().expect("just set").1)
-    }
-
-    /// The targets for one state of run `run_id` (encoded), or why there are none (with the
-    /// tick, when the state could be read).
+    /// The targets for one state of run `run_id` (encoded), with the publisher to put them on,
+    /// or why there are none (with the tick, when the state could be read).
     /// The answer is in the tick's codec: a simulator that ticks in JSON gets JSON back.
-    fn answer(&mut self, c: &biomim_runtime::Counters, run_id: &str, bytes: &[u8]) -> Result<(Vec<u8>, LockstepCodec), (Option<u64>, String)> {
+    fn answer(&mut self, c: &biomim_runtime::Counters, session: &biomim_runtime::zenoh::Session, run_id: &str, bytes: &[u8]) -> Result<(Vec<u8>, LockstepCodec, &biomim_runtime::zenoh::pubsub::Publisher<'static>), (Option<u64>, String)> {
         let (state, codec) = lockstep::decode_state_any(bytes).map_err(|e| (None, e.to_string()))?;
         let tick = Some(state.tick);
         if state.run_id != run_id {
@@ -124,27 +131,40 @@ impl ControllerState {
             eprintln!("cpg-controller {}: crashing at tick {} as asked (--crash-after-ticks)", self.instance, state.tick);
             std::process::abort();
         }
-        let fresh = match &self.current {
-            Some((run, last, _)) => *run != state.run_id || state.tick == 0 || state.tick != last + 1,
-            None => true,
-        };
-        if fresh && state.tick != 0 {
+        let follows = self.runs.get(run_id).is_some_and(|r| state.tick == r.last_tick + 1);
+        if !follows && state.tick != 0 {
             return Err((tick, format!("tick {} of run {} arrived without its predecessors", state.tick, state.run_id)));
         }
-        if fresh {
+        if !follows {
+            // Tick 0: a fresh network (a run id used again starts over).
             let s = &self.setup;
             let ctl = WalkController::new(&s.params, &s.structure, &s.settings, s.feedback, s.warm_up_s, s.ramp_s).map_err(|e| (tick, e.to_string()))?;
-            self.current = Some((state.run_id.clone(), 0, ctl));
+            let answers = match self.runs.remove(run_id) {
+                Some(r) => r.answers,
+                None => {
+                    let key = controller_targets(&self.instance, run_id);
+                    biomim_runtime::lockstep_publisher(session, &key, lockstep::ENCODING_LOCKSTEP).wait().map_err(|e| (tick, format!("declare publisher {key}: {e}")))?
+                }
+            };
+            if self.runs.len() >= MAX_CONTROLLER_RUNS {
+                if let Some(oldest) = self.runs.iter().min_by_key(|(_, r)| r.used).map(|(k, _)| k.clone()) {
+                    self.runs.remove(&oldest);
+                }
+            }
+            self.runs.insert(run_id.to_string(), ControllerRun { last_tick: 0, ctl, answers, used: self.answered });
             c.set_run_id(Some(state.run_id.clone()));
         }
-        let Some((_, last, ctl)) = self.current.as_mut() else { return Err((tick, "no network".into())) };
-        let t = ctl.on_state(&state).map_err(|e| (tick, e.to_string()))?;
-        *last = state.tick;
+        self.answered += 1;
+        let answered = self.answered;
+        let r = self.runs.get_mut(run_id).ok_or((tick, "no network".to_string()))?;
+        let t = r.ctl.on_state(&state).map_err(|e| (tick, e.to_string()))?;
+        r.last_tick = state.tick;
+        r.used = answered;
         c.handled();
         if state.tick % 100 == 0 {
             c.set_work(format!("run {} tick {}", state.run_id, state.tick));
         }
-        Ok((lockstep::encode_targets_as(codec, &t), codec))
+        Ok((lockstep::encode_targets_as(codec, &t), codec, &r.answers))
     }
 }
 
@@ -188,11 +208,40 @@ pub struct LockstepOutcome {
     pub local_us: f64,
 }
 
+/// One trial for [`run_physics_many`]: its run id (the lockstep keys' last chunk) and its
+/// configuration.
+#[derive(Debug, Clone)]
+pub struct LockstepTrial {
+    pub run_id: String,
+    pub trial: TrialConfig,
+}
+
+/// Most walkers one simulator keeps in flight ([`run_physics_many`]); the controller keeps the
+/// networks of [`MAX_CONTROLLER_RUNS`] runs.
+pub const MAX_IN_FLIGHT: usize = 64;
+
 /// Runs one trial as the physics simulator service.
 pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOptions, shutdown: Shutdown) -> Result<LockstepOutcome> {
+    let one = [LockstepTrial { run_id: opts.run_id.clone(), trial: trial.clone() }];
+    let mut out = run_physics_many(ctx, &one, opts, 1, shutdown).await?;
+    out.pop().ok_or_else(|| anyhow!("no outcome"))
+}
+
+/// Runs several trials as the physics simulator service, up to `in_flight` walkers at once
+/// against the same controller, each in lockstep with it on its own run's keys.
+///
+/// Why: one walker's loop is latency-bound. Its tick waits out a round trip to the controller
+/// (about as long as the physics, `biomim bench walk`), and the simulator idles meanwhile.
+/// With walkers in flight it steps one walker while another's state is on its way, in one
+/// thread, round robin: each walker still gets the targets for its own tick before it steps,
+/// so every trajectory is the one it walks alone, bit for bit (each run has its own network in
+/// the controller). The outcomes come in the order of `trials`; a trial starts when one ends.
+pub async fn run_physics_many(ctx: &ServiceCtx, trials: &[LockstepTrial], opts: &PhysicsOptions, in_flight: usize, shutdown: Shutdown) -> Result<Vec<LockstepOutcome>> {
+    if in_flight == 0 || in_flight > MAX_IN_FLIGHT {
+        return Err(anyhow!("walkers in flight: {in_flight} must be 1 to {MAX_IN_FLIGHT}"));
+    }
     let s = &ctx.session;
     let c = &ctx.counters;
-    c.set_run_id(Some(opts.run_id.clone()));
     let alive_key = keys::alive(CPG_CONTROLLER, &opts.controller);
     let alive = s.liveliness().declare_subscriber(&alive_key).history(true).await.zctx("liveliness subscriber")?;
     // Wait for the controller (its token's history sample), so no tick is sent into the void.
@@ -201,108 +250,227 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
         Ok(Ok(sm)) if sm.kind() == SampleKind::Put => {}
         _ => return Err(anyhow!("no CPG controller `{}` alive within {:.0} s ({alive_key})", opts.controller, opts.controller_wait.as_secs_f64())),
     }
-    let mut sess = PhysicsSession::new(trial, &opts.run_id).map_err(|e: WalkError| anyhow!(e))?;
-    let tick_key = controller_tick(&opts.controller, &opts.run_id);
-    let targets_key = controller_targets(&opts.controller, &opts.run_id);
-    // Subscribed before the first tick goes out: the controller's answer cannot miss us.
-    let answers = s.declare_subscriber(&targets_key).await.zctx("targets subscriber")?;
-    let encoding = if opts.codec == LockstepCodec::Json { ENCODING_JSON } else { lockstep::ENCODING_LOCKSTEP };
-    let ticker = biomim_runtime::lockstep_publisher(s, &tick_key, encoding).await.zctx("tick publisher")?;
-    let state_key = walker_state(&ctx.instance, &opts.run_id);
-    let publisher = s.declare_publisher(&state_key).encoding(ENCODING_JSON).await.zctx("state publisher")?;
-    // The full state (2.4 KB of JSON with the bodies' poses) is encoded only while someone
-    // subscribes to it (a dashboard, `zenoh subscribe`): kept current by a matching listener,
-    // so a subscriber that comes mid-walk gets the state from then on.
-    let watched = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let w = watched.clone();
-    publisher
-        .matching_listener()
-        .callback(move |m| w.store(m.matching(), std::sync::atomic::Ordering::Relaxed))
-        .background()
-        .await
-        .zctx("state matching listener")?;
-    if publisher.matching_status().await.zctx("state matching status")?.matching() {
-        watched.store(true, std::sync::atomic::Ordering::Relaxed);
-    }
-    let (mut misses, mut rejected, mut late) = (0u64, 0u64, 0u64);
-    let mut lost_at = None;
-    let mut trajectory = Vec::new();
-    let (mut round_trips, mut local) = (Vec::new(), Vec::new());
-    let ticks = sess.ticks();
-    for _ in 0..ticks {
-        if shutdown.is_triggered() {
-            return Err(anyhow!("interrupted at tick {}", sess.tick));
-        }
-        // Has the controller gone?
+    let mut lost_at: Option<u64> = None;
+    // Has the controller gone? Every walker holds its targets from then on (the walker about to
+    // send a tick is named).
+    let mut check_lost = |w: &mut Walker| {
         while let Ok(Some(sm)) = alive.try_recv() {
             if sm.kind() == SampleKind::Delete && lost_at.is_none() {
-                lost_at = Some(sess.tick);
-                c.reject(&alive_key, &format!("controller lost at tick {}; holding the last targets", sess.tick));
-                c.set_work(format!("controller lost at tick {}: walking on with held targets", sess.tick));
-                tracing::warn!("CPG controller {} lost at tick {}: holding the last targets", opts.controller, sess.tick);
+                lost_at = Some(w.sess.tick);
+                c.reject(&alive_key, &format!("controller lost at tick {} of run {}; holding the last targets", w.sess.tick, w.run_id));
+                c.set_work(format!("controller lost at tick {}: walking on with held targets", w.sess.tick));
+                tracing::warn!("CPG controller {} lost at tick {} of run {}: holding the last targets", opts.controller, w.sess.tick, w.run_id);
             }
         }
-        let t_tick = std::time::Instant::now();
-        let mut msg = sess.message();
-        let mut targets: Option<(Vec<f64>, Vec<f64>)> = None;
-        let mut t_wait = Duration::ZERO;
+        if lost_at.is_some() && w.lost_at.is_none() {
+            w.lost_at = Some(w.sess.tick);
+        }
+    };
+    let mut outcomes: Vec<Option<LockstepOutcome>> = trials.iter().map(|_| None).collect();
+    let mut next = 0usize;
+    let mut active: std::collections::VecDeque<Walker> = std::collections::VecDeque::new();
+    loop {
+        // Start trials while there is room, each with its first tick on its way.
+        while active.len() < in_flight && next < trials.len() {
+            let mut w = Walker::start(ctx, next, &trials[next], opts).await?;
+            next += 1;
+            if w.done {
+                let i = w.index;
+                outcomes[i] = Some(w.outcome(ctx));
+                continue;
+            }
+            check_lost(&mut w);
+            w.begin(opts).await;
+            active.push_back(w);
+        }
+        let Some(mut w) = active.pop_front() else { break };
+        if shutdown.is_triggered() {
+            return Err(anyhow!("run {} interrupted at tick {}", w.run_id, w.sess.tick));
+        }
+        w.end(ctx, opts).await?;
+        if w.done {
+            let i = w.index;
+                outcomes[i] = Some(w.outcome(ctx));
+        } else {
+            check_lost(&mut w);
+            w.begin(opts).await;
+            active.push_back(w);
+        }
+    }
+    outcomes.into_iter().enumerate().map(|(i, o)| o.ok_or_else(|| anyhow!("trial {i} ({}) did not run", trials[i].run_id))).collect()
+}
+
+/// A tick on its way to the controller.
+struct Pending {
+    tick: u64,
+    t_sent: std::time::Instant,
+    /// None: not sent (the controller is gone).
+    sent: Option<Result<(), TickError>>,
+    /// The simulator's own work on the tick so far, µs.
+    local_us: f64,
+}
+
+/// One walker of [`run_physics_many`]: its physics, its keys, its counts.
+struct Walker {
+    index: usize,
+    run_id: String,
+    sess: PhysicsSession,
+    ticks: u64,
+    tick_key: String,
+    targets_key: String,
+    answers: biomim_runtime::zenoh::pubsub::Subscriber<biomim_runtime::zenoh::handlers::FifoChannelHandler<biomim_runtime::zenoh::sample::Sample>>,
+    ticker: biomim_runtime::zenoh::pubsub::Publisher<'static>,
+    publisher: biomim_runtime::zenoh::pubsub::Publisher<'static>,
+    watched: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    pending: Option<Pending>,
+    done: bool,
+    lost_at: Option<u64>,
+    misses: u64,
+    rejected: u64,
+    late: u64,
+    trajectory: Vec<[f64; 14]>,
+    round_trips: Vec<f64>,
+    local: Vec<f64>,
+}
+
+impl Walker {
+    async fn start(ctx: &ServiceCtx, index: usize, t: &LockstepTrial, opts: &PhysicsOptions) -> Result<Walker> {
+        let s = &ctx.session;
+        ctx.counters.set_run_id(Some(t.run_id.clone()));
+        let sess = PhysicsSession::new(&t.trial, &t.run_id).map_err(|e: WalkError| anyhow!(e))?;
+        let tick_key = controller_tick(&opts.controller, &t.run_id);
+        let targets_key = controller_targets(&opts.controller, &t.run_id);
+        // Subscribed before the first tick goes out: the controller's answer cannot miss us.
+        let answers = s.declare_subscriber(&targets_key).await.zctx("targets subscriber")?;
+        let encoding = if opts.codec == LockstepCodec::Json { ENCODING_JSON } else { lockstep::ENCODING_LOCKSTEP };
+        let ticker = biomim_runtime::lockstep_publisher(s, &tick_key, encoding).await.zctx("tick publisher")?;
+        let state_key = walker_state(&ctx.instance, &t.run_id);
+        let publisher = s.declare_publisher(state_key).encoding(ENCODING_JSON).await.zctx("state publisher")?;
+        // The full state (2.4 KB of JSON with the bodies' poses) is encoded only while someone
+        // subscribes to it (a dashboard, `zenoh subscribe`): kept current by a matching listener,
+        // so a subscriber that comes mid-walk gets the state from then on.
+        let watched = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let w = watched.clone();
+        publisher
+            .matching_listener()
+            .callback(move |m| w.store(m.matching(), std::sync::atomic::Ordering::Relaxed))
+            .background()
+            .await
+            .zctx("state matching listener")?;
+        if publisher.matching_status().await.zctx("state matching status")?.matching() {
+            watched.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        let ticks = sess.ticks();
+        Ok(Walker {
+            index,
+            run_id: t.run_id.clone(),
+            sess,
+            ticks,
+            tick_key,
+            targets_key,
+            answers,
+            ticker,
+            publisher,
+            watched,
+            pending: None,
+            done: ticks == 0,
+            lost_at: None,
+            misses: 0,
+            rejected: 0,
+            late: 0,
+            trajectory: Vec::new(),
+            round_trips: Vec::new(),
+            local: Vec::new(),
+        })
+    }
+
+    /// Sends the state of the walker's next tick to the controller (unless it is gone), then
+    /// its full state as telemetry while the reply is on its way.
+    async fn begin(&mut self, opts: &PhysicsOptions) {
+        let t0 = std::time::Instant::now();
+        let mut msg = self.sess.message();
         // The controller gets the state without the bodies' poses (drawing only; 1.5 of its
         // 2.4 KB): it is sent first, and the full state goes out as telemetry while the reply is
         // on its way.
         let bodies = std::mem::take(&mut msg.bodies);
         let encoded = lockstep::encode_state_as(opts.codec, &msg);
         let t_sent = std::time::Instant::now();
-        let sent = if lost_at.is_none() { Some(ticker.put(encoded).await.map_err(|e| TickError::Bad(format!("put {tick_key}: {e}")))) } else { None };
+        let sent = if self.lost_at.is_none() { Some(self.ticker.put(encoded).await.map_err(|e| TickError::Bad(format!("put {}: {e}", self.tick_key)))) } else { None };
         msg.bodies = bodies;
         // Telemetry for dashboards: may drop.
-        if watched.load(std::sync::atomic::Ordering::Relaxed) {
-            let _ = publisher.put(encode(&msg)).await;
+        if self.watched.load(std::sync::atomic::Ordering::Relaxed) {
+            let _ = self.publisher.put(encode(&msg)).await;
         }
-        if let Some(sent) = sent {
+        let local_us = t0.elapsed().as_secs_f64() * 1e6;
+        self.pending = Some(Pending { tick: msg.tick, t_sent, sent, local_us });
+    }
+
+    /// Waits for the controller's answer to the pending tick (or its deadline), steps the
+    /// walker with it (or with its last targets), and records the tick.
+    async fn end(&mut self, ctx: &ServiceCtx, opts: &PhysicsOptions) -> Result<()> {
+        let c = &ctx.counters;
+        let Some(p) = self.pending.take() else { return Ok(()) };
+        let t0 = std::time::Instant::now();
+        let mut targets: Option<(Vec<f64>, Vec<f64>)> = None;
+        let mut t_wait = Duration::ZERO;
+        if let Some(sent) = p.sent {
             let t_wait0 = std::time::Instant::now();
             let answer = match sent {
-                Ok(()) => wait_answer(&answers, &msg.run_id, msg.tick, t_sent + opts.deadline, opts.spin, &mut late).await,
+                Ok(()) => wait_answer(&self.answers, &self.run_id, p.tick, p.t_sent + opts.deadline, opts.spin, &mut self.late).await,
                 Err(e) => Err(e),
             };
             t_wait = t_wait0.elapsed();
             if answer.is_ok() {
-                round_trips.push(t_sent.elapsed().as_secs_f64() * 1e6);
+                self.round_trips.push(p.t_sent.elapsed().as_secs_f64() * 1e6);
             }
             match answer {
-                Ok(t) if t.tick == msg.tick && t.run_id == opts.run_id => targets = Some((t.targets, t.abduction)),
+                Ok(t) if t.tick == p.tick && t.run_id == self.run_id => targets = Some((t.targets, t.abduction)),
                 Ok(t) => {
-                    rejected += 1;
-                    c.reject(&targets_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, msg.tick));
+                    self.rejected += 1;
+                    c.reject(&self.targets_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, p.tick));
                 }
                 Err(TickError::Deadline) => {
-                    misses += 1;
-                    c.reject(&targets_key, &format!("deadline missed at tick {}: last targets held", msg.tick));
+                    self.misses += 1;
+                    c.reject(&self.targets_key, &format!("deadline missed at tick {} of run {}: last targets held", p.tick, self.run_id));
                 }
                 Err(TickError::Bad(why)) => {
-                    rejected += 1;
-                    c.reject(&targets_key, &format!("tick {}: {why}; last targets held", msg.tick));
+                    self.rejected += 1;
+                    c.reject(&self.targets_key, &format!("tick {} of run {}: {why}; last targets held", p.tick, self.run_id));
                 }
             }
         }
         if targets.is_some() {
             c.handled();
         }
-        let fell = sess.step(targets.as_ref().map(|(t, a)| (t.as_slice(), a.as_slice()))).map_err(|e| anyhow!(e))?;
-        let st = sess.state();
-        trajectory.push(trajectory_row(st));
-        local.push((t_tick.elapsed() - t_wait).as_secs_f64() * 1e6);
-        if sess.tick % 100 == 0 && lost_at.is_none() {
-            c.set_work(format!("tick {}/{ticks}, {:.2} m", sess.tick, st.pelvis_pos[0]));
+        let fell = self.sess.step(targets.as_ref().map(|(t, a)| (t.as_slice(), a.as_slice()))).map_err(|e| anyhow!(e))?;
+        let st = self.sess.state();
+        self.trajectory.push(trajectory_row(st));
+        self.local.push(p.local_us + (t0.elapsed() - t_wait).as_secs_f64() * 1e6);
+        if self.sess.tick % 100 == 0 && self.lost_at.is_none() {
+            c.set_work(format!("run {} tick {}/{}, {:.2} m", self.run_id, self.sess.tick, self.ticks, st.pelvis_pos[0]));
         }
-        if fell {
-            break;
+        self.done = fell || self.sess.tick >= self.ticks;
+        Ok(())
+    }
+
+    fn outcome(self, ctx: &ServiceCtx) -> LockstepOutcome {
+        let metrics = self.sess.metrics();
+        ctx.counters.set_work(format!("run {} done: {:.2} m in {:.1} s, fell {}", self.run_id, metrics.distance_m, metrics.time_s, metrics.fell));
+        let (mut rt, mut local) = (self.round_trips, self.local);
+        let round_trip_us = [quantile(&mut rt, 0.5), quantile(&mut rt, 0.9)];
+        let local_us = quantile(&mut local, 0.5);
+        LockstepOutcome {
+            metrics,
+            ticks: self.sess.tick,
+            deadline_misses: self.misses,
+            rejected_replies: self.rejected,
+            late_replies: self.late,
+            controller_lost_at: self.lost_at,
+            trajectory: self.trajectory,
+            round_trip_us,
+            local_us,
         }
     }
-    let metrics = sess.metrics();
-    c.set_work(format!("done: {:.2} m in {:.1} s, fell {}", metrics.distance_m, metrics.time_s, metrics.fell));
-    let round_trip_us = [quantile(&mut round_trips, 0.5), quantile(&mut round_trips, 0.9)];
-    let local_us = quantile(&mut local, 0.5);
-    Ok(LockstepOutcome { metrics, ticks: sess.tick, deadline_misses: misses, rejected_replies: rejected, late_replies: late, controller_lost_at: lost_at, trajectory, round_trip_us, local_us })
 }
 
 /// The q-quantile of `v` (sorted in place), NaN when empty.
