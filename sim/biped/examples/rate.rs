@@ -20,5 +20,16 @@ fn main() {
         b.step();
     }
     let rate = (ticks * cfg.substeps) as f64 / t0.elapsed().as_secs_f64();
-    println!("{mode:?}, {kind:?} joints, {iterations} iterations × {sweeps} sweeps: {rate:.0} steps/s over {seconds} s; pelvis at {:.3} m", b.pelvis_height_m());
+    // A digest of the end state's bits (FNV-1a over every body's pose and the joint angles and
+    // velocities): two builds (other compiler flags, say) that step alike print the same.
+    let s = b.state();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |bits: u64| {
+        for byte in bits.to_le_bytes() {
+            h = (h ^ byte as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    s.angles.iter().chain(&s.velocities).chain(&s.pelvis_pos).for_each(|x| eat(x.to_bits()));
+    s.bodies.iter().flat_map(|p| p.pos.iter().chain(&p.rot)).for_each(|x| eat(x.to_bits() as u64));
+    println!("{mode:?}, {kind:?} joints, {iterations} iterations × {sweeps} sweeps: {rate:.0} steps/s over {seconds} s; pelvis at {:.3} m; state digest {h:016x}", b.pelvis_height_m());
 }
