@@ -797,11 +797,16 @@ impl Biped {
 
     /// One control tick: `substeps` physics steps with the current targets.
     pub fn step(&mut self) {
-        for _ in 0..self.config.substeps {
-            for (i, j) in self.joints.iter().enumerate() {
-                let s = self.config.joints[i];
-                let tau = s.k * (self.targets[i] - self.joint_angle(j)) - s.c * self.joint_velocity(j);
-                self.torques[i] = tau.clamp(-s.tau_max, s.tau_max);
+        for k in 0..self.config.substeps {
+            // The motor law's torques, for the state (and the cost of transport, which takes
+            // them once per tick): only the last substep's survive, so only it computes them
+            // (the motors themselves act inside rapier's solver, not through these).
+            if k + 1 == self.config.substeps {
+                for (i, j) in self.joints.iter().enumerate() {
+                    let s = self.config.joints[i];
+                    let tau = s.k * (self.targets[i] - self.joint_angle(j)) - s.c * self.joint_velocity(j);
+                    self.torques[i] = tau.clamp(-s.tau_max, s.tau_max);
+                }
             }
             let pushed = self.push.take();
             if let (Some(p), Some(b)) = (pushed, self.world.bodies.get_mut(self.pelvis)) {
