@@ -663,7 +663,7 @@ async fn bus_ticks_many(
                 biomim_physics::service::LockstepTrial { run_id: format!("bench-{k}"), trial: trial.clone() }
             })
             .collect();
-        let out = biomim_physics::service::run_physics_many(ctx, &batch, &opts("bench".into()), in_flight, Shutdown::new()).await?;
+        let out = biomim_physics::service::run_physics_many(ctx, &batch, &opts("bench".into()), in_flight, None, Shutdown::new()).await?;
         for o in &out {
             if o.trajectory != out[0].trajectory {
                 return Err(anyhow!("walkers in flight walked apart: copies of one trial gave different trajectories"));

@@ -123,6 +123,16 @@ enum Cmd {
         /// (default 8: every 0.5 %). More give a steadier share of starts that walk.
         #[arg(long)]
         sweep: Option<usize>,
+        /// Walk the trials through the physics simulator and CPG controller services over Zenoh
+        /// (in this process, as `biomim run` does) instead of the in-process loop: the same
+        /// report, bit for bit.
+        #[arg(long)]
+        over_bus: bool,
+        /// With `--over-bus`: walkers in flight at once per controller (1 to 64).
+        #[arg(long, default_value_t = biomim_physics::service::DEFAULT_IN_FLIGHT)]
+        in_flight: usize,
+        #[command(flatten)]
+        session: SessionArgs,
     },
     /// Benchmarks (see the README for the figures).
     Bench {
@@ -201,7 +211,7 @@ enum ServiceCmd {
         /// Walkers of the sweep in flight at once against the controller (1 to 64): the
         /// simulator steps one while another's state is on its way, so the sweep's ticks/s rise
         /// (`biomim bench walk --in-flight`); each walk is the one it walks alone, bit for bit.
-        #[arg(long, default_value_t = 4)]
+        #[arg(long, default_value_t = biomim_physics::service::DEFAULT_IN_FLIGHT)]
         in_flight: usize,
         #[arg(long)]
         run_id: Option<String>,
@@ -455,7 +465,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep, over_bus, in_flight, session } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
@@ -473,7 +483,17 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
                 return Ok(0);
             }
-            walk(&dir, &setup, seconds)?;
+            if !over_bus {
+                walk(&dir, &setup, seconds, None).await?;
+                return Ok(0);
+            }
+            if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
+                return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
+            }
+            let s = biomim_runtime::open(&session.options()).await?;
+            let r = walk(&dir, &setup, seconds, Some((&s, in_flight))).await;
+            s.close().await.map_err(|e| anyhow!("close: {e}"))?;
+            r?;
             Ok(0)
         }
     }
@@ -641,7 +661,8 @@ async fn run(a: RunArgs) -> Result<u8> {
     drop(cctx);
     let code = finish_run(&p.run, &p.config_text, outcome, &format!("biomim {}", std::env::args().skip(1).collect::<Vec<_>>().join(" ")));
     if matches!(code, Ok(0)) && !a.no_walk {
-        walk(&p.run.path, &walk_cmd::setup_from_run(&p.run.path)?, None)?;
+        // Over the bus: the physics simulator and CPG controller services of this process.
+        walk(&p.run.path, &walk_cmd::setup_from_run(&p.run.path)?, None, Some((&session, biomim_physics::service::DEFAULT_IN_FLIGHT))).await?;
     }
     if matches!(code, Ok(0)) && !a.no_plan {
         plan(&p.run.path.join("tops"), 10_000)?;
@@ -796,10 +817,16 @@ async fn navigate(dir: &std::path::Path, nav: &experiment::NavigationConfig, tar
     Ok(())
 }
 
-/// Runs the walking experiment on a finished run folder and prints its table.
-fn walk(dir: &std::path::Path, setup: &walk_cmd::WalkSetup, seconds: Option<f64>) -> Result<()> {
+/// Runs the walking experiment on a finished run folder and prints its table: in-process, or
+/// with a session through the physics simulator and CPG controller services over it (with that
+/// many walkers in flight).
+async fn walk(dir: &std::path::Path, setup: &walk_cmd::WalkSetup, seconds: Option<f64>, bus: Option<(&biomim_runtime::zenoh::Session, usize)>) -> Result<()> {
     let id = dir.file_name().and_then(|n| n.to_str()).unwrap_or("walk").to_string();
-    let rows = walk_cmd::experiment(setup, &id, Some(&dir.join("walk.rrd")), seconds)?;
+    let rrd = dir.join("walk.rrd");
+    let rows = match bus {
+        None => walk_cmd::experiment(setup, &id, Some(&rrd), seconds)?,
+        Some((session, in_flight)) => walk_cmd::experiment_over_bus(setup, session, &id, Some(&rrd), seconds, in_flight).await?,
+    };
     let md = walk_cmd::write_walk_report(dir, setup, &rows)?;
     println!("{md}");
     Ok(())
@@ -941,7 +968,7 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             };
             let trials: Vec<_> = walks.iter().map(|(_, w)| w.clone()).collect();
             let t0 = std::time::Instant::now();
-            let res = biomim_physics::service::run_physics_many(&ctx, &trials, &opts, in_flight.min(trials.len()), shutdown.clone()).await;
+            let res = biomim_physics::service::run_physics_many(&ctx, &trials, &opts, in_flight.min(trials.len()), None, shutdown.clone()).await;
             let wall_s = t0.elapsed().as_secs_f64();
             shutdown.trigger();
             if let Some(t) = local {

@@ -124,25 +124,68 @@ pub struct WalkRow {
     pub metrics: TrialMetrics,
 }
 
-/// Runs every trial of the experiment; the flat trial with feedback is recorded to `rrd`.
-pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Option<f64>) -> Result<Vec<WalkRow>> {
+/// One trial of the walking experiment, planned: its label, its configuration (simulator and
+/// controller side), and whether it is the one recorded to `walk.rrd`.
+#[derive(Debug, Clone)]
+pub struct PlannedTrial {
+    pub label: String,
+    pub cfg: biomim_physics::walk::TrialConfig,
+    pub record: bool,
+}
+
+/// Every trial of the experiment, in the report's order: flat with and without the touch
+/// feedback, the ±2 % starts, the start-speed sweep, the slopes, the pushes.
+pub fn plan(s: &WalkSetup, seconds: Option<f64>) -> Result<Vec<PlannedTrial>> {
     let w = &s.exp.walk;
     let base = w.problem(seconds.unwrap_or(w.trial_s));
-    let mut rows = Vec::new();
-    let mut run = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool, speed_scale: f64| -> Result<()> {
-        let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, s.posture()?);
+    let posture = s.posture()?;
+    let mut trials = Vec::new();
+    let mut add = |label: String, problem: WalkProblem, feedback: bool, push: Option<Push>, record: bool, speed_scale: f64| {
+        let mut cfg = s.tuning.trial(&problem, s.exp.cpg.dt_s, posture);
         if let Some(w) = s.ground_half_width_m {
             cfg.biped.ground_half_width_m = w;
         }
         cfg.biped.initial_speed *= speed_scale;
         cfg.feedback.enabled = feedback;
         cfg.push = push;
-        let rec = match (record, rrd) {
-            (true, Some(path)) => Some(biomim_dashboards::walker::WalkRecorder::new(run_id, path, &label, 2)?),
+        trials.push(PlannedTrial { label, cfg, record });
+    };
+    add("flat, feedback".into(), base, true, None, true, 1.0);
+    add("flat, no feedback".into(), base, false, None, false, 1.0);
+    // Robustness of the flat walk: the same trial from a start 2 % slower and faster (the spread
+    // of step (vi)'s replicas).
+    let spread = biomim_ga::walking::REPLICA_SPREAD;
+    for f in [-spread, spread] {
+        add(format!("flat, feedback, start speed {:+.0} %", f * 100.0), base, true, None, false, 1.0 + f);
+    }
+    // And from start speeds between them that fixed replicas never score: a walk that survives
+    // only the trajectories step (vi) was scored on falls here (module docs of
+    // biomim_ga::walking; session 6's free walker walked 60 s from −2 % and +2 % and fell from
+    // every speed between).
+    for &f in &s.sweep {
+        add(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f);
+    }
+    for &slope in &w.slopes_deg {
+        add(format!("slope {slope:+.0}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
+    }
+    for &phase in &w.push_phases {
+        let push = Push { phase, after_strides: 2, impulse: [w.push_impulse_n_s, 0.0, 0.0] };
+        add(format!("push {:.0} N·s at {:.0} % of stride 3", w.push_impulse_n_s, phase * 100.0), base, true, Some(push), false, 1.0);
+    }
+    Ok(trials)
+}
+
+/// Runs every trial of the experiment in-process (`biomim walk`'s loop: state and targets handed
+/// over as structs); the flat trial with feedback is recorded to `rrd`.
+pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Option<f64>) -> Result<Vec<WalkRow>> {
+    let mut rows = Vec::new();
+    for p in plan(s, seconds)? {
+        let rec = match (p.record, rrd) {
+            (true, Some(path)) => Some(biomim_dashboards::walker::WalkRecorder::new(run_id, path, &p.label, 2)?),
             _ => None,
         };
         let mut log_err = None;
-        let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, run_id, |st, t| {
+        let m = run_trial(&s.params, &s.structure, &s.settings, &p.cfg, run_id, |st, t| {
             if let Some(r) = &rec {
                 if let Err(e) = r.log(st, Some(t)) {
                     log_err.get_or_insert(e);
@@ -153,33 +196,110 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
             r.finish()?;
         }
         if let Some(e) = log_err {
-            tracing::warn!("rerun logging of {label}: {e}");
+            tracing::warn!("rerun logging of {}: {e}", p.label);
         }
-        tracing::info!("walk {label}: {:.1} m in {:.1} s, fell: {}", m.distance_m, m.time_s, m.fell);
-        rows.push(WalkRow { trial: label, metrics: m });
-        Ok(())
+        tracing::info!("walk {}: {:.1} m in {:.1} s, fell: {}", p.label, m.distance_m, m.time_s, m.fell);
+        rows.push(WalkRow { trial: p.label, metrics: m });
+    }
+    Ok(rows)
+}
+
+/// The same trials as [`experiment`], walked by the physics simulator and CPG controller
+/// services over Zenoh on `session` (`biomim run`, `biomim walk --over-bus`): a controller
+/// service per distinct controller setup among the trials (the touch feed on, and off for the
+/// trial without it), the simulator keeping `in_flight` walkers going against each. The binary
+/// lockstep frames carry every bit, so the rows equal [`experiment`]'s (`tests/walking.rs`).
+pub async fn experiment_over_bus(
+    s: &WalkSetup,
+    session: &biomim_runtime::zenoh::Session,
+    run_id: &str,
+    rrd: Option<&Path>,
+    seconds: Option<f64>,
+    in_flight: usize,
+) -> Result<Vec<WalkRow>> {
+    use biomim_physics::service::{run_controller, run_physics_many, ControllerSetup, LockstepTrial, PhysicsOptions};
+    use biomim_runtime::{ServiceCtx, Shutdown};
+    let planned = plan(s, seconds)?;
+    // The controller side of each trial, exactly what `run_trial` builds in-process.
+    let setup_of = |p: &PlannedTrial| ControllerSetup {
+        params: s.params.clone(),
+        structure: s.structure.clone(),
+        settings: s.settings,
+        feedback: p.cfg.feedback,
+        warm_up_s: p.cfg.warm_up_s,
+        ramp_s: p.cfg.ramp_s,
     };
-    run("flat, feedback".into(), base, true, None, true, 1.0)?;
-    run("flat, no feedback".into(), base, false, None, false, 1.0)?;
-    // Robustness of the flat walk: the same trial from a start 2 % slower and faster (the spread
-    // of step (vi)'s replicas).
-    let spread = biomim_ga::walking::REPLICA_SPREAD;
-    for f in [-spread, spread] {
-        run(format!("flat, feedback, start speed {:+.0} %", f * 100.0), base, true, None, false, 1.0 + f)?;
+    let mut groups: Vec<(ControllerSetup, Vec<usize>)> = Vec::new();
+    for (i, p) in planned.iter().enumerate() {
+        let c = setup_of(p);
+        match groups.iter_mut().find(|(g, _)| g.feedback == c.feedback && g.warm_up_s == c.warm_up_s && g.ramp_s == c.ramp_s) {
+            Some((_, members)) => members.push(i),
+            None => groups.push((c, vec![i])),
+        }
     }
-    // And from start speeds between them that fixed replicas never score: a walk that survives
-    // only the trajectories step (vi) was scored on falls here (module docs of
-    // biomim_ga::walking; session 6's free walker walked 60 s from −2 % and +2 % and fell from
-    // every speed between).
-    for &f in &s.sweep {
-        run(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f)?;
+    let physics = ServiceCtx::start(session, biomim_protocol::physics::PHYSICS, &format!("{run_id}-walk")).await?;
+    let mut metrics: Vec<Option<TrialMetrics>> = planned.iter().map(|_| None).collect();
+    for (g, (setup, members)) in groups.into_iter().enumerate() {
+        let instance = format!("{run_id}-cpg-{g}");
+        let stop = Shutdown::new();
+        let cctx = ServiceCtx::start_serving(session, biomim_protocol::physics::CPG_CONTROLLER, &instance).await?;
+        let controller = tokio::spawn(run_controller(cctx, setup, stop.clone(), None));
+        let trials: Vec<LockstepTrial> = members.iter().map(|&i| LockstepTrial { run_id: format!("{run_id}-t{i}"), trial: planned[i].cfg.clone() }).collect();
+        let opts = PhysicsOptions {
+            run_id: run_id.to_string(),
+            controller: instance.clone(),
+            deadline: std::time::Duration::from_secs(5),
+            controller_wait: std::time::Duration::from_secs(30),
+            spin: std::time::Duration::from_micros(biomim_physics::service::DEFAULT_SPIN_US),
+            codec: biomim_protocol::lockstep::LockstepCodec::Binary,
+        };
+        // The recorded trial (if in this group) is logged from the simulator's side: the state it
+        // sent and the targets it got, tick by tick, as the in-process loop logs them.
+        let recorded = members.iter().position(|&i| planned[i].record);
+        let rec = match (recorded, rrd) {
+            (Some(k), Some(path)) => Some((k, biomim_dashboards::walker::WalkRecorder::new(run_id, path, &planned[members[k]].label, 2)?)),
+            _ => None,
+        };
+        let mut log_err = None;
+        let mut observe = |k: usize, st: &biomim_protocol::physics::WalkerState, t: Option<&biomim_protocol::physics::JointTargets>| {
+            if let Some((rk, r)) = &rec {
+                if *rk == k {
+                    if let Err(e) = r.log(st, t) {
+                        log_err.get_or_insert(e);
+                    }
+                }
+            }
+        };
+        let out = run_physics_many(&physics, &trials, &opts, in_flight.min(trials.len()).max(1), Some(&mut observe), Shutdown::new()).await;
+        stop.trigger();
+        let _ = controller.await;
+        if let Some((_, r)) = rec {
+            r.finish()?;
+        }
+        if let Some(e) = log_err {
+            tracing::warn!("rerun logging: {e}");
+        }
+        for (o, &i) in out?.into_iter().zip(&members) {
+            // Over the bus nothing may be held or lost: a walk with a missed or rejected tick is
+            // not the experiment's walk.
+            if o.deadline_misses + o.rejected_replies + o.late_replies > 0 || o.controller_lost_at.is_some() {
+                return Err(anyhow!(
+                    "walk {} over the bus: {} deadline misses, {} rejected and {} late replies, controller lost: {:?}",
+                    planned[i].label,
+                    o.deadline_misses,
+                    o.rejected_replies,
+                    o.late_replies,
+                    o.controller_lost_at
+                ));
+            }
+            metrics[i] = Some(o.metrics);
+        }
     }
-    for &slope in &w.slopes_deg {
-        run(format!("slope {slope:+.0}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0)?;
-    }
-    for &phase in &w.push_phases {
-        let push = Push { phase, after_strides: 2, impulse: [w.push_impulse_n_s, 0.0, 0.0] };
-        run(format!("push {:.0} N·s at {:.0} % of stride 3", w.push_impulse_n_s, phase * 100.0), base, true, Some(push), false, 1.0)?;
+    let mut rows = Vec::new();
+    for (p, m) in planned.into_iter().zip(metrics) {
+        let m = m.ok_or_else(|| anyhow!("walk {} did not run", p.label))?;
+        tracing::info!("walk {} (over the bus): {:.1} m in {:.1} s, fell: {}", p.label, m.distance_m, m.time_s, m.fell);
+        rows.push(WalkRow { trial: p.label, metrics: m });
     }
     Ok(rows)
 }

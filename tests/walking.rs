@@ -243,6 +243,17 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let mut distances: Vec<String> = sweep.iter().map(|r| r["metrics"]["distance_m"].to_string()).collect();
     distances.dedup();
     assert!(distances.len() > 1, "the sweep walked one walk: {distances:?}");
+    // The same experiment through the physics simulator and CPG controller services over Zenoh
+    // (as `biomim run` walks it; three walkers in flight, a controller with the touch feed and
+    // one without): the same report, bit for bit, and a recording the rerun CLI reads.
+    let in_process = read(&ga.join("walk.json"));
+    let mut p = Proc::biomim(&dir, "walk-bus", &["walk", &from, "--seconds", "2", "--over-bus", "--in-flight", "3"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    assert!(p.stderr().contains("(over the bus)"), "{}", p.logs());
+    assert_eq!(read(&ga.join("walk.json")), in_process, "the walking experiment over the bus differs from the in-process one");
+    let rrd_s = ga.join("walk.rrd").display().to_string();
+    let mut verify = Proc::spawn(&dir, "rerun-verify-walk", &venv_bin("rerun"), &["rrd", "verify", &rrd_s]);
+    assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());
     // The report states its ground's width, and every trial's heading and sideways offset.
     assert!(md.contains("The ground is 40 m wide") && md.contains("| heading (°) | sideways (m) |"), "{md}");
     assert!(sweep.iter().all(|r| r["metrics"]["sideways_max_m"].as_f64().is_some_and(|x| x >= 0.0) && r["metrics"]["off_ground"] == false), "{v}");

@@ -24,7 +24,7 @@ use crate::walk::{PhysicsSession, TrialConfig, TrialMetrics, WalkController, Wal
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
 use biomim_protocol::ga::{EvalSettings, Structure};
-use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, CPG_CONTROLLER};
+use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, WalkerState, CPG_CONTROLLER};
 use biomim_protocol::lockstep::{self, LockstepCodec};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
 use biomim_runtime::zenoh::sample::SampleKind;
@@ -216,6 +216,11 @@ pub struct LockstepTrial {
     pub trial: TrialConfig,
 }
 
+/// Walkers in flight by default (`biomim service physics --in-flight`, `biomim run`'s walking
+/// experiment): `biomim bench walk --in-flight` measured 2, 4 and 8 at 0.63, 0.65–0.77 and 0.76
+/// of the in-process rate (README).
+pub const DEFAULT_IN_FLIGHT: usize = 4;
+
 /// Most walkers one simulator keeps in flight ([`run_physics_many`]); the controller keeps the
 /// networks of [`MAX_CONTROLLER_RUNS`] runs.
 pub const MAX_IN_FLIGHT: usize = 64;
@@ -223,7 +228,7 @@ pub const MAX_IN_FLIGHT: usize = 64;
 /// Runs one trial as the physics simulator service.
 pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOptions, shutdown: Shutdown) -> Result<LockstepOutcome> {
     let one = [LockstepTrial { run_id: opts.run_id.clone(), trial: trial.clone() }];
-    let mut out = run_physics_many(ctx, &one, opts, 1, shutdown).await?;
+    let mut out = run_physics_many(ctx, &one, opts, 1, None, shutdown).await?;
     out.pop().ok_or_else(|| anyhow!("no outcome"))
 }
 
@@ -236,7 +241,17 @@ pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOp
 /// thread, round robin: each walker still gets the targets for its own tick before it steps,
 /// so every trajectory is the one it walks alone, bit for bit (each run has its own network in
 /// the controller). The outcomes come in the order of `trials`; a trial starts when one ends.
-pub async fn run_physics_many(ctx: &ServiceCtx, trials: &[LockstepTrial], opts: &PhysicsOptions, in_flight: usize, shutdown: Shutdown) -> Result<Vec<LockstepOutcome>> {
+/// `observe` sees every tick of every walker (its index in `trials`, the state sent, the
+/// targets it got, none when it held the last ones), as [`crate::walk::run_trial`]'s `on_tick`
+/// does in-process: for recordings.
+pub async fn run_physics_many(
+    ctx: &ServiceCtx,
+    trials: &[LockstepTrial],
+    opts: &PhysicsOptions,
+    in_flight: usize,
+    mut observe: Option<&mut Observer<'_>>,
+    shutdown: Shutdown,
+) -> Result<Vec<LockstepOutcome>> {
     if in_flight == 0 || in_flight > MAX_IN_FLIGHT {
         return Err(anyhow!("walkers in flight: {in_flight} must be 1 to {MAX_IN_FLIGHT}"));
     }
@@ -287,7 +302,7 @@ pub async fn run_physics_many(ctx: &ServiceCtx, trials: &[LockstepTrial], opts: 
         if shutdown.is_triggered() {
             return Err(anyhow!("run {} interrupted at tick {}", w.run_id, w.sess.tick));
         }
-        w.end(ctx, opts).await?;
+        w.end(ctx, opts, &mut observe).await?;
         if w.done {
             let i = w.index;
                 outcomes[i] = Some(w.outcome(ctx));
@@ -300,8 +315,14 @@ pub async fn run_physics_many(ctx: &ServiceCtx, trials: &[LockstepTrial], opts: 
     outcomes.into_iter().enumerate().map(|(i, o)| o.ok_or_else(|| anyhow!("trial {i} ({}) did not run", trials[i].run_id))).collect()
 }
 
+/// What sees every tick of [`run_physics_many`]'s walkers: the walker's index, the state sent,
+/// the targets it got (none: it held the last ones).
+pub type Observer<'a> = dyn FnMut(usize, &WalkerState, Option<&JointTargets>) + Send + 'a;
+
 /// A tick on its way to the controller.
 struct Pending {
+    /// The full state sent (with the bodies' poses), for the observer.
+    state: WalkerState,
     tick: u64,
     t_sent: std::time::Instant,
     /// None: not sent (the controller is gone).
@@ -402,16 +423,16 @@ impl Walker {
             let _ = self.publisher.put(encode(&msg)).await;
         }
         let local_us = t0.elapsed().as_secs_f64() * 1e6;
-        self.pending = Some(Pending { tick: msg.tick, t_sent, sent, local_us });
+        self.pending = Some(Pending { tick: msg.tick, state: msg, t_sent, sent, local_us });
     }
 
     /// Waits for the controller's answer to the pending tick (or its deadline), steps the
     /// walker with it (or with its last targets), and records the tick.
-    async fn end(&mut self, ctx: &ServiceCtx, opts: &PhysicsOptions) -> Result<()> {
+    async fn end(&mut self, ctx: &ServiceCtx, opts: &PhysicsOptions, observe: &mut Option<&mut Observer<'_>>) -> Result<()> {
         let c = &ctx.counters;
         let Some(p) = self.pending.take() else { return Ok(()) };
         let t0 = std::time::Instant::now();
-        let mut targets: Option<(Vec<f64>, Vec<f64>)> = None;
+        let mut targets: Option<JointTargets> = None;
         let mut t_wait = Duration::ZERO;
         if let Some(sent) = p.sent {
             let t_wait0 = std::time::Instant::now();
@@ -424,7 +445,7 @@ impl Walker {
                 self.round_trips.push(p.t_sent.elapsed().as_secs_f64() * 1e6);
             }
             match answer {
-                Ok(t) if t.tick == p.tick && t.run_id == self.run_id => targets = Some((t.targets, t.abduction)),
+                Ok(t) if t.tick == p.tick && t.run_id == self.run_id => targets = Some(t),
                 Ok(t) => {
                     self.rejected += 1;
                     c.reject(&self.targets_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, p.tick));
@@ -442,10 +463,16 @@ impl Walker {
         if targets.is_some() {
             c.handled();
         }
-        let fell = self.sess.step(targets.as_ref().map(|(t, a)| (t.as_slice(), a.as_slice()))).map_err(|e| anyhow!(e))?;
+        let t_obs = std::time::Instant::now();
+        if let Some(f) = observe.as_mut() {
+            f(self.index, &p.state, targets.as_ref());
+        }
+        let t_obs = t_obs.elapsed();
+        let fell = self.sess.step(targets.as_ref().map(|t| (t.targets.as_slice(), t.abduction.as_slice()))).map_err(|e| anyhow!(e))?;
         let st = self.sess.state();
         self.trajectory.push(trajectory_row(st));
-        self.local.push(p.local_us + (t0.elapsed() - t_wait).as_secs_f64() * 1e6);
+        // The observer's time is not the simulator's own work.
+        self.local.push(p.local_us + (t0.elapsed() - t_wait - t_obs).as_secs_f64() * 1e6);
         if self.sess.tick % 100 == 0 && self.lost_at.is_none() {
             c.set_work(format!("run {} tick {}/{}, {:.2} m", self.run_id, self.sess.tick, self.ticks, st.pelvis_pos[0]));
         }
