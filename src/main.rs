@@ -491,7 +491,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
             }
             let s = biomim_runtime::open(&session.options()).await?;
-            let r = walk(&dir, &setup, seconds, Some((&s, in_flight))).await;
+            let r = walk(&dir, &setup, seconds, Some((&s, in_flight, &[]))).await;
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             r?;
             Ok(0)
@@ -661,8 +661,10 @@ async fn run(a: RunArgs) -> Result<u8> {
     drop(cctx);
     let code = finish_run(&p.run, &p.config_text, outcome, &format!("biomim {}", std::env::args().skip(1).collect::<Vec<_>>().join(" ")));
     if matches!(code, Ok(0)) && !a.no_walk {
-        // Over the bus: the physics simulator and CPG controller services of this process.
-        walk(&p.run.path, &walk_cmd::setup_from_run(&p.run.path)?, None, Some((&session, biomim_physics::service::DEFAULT_IN_FLIGHT))).await?;
+        // Over the bus: the physics simulator and CPG controller services of this process; the
+        // live viewer gets the recorded walk too (a `save` file keeps only the GA's stream).
+        let live: Vec<RerunTarget> = a.rerun_targets()?.into_iter().filter(|t| !matches!(t, RerunTarget::Save(_))).collect();
+        walk(&p.run.path, &walk_cmd::setup_from_run(&p.run.path)?, None, Some((&session, biomim_physics::service::DEFAULT_IN_FLIGHT, &live))).await?;
     }
     if matches!(code, Ok(0)) && !a.no_plan {
         plan(&p.run.path.join("tops"), 10_000)?;
@@ -820,12 +822,12 @@ async fn navigate(dir: &std::path::Path, nav: &experiment::NavigationConfig, tar
 /// Runs the walking experiment on a finished run folder and prints its table: in-process, or
 /// with a session through the physics simulator and CPG controller services over it (with that
 /// many walkers in flight).
-async fn walk(dir: &std::path::Path, setup: &walk_cmd::WalkSetup, seconds: Option<f64>, bus: Option<(&biomim_runtime::zenoh::Session, usize)>) -> Result<()> {
+async fn walk(dir: &std::path::Path, setup: &walk_cmd::WalkSetup, seconds: Option<f64>, bus: Option<(&biomim_runtime::zenoh::Session, usize, &[RerunTarget])>) -> Result<()> {
     let id = dir.file_name().and_then(|n| n.to_str()).unwrap_or("walk").to_string();
     let rrd = dir.join("walk.rrd");
     let rows = match bus {
         None => walk_cmd::experiment(setup, &id, Some(&rrd), seconds)?,
-        Some((session, in_flight)) => walk_cmd::experiment_over_bus(setup, session, &id, Some(&rrd), seconds, in_flight).await?,
+        Some((session, in_flight, live)) => walk_cmd::experiment_over_bus(setup, session, &id, Some(&rrd), live, seconds, in_flight).await?,
     };
     let md = walk_cmd::write_walk_report(dir, setup, &rows)?;
     println!("{md}");

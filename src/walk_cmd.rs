@@ -207,13 +207,15 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
 /// The same trials as [`experiment`], walked by the physics simulator and CPG controller
 /// services over Zenoh on `session` (`biomim run`, `biomim walk --over-bus`): a controller
 /// service per distinct controller setup among the trials (the touch feed on, and off for the
-/// trial without it), the simulator keeping `in_flight` walkers going against each. The binary
+/// trial without it), the simulator keeping `in_flight` walkers going against each; the recorded
+/// trial also goes to the `live` viewers. The binary
 /// lockstep frames carry every bit, so the rows equal [`experiment`]'s (`tests/walking.rs`).
 pub async fn experiment_over_bus(
     s: &WalkSetup,
     session: &biomim_runtime::zenoh::Session,
     run_id: &str,
     rrd: Option<&Path>,
+    live: &[biomim_dashboards::RerunTarget],
     seconds: Option<f64>,
     in_flight: usize,
 ) -> Result<Vec<WalkRow>> {
@@ -257,7 +259,7 @@ pub async fn experiment_over_bus(
         // sent and the targets it got, tick by tick, as the in-process loop logs them.
         let recorded = members.iter().position(|&i| planned[i].record);
         let rec = match (recorded, rrd) {
-            (Some(k), Some(path)) => Some((k, biomim_dashboards::walker::WalkRecorder::new(run_id, path, &planned[members[k]].label, 2)?)),
+            (Some(k), Some(path)) => Some((k, biomim_dashboards::walker::WalkRecorder::with_targets(run_id, path, live, &planned[members[k]].label, 2)?)),
             _ => None,
         };
         let mut log_err = None;

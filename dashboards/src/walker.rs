@@ -23,6 +23,13 @@ impl WalkRecorder {
         Self::with_stream(rec, trial, every)
     }
 
+    /// Logs under `walk/<trial>/…` into `rrd` and to every live target (a viewer spawned or
+    /// connected to; `biomim run --rerun`): the walk shows live while it is walked.
+    pub fn with_targets(run_id: &str, rrd: &std::path::Path, targets: &[crate::RerunTarget], trial: &str, every: u64) -> Result<Self> {
+        let rec = crate::GaDashboard::new(run_id, Some(rrd.to_path_buf()), targets)?.stream();
+        Self::with_stream(rec, trial, every)
+    }
+
     /// Logs into an existing stream (the dashboard service's).
     pub fn with_stream(rec: rerun::RecordingStream, trial: &str, every: u64) -> Result<Self> {
         rec.log_static("walk", &rerun::ViewCoordinates::RIGHT_HAND_Y_UP())?;
