@@ -479,6 +479,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 setup.sweep = walk_cmd::sweep_offsets(n)?;
             }
             if let Some(p) = trace {
+                if over_bus {
+                    return Err(anyhow!("--trace walks its one trial in-process: drop --over-bus"));
+                }
                 let m = walk_cmd::trace(&setup, seconds, slope, speed_scale, &p)?;
                 println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
                 return Ok(0);

@@ -268,6 +268,13 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains(&format!("{flag} {value}")), "{}", p.logs());
     }
+    // Over the bus: no walker in flight is a named error, and so is a trace (it walks in-process).
+    let mut p = Proc::biomim(&dir, "walk-bad-in-flight", &["walk", &from, "--seconds", "1", "--over-bus", "--in-flight", "0"]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+    assert!(p.stderr().contains("--in-flight 0"), "{}", p.logs());
+    let mut p = Proc::biomim(&dir, "walk-bad-trace", &["walk", &from, "--seconds", "1", "--over-bus", "--trace", &dir.join("t.csv").display().to_string()]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+    assert!(p.stderr().contains("--trace") && p.stderr().contains("--over-bus"), "{}", p.logs());
     let ep = endpoint(free_port());
     let python = venv_bin("python");
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/rogue_controller.py");
