@@ -629,6 +629,11 @@ def main() -> int:
     ratio = ours_rate / peer["steps_per_s_median"]
     meets = ratio >= 1.0
     ratio_cpu = ours_cpu_rate / peer["steps_per_cpu_s_median"] if ours_cpu_rate else None
+    # Per-round pairs too (biomim against the peer of the same round, seconds apart): a change
+    # of the machine's load between rounds then cancels out of each pair.
+    pairs = [o["steps_per_s"] / m["steps_per_s"] for o, m in zip(ours_runs, mj_runs[("builtin_pd", "standing")])]
+    pairs_cpu = [o["steps_per_cpu_s"] / m["steps_per_cpu_s"] for o, m in zip(ours_runs, mj_runs[("builtin_pd", "standing")])
+                 if o["steps_per_cpu_s"] and m["steps_per_cpu_s"]]
 
     print()
     print(f"Equivalent biped, dt {cfg['dt_s']} s, {cfg['substeps']} substeps per control tick, mode {cfg['mode']}, "
@@ -701,6 +706,10 @@ def main() -> int:
           f"steps/s standing (like-for-like: targets per control tick, PD law every physics step inside the engine), "
           f"ratio {ratio:.3f} (wall clock)" + (f"; by CPU time {ours_cpu_rate:.0f} vs {peer['steps_per_cpu_s_median']:.0f}, "
                                                 f"ratio {ratio_cpu:.3f}." if ratio_cpu else "."))
+    print(f"Per-round pairs (biomim / peer of the same round): median {statistics.median(pairs):.3f} "
+          f"(range {min(pairs):.3f}-{max(pairs):.3f}; {sum(p >= 1.0 for p in pairs)} of {len(pairs)} rounds at least 1)"
+          + (f"; by CPU time median {statistics.median(pairs_cpu):.3f} ({min(pairs_cpu):.3f}-{max(pairs_cpu):.3f}; "
+             f"{sum(p >= 1.0 for p in pairs_cpu)} of {len(pairs_cpu)} at least 1)." if pairs_cpu else "."))
 
     result = {
         "command": " ".join([Path(sys.argv[0]).name] + sys.argv[1:]),
@@ -720,6 +729,8 @@ def main() -> int:
         "ratio_biomim_over_mujoco_peer": ratio,
         "ratio_biomim_over_mujoco_peer_cpu_time": ratio_cpu,
         "meets_goal": meets,
+        "pair_ratios": pairs,
+        "pair_ratios_cpu_time": pairs_cpu,
         "checks": {
             "total_mass_biomim_kg": ours_mass,
             "total_mass_mujoco_kg": mj_mass,
