@@ -828,11 +828,11 @@ async fn navigate(dir: &std::path::Path, nav: &experiment::NavigationConfig, tar
 async fn walk(dir: &std::path::Path, setup: &walk_cmd::WalkSetup, seconds: Option<f64>, bus: Option<(&biomim_runtime::zenoh::Session, usize, &[RerunTarget])>) -> Result<()> {
     let id = dir.file_name().and_then(|n| n.to_str()).unwrap_or("walk").to_string();
     let rrd = dir.join("walk.rrd");
-    let rows = match bus {
+    let (rows, traces) = match bus {
         None => walk_cmd::experiment(setup, &id, Some(&rrd), seconds)?,
         Some((session, in_flight, live)) => walk_cmd::experiment_over_bus(setup, session, &id, Some(&rrd), live, seconds, in_flight).await?,
     };
-    let md = walk_cmd::write_walk_report(dir, setup, &rows)?;
+    let md = walk_cmd::write_walk_report(dir, setup, &rows, Some(&traces))?;
     println!("{md}");
     Ok(())
 }

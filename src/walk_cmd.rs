@@ -7,6 +7,7 @@ use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
 use biomim_ga::genome::Coding;
 use biomim_ga::walking::WalkTuning;
+use biomim_dashboards::walk_figures::{GaitTrace, Progress};
 use biomim_physics::walk::{run_trial, Push, TrialMetrics};
 use biomim_protocol::ga::{EvalSettings, Structure, WalkProblem};
 use serde::Serialize;
@@ -177,21 +178,31 @@ pub fn plan(s: &WalkSetup, seconds: Option<f64>) -> Result<Vec<PlannedTrial>> {
 
 /// Runs every trial of the experiment in-process (`biomim walk`'s loop: state and targets handed
 /// over as structs); the flat trial with feedback is recorded to `rrd`.
-pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Option<f64>) -> Result<Vec<WalkRow>> {
+pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Option<f64>) -> Result<(Vec<WalkRow>, WalkTraces)> {
     let mut rows = Vec::new();
+    let mut traces = WalkTraces::default();
     for p in plan(s, seconds)? {
+        let mut progress = Progress::default();
         let rec = match (p.record, rrd) {
             (true, Some(path)) => Some(biomim_dashboards::walker::WalkRecorder::new(run_id, path, &p.label, 2)?),
             _ => None,
         };
         let mut log_err = None;
         let m = run_trial(&s.params, &s.structure, &s.settings, &p.cfg, run_id, |st, t| {
+            progress.push(st);
+            if p.record {
+                traces.gait.push(st, Some(t));
+            }
             if let Some(r) = &rec {
                 if let Err(e) = r.log(st, Some(t)) {
                     log_err.get_or_insert(e);
                 }
             }
         })?;
+        if p.record {
+            traces.gait_label = p.label.clone();
+        }
+        traces.progress.push(progress);
         if let Some(r) = rec {
             r.finish()?;
         }
@@ -201,7 +212,16 @@ pub fn experiment(s: &WalkSetup, run_id: &str, rrd: Option<&Path>, seconds: Opti
         tracing::info!("walk {}: {:.1} m in {:.1} s, fell: {}", p.label, m.distance_m, m.time_s, m.fell);
         rows.push(WalkRow { trial: p.label, metrics: m });
     }
-    Ok(rows)
+    Ok((rows, traces))
+}
+
+/// What the figures need of the trials (`walk_gait.png`, `walk_progress.png`): every tick of the
+/// recorded trial, every trial's distance over time (in the plan's order).
+#[derive(Debug, Clone, Default)]
+pub struct WalkTraces {
+    pub gait: GaitTrace,
+    pub gait_label: String,
+    pub progress: Vec<Progress>,
 }
 
 /// The same trials as [`experiment`], walked by the physics simulator and CPG controller
@@ -218,7 +238,7 @@ pub async fn experiment_over_bus(
     live: &[biomim_dashboards::RerunTarget],
     seconds: Option<f64>,
     in_flight: usize,
-) -> Result<Vec<WalkRow>> {
+) -> Result<(Vec<WalkRow>, WalkTraces)> {
     use biomim_physics::service::{run_controller, run_physics_many, ControllerSetup, LockstepTrial, PhysicsOptions};
     use biomim_runtime::{ServiceCtx, Shutdown};
     let planned = plan(s, seconds)?;
@@ -241,6 +261,8 @@ pub async fn experiment_over_bus(
     }
     let physics = ServiceCtx::start(session, biomim_protocol::physics::PHYSICS, &format!("{run_id}-walk")).await?;
     let mut metrics: Vec<Option<TrialMetrics>> = planned.iter().map(|_| None).collect();
+    let mut progress: Vec<Progress> = planned.iter().map(|_| Progress::default()).collect();
+    let mut gait = GaitTrace::default();
     for (g, (setup, members)) in groups.into_iter().enumerate() {
         let instance = format!("{run_id}-cpg-{g}");
         let stop = Shutdown::new();
@@ -264,6 +286,10 @@ pub async fn experiment_over_bus(
         };
         let mut log_err = None;
         let mut observe = |k: usize, st: &biomim_protocol::physics::WalkerState, t: Option<&biomim_protocol::physics::JointTargets>| {
+            progress[members[k]].push(st);
+            if recorded == Some(k) {
+                gait.push(st, t);
+            }
             if let Some((rk, r)) = &rec {
                 if *rk == k {
                     if let Err(e) = r.log(st, t) {
@@ -297,14 +323,19 @@ pub async fn experiment_over_bus(
             metrics[i] = Some(o.metrics);
         }
     }
+    let gait_label = planned.iter().find(|p| p.record).map(|p| p.label.clone()).unwrap_or_default();
     let mut rows = Vec::new();
     for (p, m) in planned.into_iter().zip(metrics) {
         let m = m.ok_or_else(|| anyhow!("walk {} did not run", p.label))?;
         tracing::info!("walk {} (over the bus): {:.1} m in {:.1} s, fell: {}", p.label, m.distance_m, m.time_s, m.fell);
         rows.push(WalkRow { trial: p.label, metrics: m });
     }
-    Ok(rows)
+    Ok((rows, WalkTraces { gait, gait_label, progress }))
 }
+
+/// The window of `walk_gait.png`: from 10 s on (past the ramp-in), 4 s (about four strides).
+const GAIT_FROM_S: f64 = 10.0;
+const GAIT_WINDOW_S: f64 = 4.0;
 
 /// The start-speed sweep's offsets: every 0.5 % from −1.75 % to +1.75 %, none of them a
 /// start speed of step (vi)'s fixed replicas (−2 %, 0, +2 %).
@@ -378,7 +409,7 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
 }
 
 /// `walk.md` and `walk.json` in the run folder; returns the Markdown.
-pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Result<String> {
+pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces: Option<&WalkTraces>) -> Result<String> {
     let mode = if s.exp.walk.sagittal {
         "**sagittal-plane mode**: the pelvis is held to the sagittal plane (lateral motion, roll and yaw locked, like a boom)"
     } else {
@@ -482,6 +513,31 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow]) -> Res
             },
             if in_place > 0 { format!("; {in_place} stay up on strides under {MIN_STRIDE_M} m") } else { String::new() }
         )?;
+    }
+    if let Some(tr) = traces {
+        let ends: Vec<(Progress, biomim_dashboards::walk_figures::TrialEnd)> = tr
+            .progress
+            .iter()
+            .zip(rows)
+            .map(|(p, r)| {
+                let m = &r.metrics;
+                (p.clone(), biomim_dashboards::walk_figures::TrialEnd { label: &r.trial, fell: m.fell, off_edge: m.off_ground, time_s: m.time_s, distance_m: m.distance_m })
+            })
+            .collect();
+        // Four seconds from 10 s on: past the ramp-in and the first strides.
+        let files = biomim_dashboards::walk_figures::write_walk_figures(run_dir, &tr.gait, &tr.gait_label, GAIT_FROM_S, GAIT_WINDOW_S, &ends)?;
+        if !files.is_empty() {
+            writeln!(md, "\nFigures:")?;
+            for f in &files {
+                let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+                let what = match name {
+                    "walk_gait.png" => format!("{}, {GAIT_WINDOW_S:.0} s from {GAIT_FROM_S:.0} s on (or its last {GAIT_WINDOW_S:.0} s): each leg joint's angle against the CPG's target, and the heel and toe contacts", tr.gait_label),
+                    "walk_progress.png" => "every trial's distance along the walk over time, each fall marked".to_string(),
+                    _ => String::new(),
+                };
+                writeln!(md, "- `{name}`: {what}")?;
+            }
+        }
     }
     std::fs::write(run_dir.join("walk.md"), &md).map_err(|e| anyhow!("write walk.md: {e}"))?;
     biomim_ga::service::write_json_atomic(&run_dir.join("walk.json"), &serde_json::json!({"tuning": s.tuning, "tuning_source": s.tuning_source, "rows": rows}))?;

@@ -247,10 +247,20 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     // (as `biomim run` walks it; three walkers in flight, a controller with the touch feed and
     // one without): the same report, bit for bit, and a recording the rerun CLI reads.
     let in_process = read(&ga.join("walk.json"));
+    // Its figures: a gait window (angles against targets, the contacts) and every trial's
+    // distance over time, named in the report.
+    assert!(md.contains("`walk_gait.png`") && md.contains("`walk_progress.png`"), "{md}");
+    let figures: Vec<Vec<u8>> = ["walk_gait.png", "walk_progress.png"].iter().map(|f| std::fs::read(ga.join(f)).unwrap_or_default()).collect();
+    for (f, b) in ["walk_gait.png", "walk_progress.png"].iter().zip(&figures) {
+        assert!(b.len() > 10_000 && b.starts_with(b"\x89PNG"), "{f}: {} bytes", b.len());
+    }
     let mut p = Proc::biomim(&dir, "walk-bus", &["walk", &from, "--seconds", "2", "--over-bus", "--in-flight", "3"]);
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     assert!(p.stderr().contains("(over the bus)"), "{}", p.logs());
     assert_eq!(read(&ga.join("walk.json")), in_process, "the walking experiment over the bus differs from the in-process one");
+    for (f, b) in ["walk_gait.png", "walk_progress.png"].iter().zip(&figures) {
+        assert!(std::fs::read(ga.join(f)).unwrap_or_default() == *b, "{f} over the bus differs from the in-process one");
+    }
     let rrd_s = ga.join("walk.rrd").display().to_string();
     let mut verify = Proc::spawn(&dir, "rerun-verify-walk", &venv_bin("rerun"), &["rrd", "verify", &rrd_s]);
     assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());

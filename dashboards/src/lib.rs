@@ -8,6 +8,7 @@ pub mod navigation;
 pub mod report;
 pub mod rerun_bridge;
 pub mod tops_figure;
+pub mod walk_figures;
 pub mod walker;
 
 pub use rerun_bridge::{GaDashboard, RerunTarget};
