@@ -387,7 +387,10 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
     }
     // What the balance layer measures: in the pelvis' heading frame with `walk.heading_frame`,
     // else the world's (the roll column above is always the world's).
-    csv.push_str(",balance_pitch_rad,balance_roll_rad\n");
+    csv.push_str(",balance_pitch_rad,balance_roll_rad");
+    // The feet's headings (yaw, as the pelvis'): with no hip rotation joint a flat stance foot's
+    // heading follows the pelvis', so a walk turns where a foot pivots on the ground.
+    csv.push_str(",foot_r_yaw_rad,foot_l_yaw_rad\n");
     let heading_frame = cfg.feedback.heading_frame;
     let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, "trace", |st, t| {
         let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
@@ -402,7 +405,9 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
             let _ = write!(csv, ",{:.4},{:.4}", st.abduction.get(k).copied().unwrap_or(0.0), t.abduction.get(k).copied().unwrap_or(0.0));
         }
         let sensed = biomim_physics::walk::sensors(st, heading_frame);
-        let _ = writeln!(csv, ",{:.4},{:.4}", sensed.trunk_pitch, sensed.roll);
+        let _ = write!(csv, ",{:.4},{:.4}", sensed.trunk_pitch, sensed.roll);
+        let foot_yaw = |name: &str| st.bodies.iter().find(|b| b.name == name).map_or(f64::NAN, |b| biomim_physics::walk::heading(b.rot.map(f64::from)));
+        let _ = writeln!(csv, ",{:.4},{:.4}", foot_yaw("foot_r"), foot_yaw("foot_l"));
     })?;
     std::fs::write(path, csv).map_err(|e| anyhow!("write {}: {e}", path.display()))?;
     Ok(m)

@@ -5,7 +5,7 @@
 //! Fed tick by tick from the in-process loop or from the simulator service's observer.
 
 use anyhow::{anyhow, Result};
-use biomim_protocol::physics::{JointTargets, WalkerState};
+use biomim_protocol::physics::{heading, JointTargets, WalkerState};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -19,6 +19,9 @@ pub struct GaitTrace {
     pub targets: Vec<[f64; 6]>,
     /// right heel, right toe, left heel, left toe on the ground.
     pub contacts: Vec<[bool; 4]>,
+    /// The headings (yaw, rad) of the pelvis, the right foot and the left foot: the biped has no
+    /// hip rotation joint, so a stance foot turns with the pelvis, pivoting on the ground.
+    pub headings: Vec<[f64; 3]>,
 }
 
 impl GaitTrace {
@@ -35,6 +38,8 @@ impl GaitTrace {
         self.angles.push(six(&s.angles));
         self.targets.push(t.map_or([f64::NAN; 6], |t| six(&t.targets)));
         self.contacts.push([s.feet[0].heel, s.feet[0].toe, s.feet[1].heel, s.feet[1].toe]);
+        let foot = |name: &str| s.bodies.iter().find(|b| b.name == name).map_or(f64::NAN, |b| heading(b.rot.map(f64::from)));
+        self.headings.push([heading(s.pelvis_rot), foot("foot_r"), foot("foot_l")]);
     }
 }
 
@@ -101,10 +106,11 @@ fn gait_figure(path: &Path, g: &GaitTrace, label: &str, from_s: f64, window_s: f
     let t0 = if end - from_s >= window_s { from_s } else { (end - window_s).max(start) };
     let t1 = t0 + window_s;
     let idx: Vec<usize> = (0..g.t.len()).filter(|&i| g.t[i] >= t0 && g.t[i] <= t1).collect();
-    let root = BitMapBackend::new(path, (1000, 1000)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1000, 1150)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(&format!("{label}: {t0:.1}–{t1:.1} s (right leg blue, left orange; thin: the CPG's target)"), ("sans-serif", 20))?;
-    let (joints, contacts) = root.split_vertically(780);
+    let (joints, rest) = root.split_vertically(720);
+    let (yaw_area, contacts) = rest.split_vertically(230);
     let panels = joints.split_evenly((3, 1));
     for (j, area) in panels.iter().enumerate() {
         let series = |leg: usize, what: &Vec<[f64; 6]>| -> Vec<(f64, f64)> { idx.iter().filter(|&&i| what[i][3 * leg + j].is_finite()).map(|&i| (g.t[i], what[i][3 * leg + j].to_degrees())).collect() };
@@ -116,6 +122,18 @@ fn gait_figure(path: &Path, g: &GaitTrace, label: &str, from_s: f64, window_s: f
         for (leg, c) in [(0usize, RIGHT), (1, LEFT)] {
             chart.draw_series(LineSeries::new(series(leg, &g.targets), c.mix(0.55).stroke_width(1)))?;
             chart.draw_series(LineSeries::new(series(leg, &g.angles), c.stroke_width(2)))?;
+        }
+    }
+    // Headings: the pelvis' (black) and each foot's; a stance foot that turns pivots.
+    {
+        let series = |k: usize| -> Vec<(f64, f64)> { idx.iter().filter(|&&i| g.headings[i][k].is_finite()).map(|&i| (g.t[i], g.headings[i][k].to_degrees())).collect() };
+        let all: Vec<f64> = (0..3).flat_map(|k| series(k).into_iter().map(|p| p.1)).collect();
+        let (lo, hi) = all.iter().fold((f64::MAX, f64::MIN), |(a, b), &y| (a.min(y), b.max(y)));
+        let (lo, hi) = if lo < hi { (lo - 3.0, hi + 3.0) } else { (-10.0, 10.0) };
+        let mut chart = ChartBuilder::on(&yaw_area).margin(8).x_label_area_size(25).y_label_area_size(55).caption("heading (yaw) of the pelvis (black) and the feet", ("sans-serif", 16)).build_cartesian_2d(t0..t1, lo..hi)?;
+        chart.configure_mesh().light_line_style(RGBColor(238, 238, 238)).y_desc("deg").draw()?;
+        for (k, c, w) in [(1usize, RIGHT, 1), (2, LEFT, 1), (0, BLACK, 2)] {
+            chart.draw_series(LineSeries::new(series(k), c.stroke_width(w)))?;
         }
     }
     // The gait diagram: a bar for each tick a heel or toe is on the ground.
@@ -210,7 +228,7 @@ mod tests {
             ankles: [[0.0; 3]; 2],
             pelvis_height_m: 0.9,
             weight_n: 686.0,
-            bodies: Vec::new(),
+            bodies: ["foot_r", "foot_l"].iter().map(|n| biomim_protocol::physics::Body { name: n.to_string(), pos: [0.0; 3], rot: [0.0, (0.1 * x as f32).sin(), 0.0, (0.1 * x as f32).cos()], half_size: [0.1; 3] }).collect(),
             applied_targets: Vec::new(),
             abduction: Vec::new(),
         }
@@ -226,6 +244,9 @@ mod tests {
             p.push(&s);
         }
         assert_eq!(g.t.len(), 600);
+        // A foot turned by 2·0.1·x about +Y (the test's rotation) has that heading; the pelvis none.
+        let x = 5.0 + 0.013 * 599.0;
+        assert!((g.headings[599][1] - 2.0 * (0.1 * x as f32) as f64).abs() < 1e-5 && g.headings[599][0] == 0.0, "{:?}", g.headings[599]);
         assert!(g.targets[0][0].is_nan() && (g.targets[1][0] - g.angles[1][0] - 0.05).abs() < 1e-12, "a held tick has no target");
         assert_eq!(p.t.len(), 60);
         assert_eq!(p.x[0], 0.0, "distance from the start");

@@ -206,6 +206,16 @@ impl Message for JointTargets {
     }
 }
 
+/// A body's heading (yaw about +Y, rad; the pelvis', a foot's) from its rotation (x, y, z, w): the angle of its
+/// forward axis (local +X) on the ground, positive toward −Z (a rotation by ψ about +Y takes +X
+/// to (cos ψ, 0, −sin ψ)). 0 while it faces the walk's +X.
+pub fn heading(q: [f64; 4]) -> f64 {
+    let (x, y, z, w) = (q[0], q[1], q[2], q[3]);
+    let fx = 1.0 - 2.0 * (y * y + z * z);
+    let fz = 2.0 * (x * z - w * y);
+    (-fz).atan2(fx)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -78,15 +78,9 @@ pub enum WalkError {
     Config(String),
 }
 
-/// The pelvis' heading (yaw about +Y, rad) from its rotation (x, y, z, w): the angle of its
-/// forward axis (local +X) on the ground, positive toward −Z (a rotation by ψ about +Y takes +X
-/// to (cos ψ, 0, −sin ψ)). 0 while it faces the walk's +X.
-pub fn heading(q: [f64; 4]) -> f64 {
-    let (x, y, z, w) = (q[0], q[1], q[2], q[3]);
-    let fx = 1.0 - 2.0 * (y * y + z * z);
-    let fz = 2.0 * (x * z - w * y);
-    (-fz).atan2(fx)
-}
+/// The heading of a rotation (the pelvis', a foot's): in the protocol crate, beside the state
+/// whose rotations it reads.
+pub use biomim_protocol::physics::heading;
 
 /// Sensors for the controller from the walker's state message, in the world frame (the walk
 /// along +X), or with `heading_frame` in the pelvis' heading frame: every horizontal distance
