@@ -302,7 +302,9 @@ pub async fn run_physics_many(
         if shutdown.is_triggered() {
             return Err(anyhow!("run {} interrupted at tick {}", w.run_id, w.sess.tick));
         }
-        w.end(ctx, opts, &mut observe).await?;
+        // The status names the walkers in flight besides this one's progress.
+        let flying = active.len() + 1;
+        w.end(ctx, opts, &mut observe, flying, trials.len()).await?;
         if w.done {
             let i = w.index;
                 outcomes[i] = Some(w.outcome(ctx));
@@ -428,7 +430,7 @@ impl Walker {
 
     /// Waits for the controller's answer to the pending tick (or its deadline), steps the
     /// walker with it (or with its last targets), and records the tick.
-    async fn end(&mut self, ctx: &ServiceCtx, opts: &PhysicsOptions, observe: &mut Option<&mut Observer<'_>>) -> Result<()> {
+    async fn end(&mut self, ctx: &ServiceCtx, opts: &PhysicsOptions, observe: &mut Option<&mut Observer<'_>>, flying: usize, trials: usize) -> Result<()> {
         let c = &ctx.counters;
         let Some(p) = self.pending.take() else { return Ok(()) };
         let t0 = std::time::Instant::now();
@@ -474,7 +476,8 @@ impl Walker {
         // The observer's time is not the simulator's own work.
         self.local.push(p.local_us + (t0.elapsed() - t_wait - t_obs).as_secs_f64() * 1e6);
         if self.sess.tick % 100 == 0 && self.lost_at.is_none() {
-            c.set_work(format!("run {} tick {}/{}, {:.2} m", self.run_id, self.sess.tick, self.ticks, st.pelvis_pos[0]));
+            let batch = if trials > 1 { format!(" (trial {} of {trials}, {flying} in flight)", self.index + 1) } else { String::new() };
+            c.set_work(format!("run {} tick {}/{}, {:.2} m{batch}", self.run_id, self.sess.tick, self.ticks, st.pelvis_pos[0]));
         }
         self.done = fell || self.sess.tick >= self.ticks;
         Ok(())
