@@ -12,6 +12,11 @@
 //! targets and walks the trial out without further ticks, so the run ends with a clear outcome
 //! instead of hanging.
 //!
+//! The simulator can keep several walkers in flight against one controller
+//! ([`run_physics_many`]: a sweep's starts, the walking experiment's trials), each on its own
+//! run's keys and with its own network in the controller, stepping one while the others' ticks
+//! are on the bus; each walks as it would alone.
+//!
 //! Both sides run the same code as the in-process loop ([`crate::walk::run_trial`]): the same
 //! [`PhysicsSession`] and [`WalkController`]. The state and targets pass as binary lockstep
 //! frames ([`biomim_protocol::lockstep`]), which carry every f64's bits, so the trajectory is
