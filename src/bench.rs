@@ -68,6 +68,11 @@ pub enum BenchCmd {
         /// (`biomim service physics --in-flight`): aggregate ticks/s (1: not measured).
         #[arg(long, default_value_t = 4)]
         in_flight: usize,
+        /// Only the biped's physics (and one in-process closed-loop figure), nothing over the
+        /// bus: what `bench/mujoco/bench_mujoco.py` reads, so that its MuJoCo peer runs right
+        /// after our physics rather than after the bus measurements.
+        #[arg(long)]
+        physics_only: bool,
     },
     /// Navigation ticks per second: the pure lockstep loop in-process, and the sonar world
     /// against a SOM navigator in another process over Zenoh.
@@ -233,7 +238,7 @@ pub async fn run(which: BenchCmd) -> Result<u8> {
             eprintln!("wrote {}", out.display());
             Ok(0)
         }
-        BenchCmd::Walk { from, seconds, repeats, spin_us, in_flight } => bench_walk(&from, seconds, repeats, spin_us, in_flight).await,
+        BenchCmd::Walk { from, seconds, repeats, spin_us, in_flight, physics_only } => bench_walk(&from, seconds, repeats, spin_us, in_flight, physics_only).await,
         BenchCmd::Navigate { map, world, steps } => bench_navigate(&map, &world, steps).await,
         BenchCmd::ExportBiped { out, from } => {
             let cfg = match from {
@@ -432,7 +437,7 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
     Ok((last.best_error, fit.evaluations()))
 }
 
-async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64, in_flight: usize) -> Result<u8> {
+async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64, in_flight: usize, physics_only: bool) -> Result<u8> {
     if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
         return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
     }
@@ -474,6 +479,16 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let standing = fell_at.map_or("stays up".to_string(), |t| format!("falls at {t:.1} s"));
     println!("biped standing on zero targets for {seconds} s: it {standing}");
     let ctl = setup.controller();
+    if physics_only {
+        let t0 = Instant::now();
+        let mut n = 0usize;
+        while (n as f64) * cfg.tick_s() < seconds {
+            n += pure_loop_ticks(&ctl, &trial)?;
+        }
+        let rate = n as f64 / t0.elapsed().as_secs_f64();
+        println!("closed loop in-process: {rate:.0} control ticks/s ({:.0} µs/tick)", 1e6 / rate);
+        return Ok(0);
+    }
     // Lockstep over Zenoh with the controller in another process.
     let ep = free_endpoint()?;
     let child = ServiceChild::spawn(args!["service", "cpg-controller", "--from", from, "--listen", &ep, "--instance", "bench-cpg"])?;

@@ -513,7 +513,9 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
     # as the first line (`communicate()` would bypass it and lose whatever it had buffered past
     # that line, such as the standing line printed right after it).
     with tempfile.TemporaryFile(mode="w+") as err_file:
-        p = subprocess.Popen([str(bin_), "bench", "walk", "--from", str(run_dir), "--seconds", str(seconds)],
+        # --physics-only: no bus measurements after the physics, so the round's MuJoCo peer (run
+        # next) follows our physics within a second, not after half a minute of other work.
+        p = subprocess.Popen([str(bin_), "bench", "walk", "--from", str(run_dir), "--seconds", str(seconds), "--physics-only"],
                              stdout=subprocess.PIPE, stderr=err_file, text=True,
                              env={**os.environ, "RUST_LOG": "warn"})
         first = p.stdout.readline()
