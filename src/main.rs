@@ -331,8 +331,9 @@ impl SessionArgs {
 struct FitArgs {
     /// Experiment config (TOML). Default: the embedded experiments/paper.toml.
     experiment: Option<PathBuf>,
-    /// Resume the run in this folder from its checkpoint.
-    #[arg(long)]
+    /// Resume the run in this folder from its checkpoint. The run continues as its folder's
+    /// config.toml says, so the flags that would make another run are refused with it.
+    #[arg(long, conflicts_with_all = ["experiment", "run_dir", "runs_dir", "seed", "generations", "population", "no_compare", "no_walk_step"])]
     resume: Option<PathBuf>,
     /// Folder that receives the run folder.
     #[arg(long, default_value = "runs")]
@@ -602,6 +603,25 @@ fn coordinator_options(p: &Prepared) -> CoordinatorOptions {
 
 async fn run(a: RunArgs) -> Result<u8> {
     let p = prepare(&a.fit)?;
+    // Which experiments follow the fit: a new run records its choice in the folder, a resumed
+    // one keeps it (a `--no-…` given again only skips more).
+    let given = runs::AfterFit { walk: !a.no_walk, navigate: !a.no_navigate, plan: !a.no_plan };
+    let after = if a.fit.resume.is_some() {
+        match p.run.read_after_fit()? {
+            Some(kept) => {
+                let after = kept.and(given);
+                eprintln!("resumed run: after the fit {} (as the run was started{})", after.describe(), if after == kept { "" } else { ", less what this command skips" });
+                after
+            }
+            None => {
+                eprintln!("resumed run: its folder does not say which experiments follow the fit (a run from before session 11); after the fit {}", given.describe());
+                given
+            }
+        }
+    } else {
+        p.run.write_after_fit(&given)?;
+        given
+    };
     let mut opts = a.session.options();
     if opts.listen.is_empty() {
         opts.listen = vec!["tcp/127.0.0.1:7447".into()];
@@ -663,16 +683,16 @@ async fn run(a: RunArgs) -> Result<u8> {
     }
     drop(cctx);
     let code = finish_run(&p.run, &p.config_text, outcome, &format!("biomim {}", std::env::args().skip(1).collect::<Vec<_>>().join(" ")));
-    if matches!(code, Ok(0)) && !a.no_walk {
+    if matches!(code, Ok(0)) && after.walk {
         // Over the bus: the physics simulator and CPG controller services of this process; the
         // live viewer gets the recorded walk too (a `save` file keeps only the GA's stream).
         let live: Vec<RerunTarget> = a.rerun_targets()?.into_iter().filter(|t| !matches!(t, RerunTarget::Save(_))).collect();
         walk(&p.run.path, &walk_cmd::setup_from_run(&p.run.path)?, None, Some((&session, biomim_physics::service::DEFAULT_IN_FLIGHT, &live))).await?;
     }
-    if matches!(code, Ok(0)) && !a.no_plan {
+    if matches!(code, Ok(0)) && after.plan {
         plan(&p.run.path.join("tops"), 10_000)?;
     }
-    if matches!(code, Ok(0)) && !a.no_navigate {
+    if matches!(code, Ok(0)) && after.navigate {
         // The live viewer gets the navigation replay too; a `save` file keeps only the GA's stream.
         let live: Vec<RerunTarget> = a.rerun_targets()?.into_iter().filter(|t| !matches!(t, RerunTarget::Save(_))).collect();
         navigate(&p.run.path.join("navigation"), &p.exp.navigation, &live, &session).await?;

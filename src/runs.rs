@@ -6,6 +6,37 @@ use biomim_ga::engine::Checkpoint;
 use biomim_ga::service::FitOutcome;
 use std::path::{Path, PathBuf};
 
+/// Which experiments `biomim run` runs after the fit (`--no-walk`, `--no-navigate`, `--no-plan`),
+/// kept in the run folder as `after_fit.json` so that `--resume` does what the run was started
+/// to do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AfterFit {
+    pub walk: bool,
+    pub navigate: bool,
+    pub plan: bool,
+}
+
+impl AfterFit {
+    /// Both choices' experiments: what each of them runs.
+    pub fn and(self, o: AfterFit) -> AfterFit {
+        AfterFit { walk: self.walk && o.walk, navigate: self.navigate && o.navigate, plan: self.plan && o.plan }
+    }
+
+    /// "the walking and TOPS experiments run; navigation is skipped", for the log.
+    pub fn describe(&self) -> String {
+        let names = [(self.walk, "walking"), (self.navigate, "navigation"), (self.plan, "TOPS")];
+        let list = |on: bool| names.iter().filter(|n| n.0 == on).map(|n| n.1).collect::<Vec<_>>().join(", ");
+        match (list(true), list(false)) {
+            (run, skip) if skip.is_empty() => format!("the {run} experiments run"),
+            (run, skip) if run.is_empty() => format!("no experiment runs ({skip} skipped)"),
+            (run, skip) => format!("the {run} experiments run ({skip} skipped)"),
+        }
+    }
+}
+
+const AFTER_FIT: &str = "after_fit.json";
+
 pub struct RunDir {
     pub path: PathBuf,
     /// The folder name; also the run id in every key and message.
@@ -63,6 +94,22 @@ impl RunDir {
     pub fn read_config_text(&self) -> Result<String> {
         let p = self.path.join("config.toml");
         std::fs::read_to_string(&p).map_err(|e| anyhow!("read {}: {e}", p.display()))
+    }
+
+    pub fn write_after_fit(&self, a: &AfterFit) -> Result<()> {
+        biomim_ga::service::write_json_atomic(&self.path.join(AFTER_FIT), a)
+    }
+
+    /// `None` for a folder without `after_fit.json` (runs started before session 11).
+    pub fn read_after_fit(&self) -> Result<Option<AfterFit>> {
+        let p = self.path.join(AFTER_FIT);
+        match std::fs::read(&p) {
+            Ok(bytes) => serde_json::from_slice(&bytes)
+                .map(Some)
+                .map_err(|e| anyhow!("{}: not a list of the experiments after the fit ({{\"walk\": bool, \"navigate\": bool, \"plan\": bool}}): {e}", p.display())),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(anyhow!("read {}: {e}", p.display())),
+        }
     }
 
     pub fn read_checkpoint(&self) -> Result<Checkpoint> {
@@ -166,5 +213,28 @@ mod tests {
         let s = super::utc_stamp();
         assert_eq!(s.len(), 16);
         assert!(s.starts_with("20") && s.ends_with('Z') && s.as_bytes()[8] == b'T');
+    }
+
+    #[test]
+    fn after_fit_round_trips_and_a_resume_only_skips_more() {
+        use super::{AfterFit, RunDir};
+        let dir = std::env::temp_dir().join(format!("biomim-after-fit-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let run = RunDir::create_at(&dir).unwrap();
+        assert_eq!(run.read_after_fit().unwrap(), None, "a folder without after_fit.json");
+        let started = AfterFit { walk: true, navigate: false, plan: true };
+        run.write_after_fit(&started).unwrap();
+        assert_eq!(run.read_after_fit().unwrap(), Some(started));
+        let all = AfterFit { walk: true, navigate: true, plan: true };
+        assert_eq!(started.and(all), started);
+        assert_eq!(started.and(AfterFit { walk: false, ..all }), AfterFit { walk: false, navigate: false, plan: true });
+        assert_eq!(started.describe(), "the walking, TOPS experiments run (navigation skipped)");
+        assert_eq!(all.describe(), "the walking, navigation, TOPS experiments run");
+        assert_eq!(AfterFit { walk: false, navigate: false, plan: false }.describe(), "no experiment runs (walking, navigation, TOPS skipped)");
+        // A damaged file is an error that names it, not a silent default.
+        std::fs::write(dir.join("after_fit.json"), b"{\"walk\": 1}").unwrap();
+        let e = run.read_after_fit().unwrap_err().to_string();
+        assert!(e.contains("after_fit.json") && e.contains("walk"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

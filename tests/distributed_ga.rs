@@ -129,11 +129,26 @@ fn interrupted_run_resumes_to_the_identical_result() {
     assert!(p.stderr().contains("resume with --resume"), "{}", p.logs());
     assert!(!run_dir.join("results.json").exists());
 
+    // A flag that would make another run is refused with --resume, naming it.
+    let mut bad = Proc::biomim(&dir, "resume-seed", &["run", "--resume", &rd, "--seed", "3"]);
+    assert_eq!(bad.wait(Duration::from_secs(30)), 2, "{}", bad.logs());
+    assert!(bad.stderr().contains("--seed") && bad.stderr().contains("--resume"), "{}", bad.logs());
+
+    // Resumed without the first run's --no-walk --no-navigate --no-plan: it keeps them
+    // (after_fit.json), so it runs no experiment after the fit.
     let port2 = free_port();
     let ep2 = endpoint(port2);
-    let mut r = Proc::biomim(&dir, "resumed", &["run", "--listen", &ep2, "--workers", "2", "--resume", &rd, "--no-walk", "--no-navigate", "--no-plan"]);
+    let mut r = Proc::biomim(&dir, "resumed", &["run", "--listen", &ep2, "--workers", "2", "--resume", &rd]);
     let code = r.wait(Duration::from_secs(240));
     assert_eq!(code, 0, "resume failed\n{}", r.logs());
+    assert!(
+        r.stderr().contains("resumed run: after the fit no experiment runs (walking, navigation, TOPS skipped) (as the run was started)"),
+        "{}",
+        r.logs()
+    );
+    for skipped in ["walk.md", "navigation", "tops"] {
+        assert!(!run_dir.join(skipped).exists(), "the resumed run made {skipped}\n{}", r.logs());
+    }
     let resumed = results(&run_dir);
     assert_eq!(best_genomes(&reference), best_genomes(&resumed));
     assert_eq!(reference["summary"]["evaluations"], resumed["summary"]["evaluations"]);
