@@ -312,7 +312,7 @@ pub async fn run_physics_many(
         w.end(ctx, opts, &mut observe, flying, trials.len()).await?;
         if w.done {
             let i = w.index;
-                outcomes[i] = Some(w.outcome(ctx));
+            outcomes[i] = Some(w.outcome(ctx));
         } else {
             check_lost(&mut w);
             w.begin(opts).await;
