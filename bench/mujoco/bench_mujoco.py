@@ -6,7 +6,7 @@ sim/biped/src/lib.rs builds the same thing in rapier). This script builds the eq
 times MuJoCo on it (standing and a walking-like target pattern, four ways of running the PD law),
 runs `biomim bench walk` for our figure, and prints and saves the comparison.
 
-Usage: bench_mujoco.py [--biomim BIN] [--seconds 20] [--repeats 3] [--run-dir DIR] [--out JSON]
+Usage: bench_mujoco.py [--biomim BIN] [--seconds 120] [--repeats 3] [--run-dir DIR] [--out JSON]
                        [--write-mjcf XML]
 (see bench/mujoco/README.md).
 """
@@ -563,7 +563,11 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--biomim", type=Path, default=Path(os.environ.get("BIOMIM_BIN", DEFAULT_BIN)))
-    ap.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
+    # 120 s, not 20 (before session 11): 20 s is 8,000 steps, about 0.2 s of either engine, so one
+    # scheduler hiccup moved a measurement by tens of per cent, and the 10 ms clock of
+    # /proc/<pid>/stat counted biomim's CPU time in 5 % steps (42,105 steps/CPU-s = 8,000 / 0.19
+    # came up round after round). 120 s: about 1.1 s a measurement, a round about 10 s.
+    ap.add_argument("--seconds", type=float, default=120.0, help="simulated seconds per measurement")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--run-dir", type=Path, default=None,
                     help="GA run folder for `bench walk` (made with a short GA if missing)")
