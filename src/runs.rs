@@ -23,10 +23,16 @@ impl AfterFit {
         AfterFit { walk: self.walk && o.walk, navigate: self.navigate && o.navigate, plan: self.plan && o.plan }
     }
 
-    /// "the walking and TOPS experiments run; navigation is skipped", for the log.
+    /// "the walking and TOPS experiments run (navigation skipped)", for the log.
     pub fn describe(&self) -> String {
         let names = [(self.walk, "walking"), (self.navigate, "navigation"), (self.plan, "TOPS")];
-        let list = |on: bool| names.iter().filter(|n| n.0 == on).map(|n| n.1).collect::<Vec<_>>().join(", ");
+        let list = |on: bool| {
+            let n: Vec<&str> = names.iter().filter(|n| n.0 == on).map(|n| n.1).collect();
+            match n.split_last() {
+                Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+                _ => n.join(""),
+            }
+        };
         match (list(true), list(false)) {
             (run, skip) if skip.is_empty() => format!("the {run} experiments run"),
             (run, skip) if run.is_empty() => format!("no experiment runs ({skip} skipped)"),
@@ -228,9 +234,9 @@ mod tests {
         let all = AfterFit { walk: true, navigate: true, plan: true };
         assert_eq!(started.and(all), started);
         assert_eq!(started.and(AfterFit { walk: false, ..all }), AfterFit { walk: false, navigate: false, plan: true });
-        assert_eq!(started.describe(), "the walking, TOPS experiments run (navigation skipped)");
-        assert_eq!(all.describe(), "the walking, navigation, TOPS experiments run");
-        assert_eq!(AfterFit { walk: false, navigate: false, plan: false }.describe(), "no experiment runs (walking, navigation, TOPS skipped)");
+        assert_eq!(started.describe(), "the walking and TOPS experiments run (navigation skipped)");
+        assert_eq!(all.describe(), "the walking, navigation and TOPS experiments run");
+        assert_eq!(AfterFit { walk: false, navigate: false, plan: false }.describe(), "no experiment runs (walking, navigation and TOPS skipped)");
         // A damaged file is an error that names it, not a silent default.
         std::fs::write(dir.join("after_fit.json"), b"{\"walk\": 1}").unwrap();
         let e = run.read_after_fit().unwrap_err().to_string();

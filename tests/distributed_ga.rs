@@ -142,7 +142,7 @@ fn interrupted_run_resumes_to_the_identical_result() {
     let code = r.wait(Duration::from_secs(240));
     assert_eq!(code, 0, "resume failed\n{}", r.logs());
     assert!(
-        r.stderr().contains("resumed run: after the fit no experiment runs (walking, navigation, TOPS skipped) (as the run was started)"),
+        r.stderr().contains("resumed run: after the fit no experiment runs (walking, navigation and TOPS skipped) (as the run was started)"),
         "{}",
         r.logs()
     );
