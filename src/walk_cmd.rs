@@ -452,21 +452,21 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     let half_width = ground_half_width(s);
     writeln!(
         md,
-        "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); sideways is its largest offset from the line.\n",
+        "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); its range is how far it swung over the trial (max − min, turns past ±180° counted whole; the gait data's pelvis rotates over 8.8°, Schwartz et al. 2008); sideways is its largest offset from the line.\n",
         2.0 * half_width,
         match s.ground_half_width_m {
             Some(_) => format!(" (set by --ground-half-width; step (vi) scored its genomes on a {:.0} m wide one)", 2.0 * s.exp.walk.ground_half_width_m),
             None => " (as in step (vi)'s trials)".to_string(),
         }
     )?;
-    writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | sideways (m) |")?;
-    writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | heading range (°) | sideways (m) |")?;
+    writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let num = |x: f64, d: usize| if x.is_finite() { format!("{x:.d$}") } else { "–".into() };
     for r in rows {
         let m = &r.metrics;
         writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} |",
+            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.2} |",
             r.trial,
             if r.trial.starts_with("push") { if m.pushed { "yes" } else { "no (too few strides)" } } else { "–" },
             match (m.fell, m.off_ground) {
@@ -482,6 +482,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             num(m.stride_length_m, 2),
             num(m.cost_of_transport, 2),
             m.heading_end_rad.to_degrees(),
+            m.heading_range_rad.to_degrees(),
             m.sideways_max_m
         )?;
     }
@@ -600,6 +601,7 @@ mod tests {
             pushed: false,
             heading_end_rad: 0.0,
             sideways_max_m: 0.0,
+            heading_range_rad: 0.0,
             off_ground: false,
         }
     }

@@ -251,6 +251,7 @@ mod tests {
             pushed: false,
             heading_end_rad: 0.0,
             sideways_max_m: 0.0,
+            heading_range_rad: 0.0,
             off_ground: false,
         };
         // A walker: 17 m in 46 strides, upright at 60 s: 17 + 30 + 10.

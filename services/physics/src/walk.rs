@@ -59,6 +59,13 @@ pub struct TrialMetrics {
     /// The largest sideways (Z) offset of the pelvis from its start, m.
     #[serde(default)]
     pub sideways_max_m: f64,
+    /// How far the pelvis' heading swung over the trial: the range (max − min) of its heading,
+    /// unwrapped tick to tick so that a turn past ±180° counts as the turn it is, rad. The
+    /// default walker's flat walk weaves between −54° and +54° (README, session 10); in the gait
+    /// data the pelvis rotates −4.4° to +4.4° over a stride (Schwartz et al. 2008). The figure
+    /// to compare a hip rotation joint against.
+    #[serde(default)]
+    pub heading_range_rad: f64,
     /// Whether a foot went past the ground's side edge (`BipedConfig::ground_half_width_m`): a
     /// fall after it is the walk leaving the world, not the gait failing on it. The 40 m wide
     /// ground of every run so far ended 6 of the default walker's 21 trials so (session 9).
@@ -273,8 +280,12 @@ pub struct TrialMonitor {
     pub x: f64,
     start_z: f64,
     sideways_max_m: f64,
-    /// The last state's pelvis rotation (its heading is taken once, in `metrics`).
+    /// The last state's pelvis rotation.
     pelvis_rot: [f64; 4],
+    /// The pelvis' heading, unwrapped (rad), and its least and greatest values so far.
+    heading_unwrapped: f64,
+    heading_min: f64,
+    heading_max: f64,
     ground_half_width_m: f64,
     off_ground: bool,
 }
@@ -294,6 +305,9 @@ impl TrialMonitor {
             start_z: s0.pelvis_pos[2],
             sideways_max_m: 0.0,
             pelvis_rot: s0.pelvis_rot,
+            heading_unwrapped: heading(s0.pelvis_rot),
+            heading_min: heading(s0.pelvis_rot),
+            heading_max: heading(s0.pelvis_rot),
             ground_half_width_m,
             off_ground: false,
         }
@@ -312,6 +326,13 @@ impl TrialMonitor {
         self.time_s = s.time_s;
         self.x = s.pelvis_pos[0];
         self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
+        // The heading's change since the last tick, taken into (−π, π]: a tick turns the pelvis
+        // by far less than half a turn (one atan2 a tick: ~20 ns against a tick's ~100 µs).
+        let last = heading(self.pelvis_rot);
+        let turn = (heading(s.pelvis_rot) - last + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        self.heading_unwrapped += turn;
+        self.heading_min = self.heading_min.min(self.heading_unwrapped);
+        self.heading_max = self.heading_max.max(self.heading_unwrapped);
         self.pelvis_rot = s.pelvis_rot;
         // A sole's side past the edge (the feet are 0.05 m half-wide, `FOOT_HALF_WIDTH_M`).
         if s.ankles.iter().any(|a| a[2].abs() + biomim_sim_biped::FOOT_HALF_WIDTH_M > self.ground_half_width_m) {
@@ -349,6 +370,7 @@ impl TrialMonitor {
             pushed,
             heading_end_rad: heading(self.pelvis_rot),
             sideways_max_m: self.sideways_max_m,
+            heading_range_rad: self.heading_max - self.heading_min,
             off_ground: self.off_ground,
         }
     }
@@ -423,6 +445,32 @@ pub fn run_trial(
 mod tests {
     use super::*;
     use biomim_protocol::physics::FootSense;
+
+    /// The heading's range: a weave of ±40° gives 80°, and a turn on through ±180° counts as
+    /// the turn it is (unwrapped), not as the jump from +179° to −179°.
+    #[test]
+    fn the_heading_range_unwraps_turns_past_half_a_turn() {
+        let cfg = BipedConfig { mode: Mode::Free, ..BipedConfig::default() };
+        let s0 = Biped::new(cfg).unwrap().state();
+        let range = |headings_deg: &[f64]| {
+            let mut m = TrialMonitor::new(&s0, 70.0, 20.0);
+            let mut s = s0.clone();
+            for &h in headings_deg {
+                let half = (h / 2.0).to_radians();
+                s.pelvis_rot = [0.0, half.sin(), 0.0, half.cos()];
+                m.update(&s, 0.01);
+            }
+            let cfg = TrialConfig { duration_s: 1.0, warm_up_s: 0.0, ramp_s: 0.0, biped: BipedConfig::default(), feedback: Feedback::default(), push: None };
+            m.metrics(&cfg, false).heading_range_rad.to_degrees()
+        };
+        assert!(heading(s0.pelvis_rot).abs() < 1e-9, "the walk starts facing +X");
+        let weave: Vec<f64> = (0..=80).map(|k| 40.0 * (k as f64 * 0.2).sin()).collect();
+        assert!((range(&weave) - 80.0).abs() < 0.5, "{}", range(&weave));
+        // 0 → 170 → 190 (reads −170) → 200 (reads −160): 200° of turn.
+        let turn: Vec<f64> = (0..=40).map(|k| k as f64 * 5.0).collect();
+        assert!((range(&turn) - 200.0).abs() < 1e-6, "{}", range(&turn));
+        assert_eq!(range(&[]), 0.0);
+    }
 
     /// Heading and sideways offset are tracked, and a fall after a sole's side went past the
     /// ground's edge is marked off the ground; a fall inside the edges is not.
