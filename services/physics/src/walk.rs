@@ -327,7 +327,8 @@ impl TrialMonitor {
         self.x = s.pelvis_pos[0];
         self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
         // The heading's change since the last tick, taken into (−π, π]: a tick turns the pelvis
-        // by far less than half a turn (one atan2 a tick: ~20 ns against a tick's ~100 µs).
+        // by far less than half a turn. One atan2 a tick, beside the tick's physics (about 100 µs
+        // in-process, `biomim bench walk`).
         let last = heading(self.pelvis_rot);
         let turn = (heading(s.pelvis_rot) - last + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         self.heading_unwrapped += turn;
