@@ -438,9 +438,7 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
 }
 
 async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64, in_flight: usize, physics_only: bool) -> Result<u8> {
-    if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
-        return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
-    }
+    biomim_physics::service::check_in_flight(in_flight)?;
     let setup = crate::walk_cmd::setup_from_run(from)?;
     // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
     let mut trial = setup.trial(Some(seconds))?;
@@ -480,12 +478,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     println!("biped standing on zero targets for {seconds} s: it {standing}");
     let ctl = setup.controller();
     if physics_only {
-        let t0 = Instant::now();
-        let mut n = 0usize;
-        while (n as f64) * cfg.tick_s() < seconds {
-            n += pure_loop_ticks(&ctl, &trial)?;
-        }
-        let rate = n as f64 / t0.elapsed().as_secs_f64();
+        let rate = in_process_rate(&ctl, &trial, seconds)?;
         println!("closed loop in-process: {rate:.0} control ticks/s ({:.0} µs/tick)", 1e6 / rate);
         return Ok(0);
     }
@@ -522,12 +515,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let (mut json_ratios, mut json_us, mut watched_ratios, mut bus_json_ratios) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut many_ratios = Vec::new();
     for _ in 0..repeats.max(1) {
-        let t0 = Instant::now();
-        let mut n_in = 0usize;
-        while (n_in as f64) * cfg.tick_s() < seconds {
-            n_in += pure_loop_ticks(&ctl, &trial)?;
-        }
-        let in_rate = n_in as f64 / t0.elapsed().as_secs_f64();
+        let in_rate = in_process_rate(&ctl, &trial, seconds)?;
         let t0 = Instant::now();
         let mut n_json = 0usize;
         while (n_json as f64) * cfg.tick_s() < seconds {
@@ -630,12 +618,16 @@ fn standing_config(t: &biomim_sim_biped::BipedConfig) -> biomim_sim_biped::Biped
     biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() }
 }
 
-/// Ticks of one trial of the experiment's in-process loop ([`biomim_physics::walk::run_trial`],
-/// what `biomim walk` runs: the controller reads the simulator's state message as a struct).
-fn pure_loop_ticks(setup: &biomim_physics::service::ControllerSetup, trial: &biomim_physics::walk::TrialConfig) -> Result<usize> {
-    let mut n = 0;
-    biomim_physics::walk::run_trial(&setup.params, &setup.structure, &setup.settings, trial, "bench", |_, _| n += 1).map_err(|e| anyhow!(e))?;
-    Ok(n)
+/// Control ticks per second of the experiment's in-process loop ([`biomim_physics::walk::run_trial`],
+/// what `biomim walk` runs: the controller reads the simulator's state message as a struct),
+/// trials walked (restarted after falls) until `seconds` of simulated time.
+fn in_process_rate(setup: &biomim_physics::service::ControllerSetup, trial: &biomim_physics::walk::TrialConfig, seconds: f64) -> Result<f64> {
+    let t0 = Instant::now();
+    let mut n = 0usize;
+    while (n as f64) * trial.biped.tick_s() < seconds {
+        biomim_physics::walk::run_trial(&setup.params, &setup.structure, &setup.settings, trial, "bench", |_, _| n += 1).map_err(|e| anyhow!(e))?;
+    }
+    Ok(n as f64 / t0.elapsed().as_secs_f64())
 }
 
 /// Lockstep trials over the bus until `seconds` of simulated time: (ticks, deadline misses,
@@ -660,8 +652,9 @@ async fn bus_ticks(
 }
 
 /// Batches of `in_flight` copies of the trial walked at once over the bus until each copy has
-/// `seconds` of simulated time: (ticks of all, deadline misses). Every copy's trajectory must
-/// equal the in-process one (walkers in flight walk as they do alone).
+/// `seconds` of simulated time: (ticks of all, deadline misses). The copies' trajectories must
+/// all be the same (walkers in flight walk as they do alone; `tests/walking.rs` checks them
+/// against the in-process walk).
 async fn bus_ticks_many(
     ctx: &ServiceCtx,
     trial: &biomim_physics::walk::TrialConfig,

@@ -491,9 +491,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 walk(&dir, &setup, seconds, None).await?;
                 return Ok(0);
             }
-            if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
-                return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
-            }
+            biomim_physics::service::check_in_flight(in_flight)?;
             let s = biomim_runtime::open(&session.options()).await?;
             let r = walk(&dir, &setup, seconds, Some((&s, in_flight, &[]))).await;
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
@@ -943,9 +941,7 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             let trial = setup.trial(seconds)?;
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));
             biomim_protocol::check_id("run id", &run_id).map_err(|e| anyhow!(e))?;
-            if in_flight == 0 || in_flight > biomim_physics::service::MAX_IN_FLIGHT {
-                return Err(anyhow!("--in-flight {in_flight}: must be 1 to {}", biomim_physics::service::MAX_IN_FLIGHT));
-            }
+            biomim_physics::service::check_in_flight(in_flight)?;
             // The walks: the one trial, or the sweep's starts (as `biomim walk --sweep`).
             let offsets = sweep.map(walk_cmd::sweep_offsets).transpose()?;
             let walks: Vec<(Option<f64>, biomim_physics::service::LockstepTrial)> = match &offsets {

@@ -242,21 +242,14 @@ pub async fn experiment_over_bus(
     use biomim_physics::service::{run_controller, run_physics_many, ControllerSetup, LockstepTrial, PhysicsOptions};
     use biomim_runtime::{ServiceCtx, Shutdown};
     let planned = plan(s, seconds)?;
-    // The controller side of each trial, exactly what `run_trial` builds in-process.
-    let setup_of = |p: &PlannedTrial| ControllerSetup {
-        params: s.params.clone(),
-        structure: s.structure.clone(),
-        settings: s.settings,
-        feedback: p.cfg.feedback,
-        warm_up_s: p.cfg.warm_up_s,
-        ramp_s: p.cfg.ramp_s,
-    };
+    // The controller side of each trial, exactly what `run_trial` builds in-process; the trials
+    // that share it (all but the one without the touch feed) share a controller.
     let mut groups: Vec<(ControllerSetup, Vec<usize>)> = Vec::new();
     for (i, p) in planned.iter().enumerate() {
-        let c = setup_of(p);
-        match groups.iter_mut().find(|(g, _)| g.feedback == c.feedback && g.warm_up_s == c.warm_up_s && g.ramp_s == c.ramp_s) {
+        let (feedback, warm_up_s, ramp_s) = (p.cfg.feedback, p.cfg.warm_up_s, p.cfg.ramp_s);
+        match groups.iter_mut().find(|(g, _)| g.feedback == feedback && g.warm_up_s == warm_up_s && g.ramp_s == ramp_s) {
             Some((_, members)) => members.push(i),
-            None => groups.push((c, vec![i])),
+            None => groups.push((ControllerSetup { params: s.params.clone(), structure: s.structure.clone(), settings: s.settings, feedback, warm_up_s, ramp_s }, vec![i])),
         }
     }
     let physics = ServiceCtx::start(session, biomim_protocol::physics::PHYSICS, &format!("{run_id}-walk")).await?;
@@ -406,8 +399,7 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
         }
         let sensed = biomim_physics::walk::sensors(st, heading_frame);
         let _ = write!(csv, ",{:.4},{:.4}", sensed.trunk_pitch, sensed.roll);
-        let foot_yaw = |name: &str| st.bodies.iter().find(|b| b.name == name).map_or(f64::NAN, |b| biomim_physics::walk::heading(b.rot.map(f64::from)));
-        let _ = writeln!(csv, ",{:.4},{:.4}", foot_yaw("foot_r"), foot_yaw("foot_l"));
+        let _ = writeln!(csv, ",{:.4},{:.4}", st.body_heading("foot_r"), st.body_heading("foot_l"));
     })?;
     std::fs::write(path, csv).map_err(|e| anyhow!("write {}: {e}", path.display()))?;
     Ok(m)
@@ -537,7 +529,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             for f in &files {
                 let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
                 let what = match name {
-                    "walk_gait.png" => format!("{}, {GAIT_WINDOW_S:.0} s from {GAIT_FROM_S:.0} s on (or its last {GAIT_WINDOW_S:.0} s): each leg joint's angle against the CPG's target, and the heel and toe contacts", tr.gait_label),
+                    "walk_gait.png" => format!("{}, {GAIT_WINDOW_S:.0} s from {GAIT_FROM_S:.0} s on (or its last {GAIT_WINDOW_S:.0} s): each leg joint's angle against the CPG's target, the pelvis' and feet's headings, and the heel and toe contacts", tr.gait_label),
                     "walk_progress.png" => "every trial's distance along the walk over time, each fall marked".to_string(),
                     _ => String::new(),
                 };

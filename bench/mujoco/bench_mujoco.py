@@ -565,8 +565,8 @@ def main() -> int:
     ap.add_argument("--biomim", type=Path, default=Path(os.environ.get("BIOMIM_BIN", DEFAULT_BIN)))
     # 120 s, not 20 (before session 11): 20 s is 8,000 steps, about 0.2 s of either engine, so one
     # scheduler hiccup moved a measurement by tens of per cent, and the 10 ms clock of
-    # /proc/<pid>/stat counted biomim's CPU time in 5 % steps (42,105 steps/CPU-s = 8,000 / 0.19
-    # came up round after round). 120 s: about 1.1 s a measurement, a round about 10 s.
+    # /proc/<pid>/stat counted biomim's CPU time in 5 % steps (the median of two of four runs was
+    # exactly 42,105 steps/CPU-s = 8,000 / 0.19 s). 120 s: about 1.1 s a measurement, a round about 10 s.
     ap.add_argument("--seconds", type=float, default=120.0, help="simulated seconds per measurement")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--run-dir", type=Path, default=None,

@@ -1,6 +1,7 @@
 //! The walking experiment's figures (issue 3, "a table in the run's report, and figures"):
 //! `walk_gait.png`, four seconds of the flat walk with feedback (each leg joint's angle against
-//! its CPG target, and the gait diagram of the heel and toe contacts), and `walk_progress.png`,
+//! its CPG target, the pelvis' and feet's headings, and the gait diagram of the heel and toe
+//! contacts), and `walk_progress.png`,
 //! every trial's distance along the walk over time, each fall marked where it happened.
 //! Fed tick by tick from the in-process loop or from the simulator service's observer.
 
@@ -9,7 +10,8 @@ use biomim_protocol::physics::{heading, JointTargets, WalkerState};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
-/// Every tick of one trial (the recorded one): the leg joints' angles and targets, the contacts.
+/// Every tick of one trial (the recorded one): the leg joints' angles and targets, the contacts,
+/// the headings.
 #[derive(Debug, Clone, Default)]
 pub struct GaitTrace {
     pub t: Vec<f64>,
@@ -38,8 +40,7 @@ impl GaitTrace {
         self.angles.push(six(&s.angles));
         self.targets.push(t.map_or([f64::NAN; 6], |t| six(&t.targets)));
         self.contacts.push([s.feet[0].heel, s.feet[0].toe, s.feet[1].heel, s.feet[1].toe]);
-        let foot = |name: &str| s.bodies.iter().find(|b| b.name == name).map_or(f64::NAN, |b| heading(b.rot.map(f64::from)));
-        self.headings.push([heading(s.pelvis_rot), foot("foot_r"), foot("foot_l")]);
+        self.headings.push([heading(s.pelvis_rot), s.body_heading("foot_r"), s.body_heading("foot_l")]);
     }
 }
 

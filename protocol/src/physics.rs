@@ -118,6 +118,14 @@ pub struct Body {
     pub half_size: [f32; 3],
 }
 
+impl WalkerState {
+    /// The heading ([`heading`]) of the body named `name` (`foot_r`, `foot_l`, …; the state's
+    /// `bodies`), NaN when the state has no such body (a state sent without its poses).
+    pub fn body_heading(&self, name: &str) -> f64 {
+        self.bodies.iter().find(|b| b.name == name).map_or(f64::NAN, |b| heading(b.rot.map(f64::from)))
+    }
+}
+
 impl Message for WalkerState {
     const KIND: &'static str = "physics.walker_state";
     fn validate(&self) -> Result<(), String> {

@@ -230,6 +230,16 @@ pub const DEFAULT_IN_FLIGHT: usize = 4;
 /// networks of [`MAX_CONTROLLER_RUNS`] runs.
 pub const MAX_IN_FLIGHT: usize = 64;
 
+/// Checks a count of walkers in flight (`--in-flight` of `biomim walk --over-bus`, `biomim
+/// service physics`, `biomim bench walk`, and [`run_physics_many`] itself): 1 to
+/// [`MAX_IN_FLIGHT`]; the error names the flag.
+pub fn check_in_flight(in_flight: usize) -> Result<()> {
+    if in_flight == 0 || in_flight > MAX_IN_FLIGHT {
+        return Err(anyhow!("--in-flight {in_flight}: must be 1 to {MAX_IN_FLIGHT}"));
+    }
+    Ok(())
+}
+
 /// Runs one trial as the physics simulator service.
 pub async fn run_physics(ctx: &ServiceCtx, trial: &TrialConfig, opts: &PhysicsOptions, shutdown: Shutdown) -> Result<LockstepOutcome> {
     let one = [LockstepTrial { run_id: opts.run_id.clone(), trial: trial.clone() }];
@@ -257,9 +267,7 @@ pub async fn run_physics_many(
     mut observe: Option<&mut Observer<'_>>,
     shutdown: Shutdown,
 ) -> Result<Vec<LockstepOutcome>> {
-    if in_flight == 0 || in_flight > MAX_IN_FLIGHT {
-        return Err(anyhow!("walkers in flight: {in_flight} must be 1 to {MAX_IN_FLIGHT}"));
-    }
+    check_in_flight(in_flight)?;
     let s = &ctx.session;
     let c = &ctx.counters;
     let alive_key = keys::alive(CPG_CONTROLLER, &opts.controller);
@@ -330,7 +338,6 @@ pub type Observer<'a> = dyn FnMut(usize, &WalkerState, Option<&JointTargets>) + 
 struct Pending {
     /// The full state sent (with the bodies' poses), for the observer.
     state: WalkerState,
-    tick: u64,
     t_sent: std::time::Instant,
     /// None: not sent (the controller is gone).
     sent: Option<Result<(), TickError>>,
@@ -430,7 +437,7 @@ impl Walker {
             let _ = self.publisher.put(encode(&msg)).await;
         }
         let local_us = t0.elapsed().as_secs_f64() * 1e6;
-        self.pending = Some(Pending { tick: msg.tick, state: msg, t_sent, sent, local_us });
+        self.pending = Some(Pending { state: msg, t_sent, sent, local_us });
     }
 
     /// Waits for the controller's answer to the pending tick (or its deadline), steps the
@@ -444,7 +451,7 @@ impl Walker {
         if let Some(sent) = p.sent {
             let t_wait0 = std::time::Instant::now();
             let answer = match sent {
-                Ok(()) => wait_answer(&self.answers, &self.run_id, p.tick, p.t_sent + opts.deadline, opts.spin, &mut self.late).await,
+                Ok(()) => wait_answer(&self.answers, &self.run_id, p.state.tick, p.t_sent + opts.deadline, opts.spin, &mut self.late).await,
                 Err(e) => Err(e),
             };
             t_wait = t_wait0.elapsed();
@@ -452,18 +459,18 @@ impl Walker {
                 self.round_trips.push(p.t_sent.elapsed().as_secs_f64() * 1e6);
             }
             match answer {
-                Ok(t) if t.tick == p.tick && t.run_id == self.run_id => targets = Some(t),
+                Ok(t) if t.tick == p.state.tick && t.run_id == self.run_id => targets = Some(t),
                 Ok(t) => {
                     self.rejected += 1;
-                    c.reject(&self.targets_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, p.tick));
+                    c.reject(&self.targets_key, &format!("targets for tick {} (run {}) at tick {}", t.tick, t.run_id, p.state.tick));
                 }
                 Err(TickError::Deadline) => {
                     self.misses += 1;
-                    c.reject(&self.targets_key, &format!("deadline missed at tick {} of run {}: last targets held", p.tick, self.run_id));
+                    c.reject(&self.targets_key, &format!("deadline missed at tick {} of run {}: last targets held", p.state.tick, self.run_id));
                 }
                 Err(TickError::Bad(why)) => {
                     self.rejected += 1;
-                    c.reject(&self.targets_key, &format!("tick {} of run {}: {why}; last targets held", p.tick, self.run_id));
+                    c.reject(&self.targets_key, &format!("tick {} of run {}: {why}; last targets held", p.state.tick, self.run_id));
                 }
             }
         }

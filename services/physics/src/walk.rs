@@ -280,9 +280,9 @@ pub struct TrialMonitor {
     pub x: f64,
     start_z: f64,
     sideways_max_m: f64,
-    /// The last state's pelvis rotation.
-    pelvis_rot: [f64; 4],
-    /// The pelvis' heading, unwrapped (rad), and its least and greatest values so far.
+    /// The last state's pelvis heading ([`heading`], in (−π, π]), and the same unwrapped tick to
+    /// tick, with its least and greatest values so far (rad).
+    heading: f64,
     heading_unwrapped: f64,
     heading_min: f64,
     heading_max: f64,
@@ -292,6 +292,7 @@ pub struct TrialMonitor {
 
 impl TrialMonitor {
     pub fn new(s0: &BipedState, mass_kg: f64, ground_half_width_m: f64) -> Self {
+        let h0 = heading(s0.pelvis_rot);
         Self {
             start_height: s0.pelvis_height_m,
             start_x: s0.pelvis_pos[0],
@@ -304,10 +305,10 @@ impl TrialMonitor {
             x: s0.pelvis_pos[0],
             start_z: s0.pelvis_pos[2],
             sideways_max_m: 0.0,
-            pelvis_rot: s0.pelvis_rot,
-            heading_unwrapped: heading(s0.pelvis_rot),
-            heading_min: heading(s0.pelvis_rot),
-            heading_max: heading(s0.pelvis_rot),
+            heading: h0,
+            heading_unwrapped: h0,
+            heading_min: h0,
+            heading_max: h0,
             ground_half_width_m,
             off_ground: false,
         }
@@ -327,14 +328,15 @@ impl TrialMonitor {
         self.x = s.pelvis_pos[0];
         self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
         // The heading's change since the last tick, taken into (−π, π]: a tick turns the pelvis
-        // by far less than half a turn. One atan2 a tick, beside the tick's physics (about 100 µs
-        // in-process, `biomim bench walk`).
-        let last = heading(self.pelvis_rot);
-        let turn = (heading(s.pelvis_rot) - last + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        // by far less than half a turn. This runs in step (vi)'s evaluations too, which do not
+        // score it: about 41 ns a tick (heading, unwrap, range; a stand-alone loop of these lines,
+        // session 11) against a tick of about 100 µs, 0.04 %.
+        let h = heading(s.pelvis_rot);
+        let turn = (h - self.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        self.heading = h;
         self.heading_unwrapped += turn;
         self.heading_min = self.heading_min.min(self.heading_unwrapped);
         self.heading_max = self.heading_max.max(self.heading_unwrapped);
-        self.pelvis_rot = s.pelvis_rot;
         // A sole's side past the edge (the feet are 0.05 m half-wide, `FOOT_HALF_WIDTH_M`).
         if s.ankles.iter().any(|a| a[2].abs() + biomim_sim_biped::FOOT_HALF_WIDTH_M > self.ground_half_width_m) {
             self.off_ground = true;
@@ -369,7 +371,7 @@ impl TrialMonitor {
             stride_length_m: length,
             cost_of_transport: if d > 0.05 { self.work_j / (self.weight_n * d) } else { f64::NAN },
             pushed,
-            heading_end_rad: heading(self.pelvis_rot),
+            heading_end_rad: self.heading,
             sideways_max_m: self.sideways_max_m,
             heading_range_rad: self.heading_max - self.heading_min,
             off_ground: self.off_ground,
