@@ -161,6 +161,11 @@ pub struct WalkConfig {
     /// on 400 m and 2,000 m wide ground from 34 and 37 (README).
     #[serde(default = "biomim_protocol::ga::forty_metre_ground")]
     pub ground_half_width_m: f64,
+    /// Free mode: the hips have rotation joints, and the controller a heading servo that keeps
+    /// the walker on its line; its three gains are step-(vi) genes (absent: false, the biped and
+    /// genome of every run before the option; README, "Hip rotation").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub hip_rotation: bool,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -198,6 +203,7 @@ impl WalkConfig {
             fresh_trials: false,
             draw: 0,
             heading_frame: self.heading_frame,
+            hip_rotation: self.hip_rotation,
             ground_half_width_m: self.ground_half_width_m,
         }
     }

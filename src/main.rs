@@ -123,6 +123,13 @@ enum Cmd {
         /// (default 8: every 0.5 %). More give a steadier share of starts that walk.
         #[arg(long)]
         sweep: Option<usize>,
+        /// Give the free biped hip rotation joints and the controller a heading servo with these
+        /// gains: rad of stance-hip rotation per rad of heading error, per rad/s of turning, and
+        /// rad of wanted heading per m off the walk's line (e.g. `1,0.05,0.3`). For trying the
+        /// servo on a run tuned without it; walk.md says so. A run with `walk.hip_rotation`
+        /// has both already, its gains from step (vi).
+        #[arg(long, value_delimiter = ',', value_name = "YAW,YAW_RATE,STEER")]
+        heading_servo: Option<Vec<f64>>,
         /// Walk the trials through the physics simulator and CPG controller services over Zenoh
         /// (in this process, as `biomim run` does) instead of the in-process loop: the same
         /// report, bit for bit.
@@ -466,7 +473,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep, over_bus, in_flight, session } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep, heading_servo, over_bus, in_flight, session } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
@@ -478,6 +485,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(n) = sweep {
                 setup.sweep = walk_cmd::sweep_offsets(n)?;
+            }
+            if let Some(g) = heading_servo {
+                setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
             }
             if let Some(p) = trace {
                 if over_bus {

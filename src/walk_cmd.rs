@@ -29,7 +29,11 @@ pub struct WalkSetup {
     /// The start-speed sweep's offsets ([`sweep_offsets`], `biomim walk --sweep`; [`SWEEP`] by
     /// default).
     pub sweep: Vec<f64>,
+    /// Hip rotation and the heading servo's gains were set by `biomim walk --heading-servo`
+    /// ([`WalkSetup::set_heading_servo`]), not by the run.
+    pub heading_servo_set: bool,
 }
+
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
 /// step-(vi) elite of a free run (seed 2, generation 8) stayed up the 60 s taking 75 strides of
@@ -87,7 +91,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
     let (tuning, tuning_source) = match vi.and_then(|s| s["best_genome"].as_str()) {
         Some(hex) => {
-            let g = biomim_ga::walking::genome_from_hex(hex, exp.walk.sagittal, &coding).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
+            let g = biomim_ga::walking::genome_from_hex(hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
             let flat = match w.ga_replicas {
@@ -116,7 +120,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
         tau_scale_s: c.tau_scale_s * tuning.tempo,
     };
     let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
-    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec() })
+    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec(), heading_servo_set: false })
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -383,7 +387,14 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
     csv.push_str(",balance_pitch_rad,balance_roll_rad");
     // The feet's headings (yaw, as the pelvis'): with no hip rotation joint a flat stance foot's
     // heading follows the pelvis', so a walk turns where a foot pivots on the ground.
-    csv.push_str(",foot_r_yaw_rad,foot_l_yaw_rad\n");
+    csv.push_str(",foot_r_yaw_rad,foot_l_yaw_rad");
+    // Hip rotation and its targets, for a biped with the joint (`walk.hip_rotation`,
+    // `--heading-servo`) only: a trace of any other walker keeps the columns it had.
+    let rotation = cfg.biped.hip_rotation.is_some();
+    if rotation {
+        csv.push_str(",hip_rotation_r,hip_rotation_r_target,hip_rotation_l,hip_rotation_l_target");
+    }
+    csv.push('\n');
     let heading_frame = cfg.feedback.heading_frame;
     let m = run_trial(&s.params, &s.structure, &s.settings, &cfg, "trace", |st, t| {
         let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
@@ -399,7 +410,13 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
         }
         let sensed = biomim_physics::walk::sensors(st, heading_frame);
         let _ = write!(csv, ",{:.4},{:.4}", sensed.trunk_pitch, sensed.roll);
-        let _ = writeln!(csv, ",{:.4},{:.4}", st.body_heading("foot_r"), st.body_heading("foot_l"));
+        let _ = write!(csv, ",{:.4},{:.4}", st.body_heading("foot_r"), st.body_heading("foot_l"));
+        if rotation {
+            for k in 0..2 {
+                let _ = write!(csv, ",{:.4},{:.4}", st.rotation.get(k).copied().unwrap_or(0.0), t.rotation.get(k).copied().unwrap_or(0.0));
+            }
+        }
+        csv.push('\n');
     })?;
     std::fs::write(path, csv).map_err(|e| anyhow!("write {}: {e}", path.display()))?;
     Ok(m)
@@ -422,7 +439,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         biomim_protocol::physics::Joints::Impulse => "impulse joints (constraints of the iterative solver)",
     };
     let w = &s.exp.walk;
-    writeln!(md, "The biped: {joints}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) per physics step.\n", w.solver_iterations, w.pgs_iterations)?;
+    let rotation = if w.hip_rotation { ", with hip rotation joints (a yaw hinge at each hip)" } else { "" };
+    writeln!(md, "The biped: {joints}{rotation}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) per physics step.\n", w.solver_iterations, w.pgs_iterations)?;
     writeln!(
         md,
         "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",
@@ -438,6 +456,17 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             md,
             "Coronal balance (free mode, beyond the paper): roll servo {:.2} rad/rad of the stance hip's ab/adduction, lateral foot placement {:.2} rad/m and {:.3} rad·s/m; waist obliquity and rotation at {:.2} × the pattern's amplitude.\n",
             f.roll, f.place_lat_d, f.place_lat_v, f.waist
+        )?;
+    }
+    if s.exp.walk.hip_rotation {
+        writeln!(
+            md,
+            "Hip rotation and heading servo (free mode, beyond the paper): stance hip rotation {:.2} rad/rad of heading error, damping {:.3} rad·s/rad, steering back to the line {:.2} rad/m (at most {:.2} rad){}.\n",
+            f.yaw,
+            f.yaw_rate,
+            f.steer,
+            biomim_cpg::controller::MAX_STEER_RAD,
+            if s.heading_servo_set { "; **set by `--heading-servo`: step (vi) tuned this walker without hip rotation**" } else { "" }
         )?;
     }
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;
@@ -543,6 +572,28 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
 }
 
 impl WalkSetup {
+    /// Gives the run's free biped hip rotation joints and its controller the heading servo
+    /// `[yaw, yaw_rate, steer]` (`biomim walk --heading-servo`): for trying the servo on a
+    /// walker step (vi) tuned without it. Each gain finite and in [0, 10].
+    pub fn set_heading_servo(&mut self, gains: &[f64]) -> Result<(), String> {
+        let [yaw, yaw_rate, steer] = gains else {
+            return Err(format!("{} values: need three, YAW,YAW_RATE,STEER", gains.len()));
+        };
+        for (name, g) in [("YAW", yaw), ("YAW_RATE", yaw_rate), ("STEER", steer)] {
+            if !(g.is_finite() && (0.0..=10.0).contains(g)) {
+                return Err(format!("{name} = {g} must be in [0, 10]"));
+            }
+        }
+        if self.exp.walk.sagittal {
+            return Err("the run's biped is sagittal (walk.sagittal = true): its pelvis cannot yaw".into());
+        }
+        self.exp.walk.hip_rotation = true;
+        let f = &mut self.tuning.feedback;
+        (f.yaw, f.yaw_rate, f.steer) = (*yaw, *yaw_rate, *steer);
+        self.heading_servo_set = true;
+        Ok(())
+    }
+
     /// The controller side of the flat, feedback trial.
     pub fn controller(&self) -> biomim_physics::service::ControllerSetup {
         biomim_physics::service::ControllerSetup {

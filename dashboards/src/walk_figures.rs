@@ -232,6 +232,7 @@ mod tests {
             bodies: ["foot_r", "foot_l"].iter().map(|n| biomim_protocol::physics::Body { name: n.to_string(), pos: [0.0; 3], rot: [0.0, (0.1 * x as f32).sin(), 0.0, (0.1 * x as f32).cos()], half_size: [0.1; 3] }).collect(),
             applied_targets: Vec::new(),
             abduction: Vec::new(),
+            rotation: Vec::new(),
         }
     }
 
@@ -240,7 +241,7 @@ mod tests {
         let (mut g, mut p) = (GaitTrace::default(), Progress::default());
         for k in 0..600u64 {
             let s = state(k, 5.0 + 0.013 * k as f64, (k / 50) % 2 == 0);
-            let t = JointTargets { run_id: "t".into(), tick: k, targets: s.angles.iter().map(|a| a + 0.05).collect(), neurons: vec![], abduction: vec![] };
+            let t = JointTargets { run_id: "t".into(), tick: k, targets: s.angles.iter().map(|a| a + 0.05).collect(), neurons: vec![], abduction: vec![], rotation: vec![] };
             g.push(&s, (k % 7 != 0).then_some(&t));
             p.push(&s);
         }

@@ -231,6 +231,10 @@ pub struct WalkProblem {
     /// sideways steps off the edge and falls.
     #[serde(default = "forty_metre_ground")]
     pub ground_half_width_m: f64,
+    /// The free biped has hip rotation joints and the controller a heading servo, whose gains
+    /// are three more step-(vi) genes (absent or false: neither, every run before the option).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub hip_rotation: bool,
 }
 
 /// Half the width of the ground of the runs made before `ground_half_width_m` existed, m.
@@ -285,6 +289,9 @@ impl WalkProblem {
         }
         if !(self.warm_up_s.is_finite() && (0.0..=60.0).contains(&self.warm_up_s)) {
             return Err(format!("walk.warm_up_s = {} must be in [0, 60]", self.warm_up_s));
+        }
+        if self.hip_rotation && self.sagittal {
+            return Err("walk.hip_rotation needs the free biped (walk.sagittal = false): the sagittal pelvis cannot yaw".into());
         }
         check_ground_half_width("walk.ground_half_width_m", self.ground_half_width_m)
     }

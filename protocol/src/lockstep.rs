@@ -18,7 +18,7 @@
 //!
 //! ```text
 //! magic     4 bytes  "BMLS"
-//! version   u8       FRAME_VERSION (1)
+//! version   u8       1, or 2 (FRAME_VERSION_ROTATION) when the message has hip rotation
 //! kind      u8       1 = physics.walker_state, 2 = physics.joint_targets
 //! run_id    u8 length, then that many bytes of UTF-8
 //! tick      u64
@@ -27,10 +27,14 @@
 //! feet: 2 × (u8 flags: bit 0 heel, bit 1 toe; heel_force f64; toe_force f64);
 //! pelvis_pos 3 f64; pelvis_rot 4 f64 (x, y, z, w); pelvis_vel 3 f64; trunk_tilt f64;
 //! ankles 6 f64 (right x y z, left x y z); pelvis_height_m f64; weight_n f64;
-//! applied_targets vector; abduction vector
+//! applied_targets vector; abduction vector; version 2 only: rotation vector
 //! -- kind 2, the targets --
-//! targets vector; neurons vector; abduction vector
+//! targets vector; neurons vector; abduction vector; version 2 only: rotation vector
 //! ```
+//!
+//! A message without hip rotation (every walker before `hip_rotation`, and the default one) is
+//! written as version 1, byte for byte the frame of before; with it, as version 2. Readers take
+//! both.
 //!
 //! Vectors carry their count so that a wrong size is reported as JSON's would be (by `validate`),
 //! not misread. Trailing bytes are an error.
@@ -40,6 +44,8 @@ use crate::{Message, ProtocolError};
 
 pub const MAGIC: [u8; 4] = *b"BMLS";
 pub const FRAME_VERSION: u8 = 1;
+/// The version of a frame that carries hip rotation (one more vector at its end).
+pub const FRAME_VERSION_ROTATION: u8 = 2;
 /// The media type lockstep frames are published with.
 pub const ENCODING_LOCKSTEP: &str = "application/x-biomim-lockstep";
 const KIND_STATE: u8 = 1;
@@ -80,9 +86,9 @@ pub fn is_frame(bytes: &[u8]) -> bool {
     bytes.starts_with(&MAGIC)
 }
 
-fn head(out: &mut Vec<u8>, kind: u8, run_id: &str, tick: u64) {
+fn head(out: &mut Vec<u8>, kind: u8, run_id: &str, tick: u64, rotation: &[f64]) {
     out.extend_from_slice(&MAGIC);
-    out.push(FRAME_VERSION);
+    out.push(if rotation.is_empty() { FRAME_VERSION } else { FRAME_VERSION_ROTATION });
     out.push(kind);
     // Run ids are at most 64 bytes (`check_id`); a longer one is cut here and then fails the
     // decoder's `validate` on the far side, which names it.
@@ -109,7 +115,7 @@ fn vector(out: &mut Vec<u8>, xs: &[f64]) {
 /// The state as a frame, without its `bodies` (drawing only; they go out as telemetry).
 pub fn encode_state(s: &WalkerState) -> Vec<u8> {
     let mut out = Vec::with_capacity(512);
-    head(&mut out, KIND_STATE, &s.run_id, s.tick);
+    head(&mut out, KIND_STATE, &s.run_id, s.tick, &s.rotation);
     f64s(&mut out, &[s.time_s]);
     vector(&mut out, &s.angles);
     vector(&mut out, &s.velocities);
@@ -127,16 +133,22 @@ pub fn encode_state(s: &WalkerState) -> Vec<u8> {
     f64s(&mut out, &[s.pelvis_height_m, s.weight_n]);
     vector(&mut out, &s.applied_targets);
     vector(&mut out, &s.abduction);
+    if !s.rotation.is_empty() {
+        vector(&mut out, &s.rotation);
+    }
     out
 }
 
 /// The targets as a frame.
 pub fn encode_targets(t: &JointTargets) -> Vec<u8> {
-    let mut out = Vec::with_capacity(64 + 8 * (t.targets.len() + t.neurons.len() + t.abduction.len()));
-    head(&mut out, KIND_TARGETS, &t.run_id, t.tick);
+    let mut out = Vec::with_capacity(64 + 8 * (t.targets.len() + t.neurons.len() + t.abduction.len() + t.rotation.len()));
+    head(&mut out, KIND_TARGETS, &t.run_id, t.tick, &t.rotation);
     vector(&mut out, &t.targets);
     vector(&mut out, &t.neurons);
     vector(&mut out, &t.abduction);
+    if !t.rotation.is_empty() {
+        vector(&mut out, &t.rotation);
+    }
     out
 }
 
@@ -178,14 +190,14 @@ impl<'a> Reader<'a> {
         let n = self.u8(what)? as usize;
         (0..n).map(|_| self.f64(what)).collect()
     }
-    /// Magic, version, kind, run id and tick.
-    fn head(&mut self, kind: u8) -> Result<(String, u64), ProtocolError> {
+    /// Magic, version, kind, run id and tick; whether the frame carries hip rotation.
+    fn head(&mut self, kind: u8) -> Result<(String, u64, bool), ProtocolError> {
         if self.take(4, "magic")? != MAGIC {
             return Err(self.err("it does not start with the magic bytes BMLS".into()));
         }
         let v = self.u8("version")?;
-        if v != FRAME_VERSION {
-            return Err(self.err(format!("frame version {v} is not the supported version {FRAME_VERSION}")));
+        if v != FRAME_VERSION && v != FRAME_VERSION_ROTATION {
+            return Err(self.err(format!("frame version {v} is not a supported version ({FRAME_VERSION}, or {FRAME_VERSION_ROTATION} with hip rotation)")));
         }
         let k = self.u8("kind")?;
         if k != kind {
@@ -195,7 +207,7 @@ impl<'a> Reader<'a> {
         let id = self.take(n, "run_id")?;
         let run_id = std::str::from_utf8(id).map_err(|e| self.err(format!("run_id is not UTF-8: {e}")))?.to_string();
         let tick = u64::from_le_bytes(self.take(8, "tick")?.try_into().expect("8 bytes"));
-        Ok((run_id, tick))
+        Ok((run_id, tick, v == FRAME_VERSION_ROTATION))
     }
     fn end<T: Message>(self, msg: T) -> Result<T, ProtocolError> {
         if self.at != self.bytes.len() {
@@ -209,7 +221,7 @@ impl<'a> Reader<'a> {
 /// Parses and checks a state frame (its `bodies` empty).
 pub fn decode_state(bytes: &[u8]) -> Result<WalkerState, ProtocolError> {
     let mut r = Reader { bytes, at: 0, kind: WalkerState::KIND };
-    let (run_id, tick) = r.head(KIND_STATE)?;
+    let (run_id, tick, has_rotation) = r.head(KIND_STATE)?;
     let time_s = r.f64("time_s")?;
     let angles = r.vector("angles")?;
     let velocities = r.vector("velocities")?;
@@ -231,6 +243,7 @@ pub fn decode_state(bytes: &[u8]) -> Result<WalkerState, ProtocolError> {
     let weight_n = r.f64("weight_n")?;
     let applied_targets = r.vector("applied_targets")?;
     let abduction = r.vector("abduction")?;
+    let rotation = if has_rotation { r.vector("rotation")? } else { Vec::new() };
     let msg = WalkerState {
         run_id,
         tick,
@@ -249,6 +262,7 @@ pub fn decode_state(bytes: &[u8]) -> Result<WalkerState, ProtocolError> {
         bodies: Vec::new(),
         applied_targets,
         abduction,
+        rotation,
     };
     r.end(msg)
 }
@@ -256,11 +270,12 @@ pub fn decode_state(bytes: &[u8]) -> Result<WalkerState, ProtocolError> {
 /// Parses and checks a targets frame.
 pub fn decode_targets(bytes: &[u8]) -> Result<JointTargets, ProtocolError> {
     let mut r = Reader { bytes, at: 0, kind: JointTargets::KIND };
-    let (run_id, tick) = r.head(KIND_TARGETS)?;
+    let (run_id, tick, has_rotation) = r.head(KIND_TARGETS)?;
     let targets = r.vector("targets")?;
     let neurons = r.vector("neurons")?;
     let abduction = r.vector("abduction")?;
-    r.end(JointTargets { run_id, tick, targets, neurons, abduction })
+    let rotation = if has_rotation { r.vector("rotation")? } else { Vec::new() };
+    r.end(JointTargets { run_id, tick, targets, neurons, abduction, rotation })
 }
 
 /// A state in the given codec (JSON without `bodies`, as the frame).
@@ -323,11 +338,39 @@ mod tests {
             bodies: vec![],
             applied_targets: vec![0.2; 9],
             abduction: vec![0.01, -0.02],
+            rotation: vec![],
         }
     }
 
     fn targets() -> JointTargets {
-        JointTargets { run_id: "r-1".into(), tick: 1234, targets: vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.0, 0.0, 0.0], neurons: (0..18).map(|i| i as f64 / 7.0).collect(), abduction: vec![] }
+        JointTargets { run_id: "r-1".into(), tick: 1234, targets: vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.0, 0.0, 0.0], neurons: (0..18).map(|i| i as f64 / 7.0).collect(), abduction: vec![], rotation: vec![] }
+    }
+
+    /// Without hip rotation a frame is version 1, the frame of before the joint existed; with
+    /// it, version 2 carrying the rotation vector at its end, round trip bit for bit. A version
+    /// 1 frame with bytes after it is still refused (no silent rotation).
+    #[test]
+    fn hip_rotation_travels_in_version_2_frames_only() {
+        let (s, t) = (state(), targets());
+        assert_eq!(encode_state(&s)[4], FRAME_VERSION);
+        assert_eq!(encode_targets(&t)[4], FRAME_VERSION);
+        let s2 = WalkerState { rotation: vec![0.05, -std::f64::consts::FRAC_1_SQRT_2 / 10.0], ..s.clone() };
+        let t2 = JointTargets { rotation: vec![-0.1, 1.0 / 3.0], ..t.clone() };
+        let (fs, ft) = (encode_state(&s2), encode_targets(&t2));
+        assert_eq!((fs[4], ft[4]), (FRAME_VERSION_ROTATION, FRAME_VERSION_ROTATION));
+        assert_eq!(fs.len(), encode_state(&s).len() + 1 + 16);
+        assert_eq!(decode_state(&fs).unwrap(), s2);
+        assert_eq!(decode_targets(&ft).unwrap(), t2);
+        // The version byte says what follows: a v1 frame with a rotation vector appended, or a
+        // v2 frame without one, is an error that names it.
+        let mut v1_plus = encode_targets(&t);
+        v1_plus.extend_from_slice(&ft[encode_targets(&t).len()..]);
+        assert!(decode_targets(&v1_plus).unwrap_err().to_string().contains("17 bytes after the end"));
+        let mut v2_short = encode_targets(&t);
+        v2_short[4] = FRAME_VERSION_ROTATION;
+        assert!(decode_targets(&v2_short).unwrap_err().to_string().contains("rotation"));
+        let bad = JointTargets { rotation: vec![0.1], ..t };
+        assert!(decode_targets(&encode_targets(&bad)).unwrap_err().to_string().contains("1 rotation targets"));
     }
 
     #[test]
@@ -372,9 +415,9 @@ mod tests {
         let mut long = good.clone();
         long.push(0);
         assert!(decode_targets(&long).unwrap_err().to_string().contains("1 bytes after the end"));
-        let mut v2 = good.clone();
-        v2[4] = 2;
-        assert!(decode_targets(&v2).unwrap_err().to_string().contains("frame version 2"));
+        let mut v3 = good.clone();
+        v3[4] = 3;
+        assert!(decode_targets(&v3).unwrap_err().to_string().contains("frame version 3"));
         // A state frame where targets are expected.
         assert!(decode_targets(&encode_state(&state())).unwrap_err().to_string().contains("frame kind 1 where 2"));
         assert!(decode_targets(b"\x00not json").unwrap_err().to_string().contains("magic"));

@@ -107,6 +107,10 @@ pub struct WalkerState {
     /// biped (which has the joints), none from the sagittal one or older simulators.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub abduction: Vec<f64>,
+    /// Hip rotation angles, right and left (rad, external positive): 2 values from a biped with
+    /// the joint (`hip_rotation`), none otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rotation: Vec<f64>,
 }
 
 /// A body as a box: centre, rotation (x, y, z, w), half extents.
@@ -154,6 +158,10 @@ impl Message for WalkerState {
             return Err(format!("abduction has {} values (0 or 2)", self.abduction.len()));
         }
         check_finite("abduction", &self.abduction)?;
+        if !(self.rotation.is_empty() || self.rotation.len() == 2) {
+            return Err(format!("rotation has {} values (0 or 2)", self.rotation.len()));
+        }
+        check_finite("rotation", &self.rotation)?;
         for b in &self.bodies {
             if b.pos.iter().chain(&b.rot).chain(&b.half_size).any(|x| !x.is_finite()) {
                 return Err(format!("body `{}` has a non-finite pose", b.name));
@@ -179,6 +187,10 @@ pub struct JointTargets {
     /// controller's coronal balance). None: held where they were (0 at the start).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub abduction: Vec<f64>,
+    /// Hip rotation targets, right and left (rad, external positive; the controller's heading
+    /// servo), for a biped with the joint. None: held where they were (0 at the start).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rotation: Vec<f64>,
 }
 
 /// A controller's answer to a tick it has no targets for (an unreadable state, a tick out of
@@ -210,6 +222,10 @@ impl Message for JointTargets {
             return Err(format!("{} abduction targets (0 or 2)", self.abduction.len()));
         }
         check_finite("abduction", &self.abduction)?;
+        if !(self.rotation.is_empty() || self.rotation.len() == 2) {
+            return Err(format!("{} rotation targets (0 or 2)", self.rotation.len()));
+        }
+        check_finite("rotation", &self.rotation)?;
         check_finite("neurons", &self.neurons)
     }
 }
@@ -229,7 +245,7 @@ mod tests {
     use super::*;
 
     fn targets(abduction: Vec<f64>) -> JointTargets {
-        JointTargets { run_id: "r1".into(), tick: 3, targets: vec![0.0; 9], neurons: vec![], abduction }
+        JointTargets { run_id: "r1".into(), tick: 3, targets: vec![0.0; 9], neurons: vec![], abduction, rotation: vec![] }
     }
 
     #[test]

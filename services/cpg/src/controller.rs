@@ -33,7 +33,29 @@
 //! - swing: the leg held vertical in the world (−s_j·φ) plus lateral foot placement
 //!   c_ld·d_j + c_lv·v_j, d_j how far the pelvis has moved toward leg j's side from the stance
 //!   ankle beyond where it was at the start, v_j its speed that way.
-//! Lateral quantities are in the world frame (the walk is along +X; yaw is not corrected).
+//! Lateral quantities are in the world frame (the walk is along +X), or with `heading_frame` in
+//! the pelvis' heading frame.
+//!
+//! # Heading servo (free mode with hip rotation; beyond the paper)
+//! Without a hip rotation joint the pelvis' yaw is the stance foot's, and nothing turns the
+//! walker back when its feet slip round: the default walker's heading swung over 108° in its
+//! 60 s (`walk.md`, "heading range"), against the gait data's 8.8°. A biped with hip rotation
+//! (`hip_rotation`; external positive, so a foot's heading is ψ + s_j·r_j with s_r = +1,
+//! s_l = −1) gets, with ψ the pelvis' heading (toward −Z positive) and the wanted heading
+//! ψ* = clamp(k_s·z, ±[`MAX_STEER_RAD`]) (z the pelvis' offset from the walk's line, +Z
+//! positive: steering back onto the line), and w_j as above:
+//! - stance: the hip's target is s_j·(φ_j − ψ_j*) + s_j·k_ψ̇·ψ̇, φ_j the stance foot's heading
+//!   when it was planted (ψ + s_j·r_j at the tick its load share rose past one half) and
+//!   ψ_j* = φ_j + k_ψ·(ψ* − φ_j): the servo turns the pelvis on the planted foot from the
+//!   foot's heading toward ψ* (k_ψ = 1: all the way);
+//! - swing: s_j·k_ψ·(ψ* − ψ), so the foot lands facing ψ* (k_ψ = 1: all the way; gains over 1
+//!   act as 1 on both legs, the rest of k_ψ is unused);
+//! Why the planted heading and not the measured angle: a target of "measured r_j + a
+//! correction" leaves the stance leg's rotation without a spring; measured (`biomim walk
+//! --heading-servo 1,0,0 --trace`), the stance foot then spun on the ground (its heading
+//! −0.44 → 1.58 rad in 0.2 s, the hip's yaw torque above what the sole's friction holds) and
+//! the target followed it round: the walker fell at 1.7 s.
+//! k_ψ = 0 (the default) leaves the rotation targets at 0.
 //!
 //! Waist: the CPG's waist outputs are pelvis angles in the data; the biped's waist hinges sit
 //! between pelvis and upper body, so they get the oscillating part with the opposite sign
@@ -107,15 +129,34 @@ pub struct Feedback {
     /// mix the two.
     #[serde(default)]
     pub heading_frame: bool,
+    /// Heading servo (free mode with hip rotation; module docs): k_ψ, how much of the way from
+    /// the planted foot's heading (stance) or the pelvis' (swing) to the wanted one the hips
+    /// turn, 0 to 1 (0: off, the rotation targets stay 0; more acts as 1); k_ψ̇, rad of stance-hip
+    /// rotation per rad/s of turning; k_s, rad of wanted heading per m off the walk's line.
+    /// Absent from every file before the joint.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub yaw: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub yaw_rate: f64,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub steer: f64,
 }
+
+/// The most the heading servo turns away from the walk's line to steer back onto it, rad (about
+/// 17°: a walker 1 m off the line at k_s = 0.3 heads back at 0.3 rad).
+pub const MAX_STEER_RAD: f64 = 0.3;
 
 fn one() -> f64 {
     1.0
 }
 
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 impl Default for Feedback {
     fn default() -> Self {
-        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0, waist: 1.0, heading_frame: false }
+        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0, waist: 1.0, heading_frame: false, yaw: 0.0, yaw_rate: 0.0, steer: 0.0 }
     }
 }
 
@@ -141,6 +182,12 @@ pub struct Sensors {
     pub lateral: [f64; 2],
     /// Pelvis speed to the right and to the left, m/s (one is minus the other).
     pub lateral_speed: [f64; 2],
+    /// Pelvis heading ψ, rad, toward −Z positive (`biomim_protocol::physics::heading`; the world's,
+    /// whatever the frame of the rest), and its offset from the walk's line, m, +Z positive.
+    pub heading: f64,
+    pub sideways: f64,
+    /// Measured right and left hip rotation, rad, external positive (0 without the joint).
+    pub rotation: [f64; 2],
 }
 
 pub struct CpgController {
@@ -159,6 +206,10 @@ pub struct CpgController {
     /// `lateral` at the first tick (both feet under the hips): the placement's zero.
     lateral0: Option<[f64; 2]>,
     abduction: [f64; 2],
+    last_heading: Option<f64>,
+    rotation: [f64; 2],
+    /// Each foot's heading when it was planted (the heading servo's φ_j), none while it swings.
+    planted: [Option<f64>; 2],
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -181,7 +232,7 @@ impl CpgController {
             offset[k] = params[crate::biped::osc_slot(k, crate::biped::OFFSET)];
         }
         let waist_center = crate::biped::WAIST.map(|k| offset[k]);
-        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, waist_center, out: [0.0; 9], last_pitch: None, last_roll: None, lateral0: None, abduction: [0.0; 2] })
+        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, waist_center, out: [0.0; 9], last_pitch: None, last_roll: None, lateral0: None, abduction: [0.0; 2], last_heading: None, rotation: [0.0; 2], planted: [None; 2] })
     }
 
     /// Sets feed from the sensors, steps the network by dt, returns the joint targets (rad, the
@@ -203,6 +254,10 @@ impl CpgController {
             ("lateral[1]", s.lateral[1]),
             ("lateral_speed[0]", s.lateral_speed[0]),
             ("lateral_speed[1]", s.lateral_speed[1]),
+            ("heading", s.heading),
+            ("sideways", s.sideways),
+            ("rotation[0]", s.rotation[0]),
+            ("rotation[1]", s.rotation[1]),
         ];
         for (what, v) in checked {
             if !v.is_finite() {
@@ -267,7 +322,44 @@ impl CpgController {
             }
         }
         self.abduction = self.coronal(s);
+        self.rotation = self.heading_servo(s);
         Ok(t)
+    }
+
+    /// The hip rotation targets of the heading servo (module docs), right and left.
+    fn heading_servo(&mut self, s: &Sensors) -> [f64; 2] {
+        let f = self.feedback;
+        // The turn since the last tick, taken into (−π, π] (a heading passing ±π is one step).
+        let turn_rate = self.last_heading.map_or(0.0, |h| (s.heading - h + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI) / self.dt;
+        self.last_heading = Some(s.heading);
+        if f.yaw == 0.0 {
+            return [0.0; 2];
+        }
+        let wanted = (f.steer * s.sideways).clamp(-MAX_STEER_RAD, MAX_STEER_RAD);
+        let error = (s.heading - wanted + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let total = s.load[0].max(0.0) + s.load[1].max(0.0);
+        let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let mut out = [0.0; 2];
+        for (leg, side) in [(0usize, 1.0), (1, -1.0)] {
+            let w = if total > 1e-3 { s.load[leg].max(0.0) / total } else { 0.0 };
+            // The foot's heading is latched when it takes over the load, and forgotten when it
+            // gives it up.
+            let planted = if w > 0.5 { *self.planted[leg].get_or_insert(s.heading + side * s.rotation[leg]) } else {
+                self.planted[leg] = None;
+                s.heading + side * s.rotation[leg]
+            };
+            let k = f.yaw.min(1.0);
+            let goal = planted + k * wrap(wanted - planted);
+            let stance = side * (wrap(planted - goal) + f.yaw_rate * turn_rate);
+            let swing = -side * k * error;
+            out[leg] = w * stance + (1.0 - w) * swing;
+        }
+        out
+    }
+
+    /// The hip rotation targets of the last tick (rad, external positive).
+    pub fn rotation(&self) -> [f64; 2] {
+        self.rotation
     }
 
     /// The hip ab/adduction targets of the coronal balance (module docs), right and left.

@@ -119,6 +119,49 @@ fn coronal_balance_levels_the_pelvis_and_places_the_foot_sideways() {
     assert_eq!(c.abduction(), [0.0; 2]);
 }
 
+/// The heading servo (free mode with hip rotation; controller docs) turns the right way and
+/// holds the planted foot's heading: with the right leg loaded and its foot planted 0.2 rad to
+/// the right of the line (heading +0.2, hip rotation 0), the right hip's target turns the pelvis
+/// k_ψ of the way back (−s_r·k_ψ·0.2 relative to the foot) and stays there while the foot slips
+/// round under it (the measured rotation moves, the target does not); the unloaded left foot
+/// is aimed at the wanted heading; off the line the wanted heading steers back (at most 0.3
+/// rad); k_ψ = 0 leaves both targets at 0.
+#[test]
+fn the_heading_servo_turns_back_to_the_line_and_holds_the_planted_heading() {
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let fb = Feedback { yaw: 0.5, yaw_rate: 0.0, steer: 0.2, ..Feedback::default() };
+    let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+    let planted = Sensors { load: [1.0, 0.0], heading: 0.2, rotation: [0.0, 0.0], ..Default::default() };
+    c.tick(&planted).unwrap();
+    let [r, l] = c.rotation();
+    // Stance, right (s_r = +1): r* = s_r·(φ − goal) with goal = φ + 0.5·(0 − φ): 0.5·0.2.
+    assert!((r - 0.1).abs() < 1e-12, "{r}");
+    // Swing, left (s_l = −1): s_l·k_ψ·(ψ* − ψ) = −1 · 0.5 · (0 − 0.2).
+    assert!((l - 0.1).abs() < 1e-12, "{l}");
+    // The right foot slips 0.3 rad round with the pelvis (rotation unchanged, heading 0.5): the
+    // planted heading is kept, so is the target.
+    c.tick(&Sensors { heading: 0.5, ..planted }).unwrap();
+    assert!((c.rotation()[0] - 0.1).abs() < 1e-12, "{:?}", c.rotation());
+    // Lifted and planted again there: a new latch, 0.5 · 0.5.
+    c.tick(&Sensors { load: [0.0, 1.0], heading: 0.5, ..planted }).unwrap();
+    c.tick(&Sensors { heading: 0.5, ..planted }).unwrap();
+    assert!((c.rotation()[0] - 0.25).abs() < 1e-12, "{:?}", c.rotation());
+    // 1 m left of the line (+Z) the wanted heading is 0.2 rad (toward −Z); 3 m: capped at 0.3.
+    for (z, wanted) in [(1.0, 0.2), (3.0, biomim_cpg::controller::MAX_STEER_RAD)] {
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        c.tick(&Sensors { load: [1.0, 0.0], sideways: z, ..Default::default() }).unwrap();
+        // Stance right at heading 0: 0.5 of the way to `wanted`, so −0.5·wanted of rotation
+        // (s_r = +1: the pelvis turns toward +heading when the right hip rotates inward).
+        assert!((c.rotation()[0] + 0.5 * wanted).abs() < 1e-12, "z {z}: {:?}", c.rotation());
+    }
+    let mut off = CpgController::new(&params(), &s, &SETTINGS, Feedback { yaw: 0.0, ..fb }).unwrap();
+    off.tick(&Sensors { load: [1.0, 0.0], heading: 0.4, sideways: 2.0, ..Default::default() }).unwrap();
+    assert_eq!(off.rotation(), [0.0; 2]);
+    // A NaN heading is refused by name.
+    let e = c.tick(&Sensors { heading: f64::NAN, ..planted }).err().expect("refused").to_string();
+    assert!(e.contains("heading"), "{e}");
+}
+
 /// The waist hinges get the oscillating part of the pattern only (controller docs: Waist): the
 /// targets centre on 0 even where the oscillator pair is asymmetric, so that y_e − y_f does
 /// not average 0 and θ does not centre on `offset`.

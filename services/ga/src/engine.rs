@@ -637,7 +637,7 @@ impl StagedFit {
 /// The gene layout of a scheduled step (step (vi)'s depends on the biped's mode).
 fn plan_for(c: &FitConfig, s: &ScheduledStep) -> StepPlan {
     match (s.step, &c.walk) {
-        (StepId::Walk, Some(w)) => StepPlan::for_walk(s.structure, w.trial.sagittal),
+        (StepId::Walk, Some(w)) => StepPlan::for_walk(s.structure, w.trial.sagittal, w.trial.hip_rotation),
         _ => StepPlan::new(s.step, s.structure),
     }
 }

@@ -109,9 +109,9 @@ impl StepPlan {
     }
 
     /// Step (vi)'s plan for the mode (the free biped has the coronal genes too).
-    pub fn for_walk(structure: Structure, sagittal: bool) -> Self {
+    pub fn for_walk(structure: Structure, sagittal: bool, hip_rotation: bool) -> Self {
         let mut plan = Self::new(StepId::Walk, structure);
-        plan.genes = vec![Vec::new(); crate::walking::genes(sagittal)];
+        plan.genes = vec![Vec::new(); crate::walking::genes(sagittal, hip_rotation)];
         plan
     }
 

@@ -24,6 +24,9 @@
 //! | 16 | free mode only: lateral foot placement per m toward the swing side, rad/m | |x| / 3 |
 //! | 17 | free mode only: lateral foot placement per m/s that way, rad·s/m | |x| / 12 |
 //! | 18 | free mode only: waist obliquity and rotation amplitude × | |x| / 6 |
+//! | 19 | `walk.hip_rotation` only: heading servo, share of the way to the wanted heading (0–1) | |x| / 6 |
+//! | 20 | `walk.hip_rotation` only: its damping, rad per rad/s of turning | |x| / 20 |
+//! | 21 | `walk.hip_rotation` only: steering back to the line, rad of heading per m off it | |x| / 12 |
 //!
 //! Sagittal mode has no ab/adduction joint (and welds the waist's obliquity and rotation), so
 //! its genome is the first 15 genes (and a seeded sagittal run draws the same genomes as before
@@ -64,21 +67,23 @@ pub const GENES: usize = 15;
 pub const GENES_FREE: usize = 19;
 /// Free genomes written before gene 18 (the waist's amplitude).
 pub const GENES_FREE_V1: usize = 18;
+/// The free biped with hip rotation (`walk.hip_rotation`): the heading servo's three genes more.
+pub const GENES_ROTATION: usize = 22;
 
 /// A step-(vi) genome of a run in `sagittal` or free mode from its hex (`results.json`): free
 /// genomes from before the waist gene ([`GENES_FREE_V1`]) read too.
-pub fn genome_from_hex(hex: &str, sagittal: bool, coding: &crate::genome::Coding) -> Result<crate::genome::Genome, String> {
+pub fn genome_from_hex(hex: &str, sagittal: bool, hip_rotation: bool, coding: &crate::genome::Coding) -> Result<crate::genome::Genome, String> {
     let bits = |genes: usize| genes * coding.bits as usize;
-    let genes = if !sagittal && hex.len() == bits(GENES_FREE_V1).div_ceil(4) { GENES_FREE_V1 } else { self::genes(sagittal) };
+    let genes = if !sagittal && !hip_rotation && hex.len() == bits(GENES_FREE_V1).div_ceil(4) { GENES_FREE_V1 } else { self::genes(sagittal, hip_rotation) };
     crate::genome::Genome::from_hex(hex, bits(genes))
 }
 
-/// Genes of step (vi) for the mode.
-pub fn genes(sagittal: bool) -> usize {
-    if sagittal {
-        GENES
-    } else {
-        GENES_FREE
+/// Genes of step (vi) for the mode (`hip_rotation` counts in free mode only).
+pub fn genes(sagittal: bool, hip_rotation: bool) -> usize {
+    match (sagittal, hip_rotation) {
+        (true, _) => GENES,
+        (false, false) => GENES_FREE,
+        (false, true) => GENES_ROTATION,
     }
 }
 
@@ -93,8 +98,8 @@ pub struct WalkTuning {
 
 impl WalkTuning {
     pub fn decode(x: &[f64]) -> Result<Self, String> {
-        if ![GENES, GENES_FREE_V1, GENES_FREE].contains(&x.len()) {
-            return Err(format!("{} walk genes, need {GENES} (sagittal) or {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene)", x.len()));
+        if ![GENES, GENES_FREE_V1, GENES_FREE, GENES_ROTATION].contains(&x.len()) {
+            return Err(format!("{} walk genes, need {GENES} (sagittal), {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene) or {GENES_ROTATION} (free with hip rotation)", x.len()));
         }
         let coronal = |i: usize, scale: f64| x.get(i).map_or(0.0, |v| v.abs() / scale);
         Ok(Self {
@@ -117,6 +122,9 @@ impl WalkTuning {
                 waist: x.get(18).map_or(1.0, |v| v.abs() / 6.0),
                 // The problem's, set in `trial` (not a gene).
                 heading_frame: false,
+                yaw: coronal(19, 6.0),
+                yaw_rate: coronal(20, 20.0),
+                steer: coronal(21, 12.0),
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -143,11 +151,12 @@ impl WalkTuning {
             solver_iterations: w.solver_iterations,
             pgs_iterations: w.pgs_iterations,
             ground_half_width_m: w.ground_half_width_m,
+            hip_rotation: w.hip_rotation.then(biomim_sim_biped::JointSpec::rotation_default),
             ..BipedConfig::default()
         };
         biped.substeps = ((dt_s / biped.dt_s).round() as u32).max(1);
         biped.dt_s = dt_s / biped.substeps as f64;
-        for j in biped.joints.iter_mut().chain([&mut biped.hip_abduction]) {
+        for j in biped.joints.iter_mut().chain([&mut biped.hip_abduction]).chain(biped.hip_rotation.as_mut()) {
             j.k *= self.stiffness_scale;
             j.c *= self.stiffness_scale;
         }
@@ -276,7 +285,10 @@ mod tests {
         }
         let free = WalkTuning::decode(&x(GENES_FREE)).unwrap().feedback;
         assert_eq!((free.waist, free.roll), (0.5, 0.75));
-        for n in [14, 16, 17, 20] {
+        assert_eq!((free.yaw, free.yaw_rate, free.steer), (0.0, 0.0, 0.0), "no heading servo without its genes");
+        let rot = WalkTuning::decode(&x(GENES_ROTATION)).unwrap().feedback;
+        assert_eq!((rot.waist, rot.roll, rot.yaw, rot.yaw_rate, rot.steer), (0.5, 0.75, 0.25, 0.075, 0.125));
+        for n in [14, 16, 17, 20, 21, 23] {
             let e = WalkTuning::decode(&x(n)).unwrap_err();
             assert!(e.contains(&format!("{n} walk genes")), "{e}");
         }
@@ -286,11 +298,14 @@ mod tests {
     fn run_genomes_read_from_hex_in_both_modes() {
         let c = crate::genome::Coding::PAPER;
         let hex = |genes: usize| crate::genome::Genome::from_codes(&vec![2048; genes], &c).to_hex();
-        assert_eq!(genome_from_hex(&hex(GENES), true, &c).unwrap().genes(&c), GENES);
-        assert_eq!(genome_from_hex(&hex(GENES_FREE), false, &c).unwrap().genes(&c), GENES_FREE);
-        assert_eq!(genome_from_hex(&hex(GENES_FREE_V1), false, &c).unwrap().genes(&c), GENES_FREE_V1);
+        assert_eq!(genome_from_hex(&hex(GENES), true, false, &c).unwrap().genes(&c), GENES);
+        assert_eq!(genome_from_hex(&hex(GENES_FREE), false, false, &c).unwrap().genes(&c), GENES_FREE);
+        assert_eq!(genome_from_hex(&hex(GENES_FREE_V1), false, false, &c).unwrap().genes(&c), GENES_FREE_V1);
+        assert_eq!(genome_from_hex(&hex(GENES_ROTATION), false, true, &c).unwrap().genes(&c), GENES_ROTATION);
+        // A hip-rotation run reads its own genomes only (not a 19-gene one as if it were).
+        assert!(genome_from_hex(&hex(GENES_FREE), false, true, &c).unwrap_err().contains("hex digits"));
         // A sagittal run does not take a free genome.
-        assert!(genome_from_hex(&hex(GENES_FREE), true, &c).unwrap_err().contains("hex digits"));
+        assert!(genome_from_hex(&hex(GENES_FREE), true, false, &c).unwrap_err().contains("hex digits"));
     }
 
     #[test]
@@ -334,6 +349,7 @@ mod tests {
             draw: 0,
             heading_frame: false,
             ground_half_width_m: 20.0,
+            hip_rotation: false,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);

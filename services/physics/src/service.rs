@@ -482,7 +482,7 @@ impl Walker {
             f(self.index, &p.state, targets.as_ref());
         }
         let t_obs = t_obs.elapsed();
-        let fell = self.sess.step(targets.as_ref().map(|t| (t.targets.as_slice(), t.abduction.as_slice()))).map_err(|e| anyhow!(e))?;
+        let fell = self.sess.step(targets.as_ref()).map_err(|e| anyhow!(e))?;
         let st = self.sess.state();
         self.trajectory.push(trajectory_row(st));
         // The observer's time is not the simulator's own work.
@@ -587,7 +587,7 @@ pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_i
                 lockstep::decode_targets_any(&lockstep::encode_targets_as(codec, &t)).map_err(bad)?
             }
         };
-        let fell = phys.step(Some((&t.targets, &t.abduction)))?;
+        let fell = phys.step(Some(&t))?;
         traj.push(trajectory_row(phys.state()));
         if fell {
             break;

@@ -119,6 +119,7 @@ pub fn sensors(s: &WalkerState, heading_frame: bool) -> Sensors {
     // Toward the right is −Z: the pelvis' offset toward each leg's side from the other's ankle.
     let lateral = [-left(rel(1)), left(rel(0))];
     let abduction = if s.abduction.len() == 2 { [s.abduction[0], s.abduction[1]] } else { [0.0; 2] };
+    let rotation = if s.rotation.len() == 2 { [s.rotation[0], s.rotation[1]] } else { [0.0; 2] };
     let v = s.pelvis_vel;
     Sensors {
         load: [load(0), load(1)],
@@ -130,11 +131,17 @@ pub fn sensors(s: &WalkerState, heading_frame: bool) -> Sensors {
         abduction,
         lateral,
         lateral_speed: [-left(v), left(v)],
+        // The heading servo's, in the world frame whatever `heading_frame` (it steers there).
+        heading: heading(s.pelvis_rot),
+        sideways: s.pelvis_pos[2],
+        rotation,
     }
 }
 
 /// The state message of a biped state (what the simulator puts on the bus).
-pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> WalkerState {
+/// `has_rotation`: whether the biped has hip rotation joints (`Biped::has_hip_rotation`); only
+/// then does the message carry their angles.
+pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64, has_rotation: bool) -> WalkerState {
     let f = |c: &biomim_sim_biped::FootContact| FootSense { heel: c.heel, toe: c.toe, heel_force: c.heel_force, toe_force: c.toe_force };
     WalkerState {
         run_id: run_id.to_string(),
@@ -153,6 +160,7 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
         weight_n,
         applied_targets: Vec::new(),
         abduction: if s.mode == Mode::Free { s.abduction.to_vec() } else { Vec::new() },
+        rotation: if has_rotation { s.rotation.to_vec() } else { Vec::new() },
         bodies: s
             .bodies
             .iter()
@@ -195,7 +203,9 @@ impl WalkController {
         t.iter_mut().zip(&self.start).for_each(|(x, s0)| *x = s0 + blend * (*x - s0));
         // Ab/adduction ramps in from 0 (the start posture has none).
         let abduction = if s.abduction.is_empty() { Vec::new() } else { self.ctl.abduction().iter().map(|a| blend * a).collect() };
-        Ok(JointTargets { run_id: s.run_id.clone(), tick: s.tick, targets: t.to_vec(), neurons: self.ctl.outputs(), abduction })
+        // So does hip rotation, for a walker that has it.
+        let rotation = if s.rotation.is_empty() { Vec::new() } else { self.ctl.rotation().iter().map(|a| blend * a).collect() };
+        Ok(JointTargets { run_id: s.run_id.clone(), tick: s.tick, targets: t.to_vec(), neurons: self.ctl.outputs(), abduction, rotation })
     }
 }
 
@@ -221,7 +231,7 @@ impl PhysicsSession {
 
     /// The state message of the current tick.
     pub fn message(&self) -> WalkerState {
-        let mut m = state_message(&self.run_id, self.tick, &self.state, self.monitor.weight_n());
+        let mut m = state_message(&self.run_id, self.tick, &self.state, self.monitor.weight_n(), self.biped.has_hip_rotation());
         if self.tick > 0 {
             m.applied_targets = self.biped.targets().to_vec();
         }
@@ -239,13 +249,18 @@ impl PhysicsSession {
 
     /// Applies targets (held from the last tick when `None`), pushes if due, steps one control
     /// tick; returns true when the walker has fallen.
-    pub fn step(&mut self, targets: Option<(&[f64], &[f64])>) -> Result<bool, WalkError> {
-        if let Some((t, abduction)) = targets {
-            self.biped.set_targets(t)?;
-            match abduction {
+    pub fn step(&mut self, targets: Option<&JointTargets>) -> Result<bool, WalkError> {
+        if let Some(t) = targets {
+            self.biped.set_targets(&t.targets)?;
+            match t.abduction.as_slice() {
                 [] => {}
                 [r, l] => self.biped.set_abduction_targets([*r, *l])?,
                 more => return Err(WalkError::Config(format!("{} abduction targets (0 or 2)", more.len()))),
+            }
+            match t.rotation.as_slice() {
+                [] => {}
+                [r, l] => self.biped.set_rotation_targets([*r, *l])?,
+                more => return Err(WalkError::Config(format!("{} rotation targets (0 or 2)", more.len()))),
             }
         }
         if let (Some(p), false) = (&self.config.push, self.pushed) {
@@ -437,7 +452,7 @@ pub fn run_trial(
         let state = phys.message();
         let targets = ctl.on_state(&state)?;
         on_tick(&state, &targets);
-        if phys.step(Some((&targets.targets, &targets.abduction)))? {
+        if phys.step(Some(&targets))? {
             break;
         }
     }
@@ -522,6 +537,7 @@ mod tests {
             weight_n: 686.0,
             applied_targets: Vec::new(),
             abduction: vec![0.02, -0.03],
+            rotation: Vec::new(),
             bodies: Vec::new(),
         }
     }

@@ -109,6 +109,13 @@ impl JointSpec {
     pub fn abduction_default() -> JointSpec {
         JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-30.0f64).to_radians(), max: 45.0f64.to_radians() }
     }
+
+    /// Hip rotation (free mode, [`BipedConfig::hip_rotation`]): the hip flexion's motor (k 800,
+    /// c 40, τ_max 200); range ±40° internal/external rotation (adult hip rotation is about
+    /// 35–45° each way in the usual goniometry tables (check); the walk uses a few degrees).
+    pub fn rotation_default() -> JointSpec {
+        JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-40.0f64).to_radians(), max: 40.0f64.to_radians() }
+    }
 }
 
 /// Everything that defines a biped and its world.
@@ -150,6 +157,14 @@ pub struct BipedConfig {
     /// the controller's coronal balance. Sagittal mode has no such joint.
     #[serde(default = "JointSpec::abduction_default")]
     pub hip_abduction: JointSpec,
+    /// Hip rotation (free mode only; about the pelvis' vertical, external positive): a yaw hinge
+    /// from the pelvis to a light link (0.5 kg, from the pelvis) ahead of the ab/adduction hinge,
+    /// the order of most humanoid robots' hips (yaw, roll, pitch). None (the default, and every
+    /// run before this option): no such joint, the stance foot's yaw is the pelvis' and nothing
+    /// but the feet's slipping turns the walker. Not driven by the CPG network: the
+    /// controller's heading servo does ([`Biped::set_rotation_targets`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hip_rotation: Option<JointSpec>,
     /// Principal inertia (kg·m²) of each light link of the free biped (the two waist links, the
     /// two hip links), about their centres. 0: their small boxes' own (0.0018 and 0.0006 kg·m²;
     /// what a file without this field had). On impulse joints those tiny inertias between heavy
@@ -193,6 +208,7 @@ impl Default for BipedConfig {
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
             hip_abduction: JointSpec::abduction_default(),
+            hip_rotation: None,
             link_inertia_kg_m2: LINK_INERTIA_KG_M2,
             bump_height_m: 0.0,
             bump_spacing_m: 0.5,
@@ -256,8 +272,11 @@ impl BipedConfig {
         if self.pgs_iterations == 0 || self.pgs_iterations > 50 {
             return bad(format!("pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
         }
-        for (i, j) in self.joints.iter().chain([&self.hip_abduction]).enumerate() {
-            let name = JOINTS.get(i).copied().unwrap_or("hip_abduction");
+        if self.hip_rotation.is_some() && self.mode != Mode::Free {
+            return bad("hip_rotation needs mode = free (the sagittal biped's pelvis cannot yaw)".into());
+        }
+        for (i, j) in self.joints.iter().chain([&self.hip_abduction]).chain(self.hip_rotation.as_ref()).enumerate() {
+            let name = JOINTS.get(i).copied().unwrap_or(if i == 9 { "hip_abduction" } else { "hip_rotation" });
             let ok = [j.k, j.c, j.tau_max, j.min, j.max].iter().all(|x| x.is_finite())
                 && j.k >= 0.0
                 && j.c >= 0.0
@@ -328,6 +347,9 @@ pub struct BipedState {
     pub torques: [f64; 9],
     /// Right and left hip ab/adduction angle (rad, outward positive; free mode; 0 in sagittal).
     pub abduction: [f64; 2],
+    /// Right and left hip rotation angle (rad, external positive), when the biped has the joint
+    /// ([`BipedConfig::hip_rotation`]); 0 without it.
+    pub rotation: [f64; 2],
     pub feet: [FootContact; 2],
     /// Pelvis position (m), orientation (quaternion x, y, z, w), linear velocity (m/s).
     pub pelvis_pos: [f64; 3],
@@ -377,6 +399,9 @@ pub struct Biped {
     /// Hip ab/adduction joints, right and left (free mode; empty in sagittal mode).
     abduction: Vec<Joint>,
     abduction_targets: [f64; 2],
+    /// Hip rotation joints, right and left (with `hip_rotation`; else empty).
+    rotation: Vec<Joint>,
+    rotation_targets: [f64; 2],
     pelvis: RigidBodyHandle,
     trunk: RigidBodyHandle,
     feet: [RigidBodyHandle; 2],
@@ -399,6 +424,35 @@ const GROUND: InteractionGroups = InteractionGroups::new(Group::GROUP_2, Group::
 
 fn v3(x: f64, y: f64, z: f64) -> Vector {
     Vector::new(x as f32, y as f32, z as f32)
+}
+
+/// Sets the right and left motors of a pair of hinges outside the network (ab/adduction,
+/// rotation) to `targets` clamped to `spec`'s limits; returns the clamped targets. A target that
+/// is not finite is refused before any motor changes (`first_index` numbers the pair in errors).
+fn set_pair(world: &mut PhysicsWorld, joints: &[Joint], spec: JointSpec, targets: [f64; 2], first_index: usize, names: [&'static str; 2]) -> Result<[f64; 2], BipedError> {
+    for (k, &t) in targets.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(BipedError::Target { index: first_index + k, name: names[k], value: t });
+        }
+    }
+    let clamped = targets.map(|t| t.clamp(spec.min, spec.max));
+    for (j, t) in joints.iter().zip(clamped) {
+        let target = j.sign * t as f32;
+        match j.handle {
+            JointHandle::Impulse(h) => {
+                if let Some(ij) = world.impulse_joints.get_mut(h, true) {
+                    ij.data.set_motor_position(JointAxis::AngX, target, spec.k as f32, spec.c as f32);
+                }
+            }
+            JointHandle::Multibody(h) => {
+                if let Some(link) = world.multibody_joints.get_mut(h).and_then(|(mb, id)| mb.link_mut(id)) {
+                    link.joint.data.set_motor_position(JointAxis::AngX, target, spec.k as f32, spec.c as f32);
+                }
+            }
+            JointHandle::Welded => {}
+        }
+    }
+    Ok(clamped)
 }
 
 impl Biped {
@@ -504,7 +558,9 @@ impl Biped {
         // Free mode: a hip link (a 0.03 m cube at each hip joint, between its ab/adduction and
         // flexion hinges) of 1 kg taken from the pelvis, whose lower corners it sits in.
         let hip_link_mass = if c.mode == Mode::Free { 1.0 } else { 0.0 };
-        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m - 2.0 * hip_link_mass, [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked, false);
+        // With hip rotation, a yaw link of 0.5 kg per hip, also from the pelvis.
+        let yaw_link_mass = if c.hip_rotation.is_some() { 0.5 } else { 0.0 };
+        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m - 2.0 * (hip_link_mass + yaw_link_mass), [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked, false);
         // Sagittal mode locks the waist's obliquity and rotation, so the two links between the
         // waist hinges are welded to the upper body there: one body and one hinge (tilt) instead
         // of three and three, the links' mass kept where it was (at the waist, on the upper body).
@@ -527,6 +583,7 @@ impl Biped {
 
         let mut joints = Vec::new();
         let mut abduction_joints = Vec::new();
+        let mut rotation_joints = Vec::new();
         let mut foot_colliders = Vec::new();
         let mut feet_list = Vec::new();
         let mut foot_bodies = Vec::new();
@@ -564,9 +621,18 @@ impl Biped {
             // The hip: flexion from the pelvis (sagittal mode), or ab/adduction (about X, outward
             // positive: +X rotation swings the right leg out, −X the left) to the hip link, then
             // flexion from it (free mode).
+            // With hip rotation the ab/adduction hinge hangs from a yaw link (about Y, external
+            // positive: +Y turns the right leg's toes out, −Y the left's) instead of the pelvis.
             let hip_parent = if c.mode == Mode::Free {
+                let (abd_parent, abd_anchor) = if c.hip_rotation.is_some() {
+                    let yaw = add_body(&mut world, &format!("hip_yaw_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), yaw_link_mass, [0.03; 3], LockedAxes::empty(), true);
+                    rotation_joints.push(Some((pelvis, yaw, Vector::Y, -side as f32, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, 0.0, 0.0))));
+                    (yaw, v3(0.0, 0.0, 0.0))
+                } else {
+                    (pelvis, v3(0.0, -pelvis_h / 2.0, z))
+                };
                 let link = add_body(&mut world, &format!("hip_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), hip_link_mass, [0.03; 3], LockedAxes::empty(), true);
-                abduction_joints.push(Some((pelvis, link, Vector::X, -side as f32, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, 0.0, 0.0))));
+                abduction_joints.push(Some((abd_parent, link, Vector::X, -side as f32, abd_anchor, v3(0.0, 0.0, 0.0))));
                 (link, v3(0.0, 0.0, 0.0))
             } else {
                 (pelvis, v3(0.0, -pelvis_h / 2.0, z))
@@ -596,6 +662,9 @@ impl Biped {
         // The hip ab/adduction joints come after the nine of the network (indices 9 and 10).
         let n_abduction = abduction_joints.len();
         joints.extend(abduction_joints);
+        // Then the hip rotation joints (11 and 12), when the biped has them.
+        let n_rotation = rotation_joints.len();
+        joints.extend(rotation_joints);
         let multibody = c.joint_kind == Joints::Multibody;
         if multibody && c.mode == Mode::Sagittal {
             // The boom: a fixed body and a planar joint (forward, up, pitch) to the pelvis. It is
@@ -612,8 +681,8 @@ impl Biped {
                 js.push(Joint { handle: JointHandle::Welded, parent: trunk, child: trunk, axis: Vector::Z, sign: 1.0 });
                 continue;
             };
-            let spec = c.joints.get(i).copied().unwrap_or(c.hip_abduction);
-            let name = JOINTS.get(i).copied().unwrap_or(if i == 9 { "hip_abduction_r" } else { "hip_abduction_l" });
+            let spec = c.joints.get(i).copied().unwrap_or(if i < 11 { c.hip_abduction } else { c.hip_rotation.unwrap_or(c.hip_abduction) });
+            let name = JOINTS.get(i).copied().unwrap_or(["hip_abduction_r", "hip_abduction_l", "hip_rotation_r", "hip_rotation_l"][(i - 9).min(3)]);
             let (lo, hi) = (spec.min, spec.max);
             // Limits in rotation-about-axis terms: sign flips them for knee.
             let (rlo, rhi) = if sign > 0.0 { (lo, hi) } else { (-hi, -lo) };
@@ -658,6 +727,7 @@ impl Biped {
             mb.forward_kinematics(bodies, false);
             mb.update_rigid_bodies(bodies, true);
         }
+        let rotation = js.split_off(js.len() - n_rotation);
         let abduction = js.split_off(js.len() - n_abduction);
         let start_x = world.bodies[pelvis].translation().x as f64;
         let mut b = Self {
@@ -666,6 +736,8 @@ impl Biped {
             joints: js,
             abduction,
             abduction_targets: [0.0; 2],
+            rotation,
+            rotation_targets: [0.0; 2],
             pelvis,
             trunk,
             feet: [foot_bodies[0], foot_bodies[1]],
@@ -721,37 +793,33 @@ impl Biped {
     /// Sets the hip ab/adduction targets (rad, outward positive), clamped to the joint's limits.
     /// Sagittal mode has no such joint: the targets are kept (and reported) but move nothing.
     pub fn set_abduction_targets(&mut self, targets: [f64; 2]) -> Result<(), BipedError> {
-        for (k, &t) in targets.iter().enumerate() {
-            if !t.is_finite() {
-                return Err(BipedError::Target { index: 9 + k, name: ["hip_abduction_r", "hip_abduction_l"][k], value: t });
-            }
-        }
         let spec = self.config.hip_abduction;
-        for k in 0..2 {
-            let t = targets[k].clamp(spec.min, spec.max);
-            self.abduction_targets[k] = t;
-            let Some(j) = self.abduction.get(k) else { continue };
-            let target = j.sign * t as f32;
-            match j.handle {
-                JointHandle::Impulse(h) => {
-                    if let Some(ij) = self.world.impulse_joints.get_mut(h, true) {
-                        ij.data.set_motor_position(JointAxis::AngX, target, spec.k as f32, spec.c as f32);
-                    }
-                }
-                JointHandle::Multibody(h) => {
-                    if let Some(link) = self.world.multibody_joints.get_mut(h).and_then(|(mb, id)| mb.link_mut(id)) {
-                        link.joint.data.set_motor_position(JointAxis::AngX, target, spec.k as f32, spec.c as f32);
-                    }
-                }
-                JointHandle::Welded => {}
-            }
-        }
+        self.abduction_targets = set_pair(&mut self.world, &self.abduction, spec, targets, 9, ["hip_abduction_r", "hip_abduction_l"])?;
         Ok(())
     }
 
     /// The hip ab/adduction targets in effect.
     pub fn abduction_targets(&self) -> [f64; 2] {
         self.abduction_targets
+    }
+
+    /// Sets the hip rotation targets (rad, external positive), clamped to the joint's limits. A
+    /// biped without the joint ([`BipedConfig::hip_rotation`] None) keeps (and reports) them
+    /// but moves nothing, as sagittal mode does with ab/adduction.
+    pub fn set_rotation_targets(&mut self, targets: [f64; 2]) -> Result<(), BipedError> {
+        let spec = self.config.hip_rotation.unwrap_or_else(JointSpec::rotation_default);
+        self.rotation_targets = set_pair(&mut self.world, &self.rotation, spec, targets, 11, ["hip_rotation_r", "hip_rotation_l"])?;
+        Ok(())
+    }
+
+    /// The hip rotation targets in effect.
+    pub fn rotation_targets(&self) -> [f64; 2] {
+        self.rotation_targets
+    }
+
+    /// Whether the biped has hip rotation joints.
+    pub fn has_hip_rotation(&self) -> bool {
+        !self.rotation.is_empty()
     }
 
     /// Joint angle about its axis, in the joint convention.
@@ -877,10 +945,15 @@ impl Biped {
         for (k, j) in self.abduction.iter().enumerate() {
             abduction[k] = self.joint_angle(j);
         }
+        let mut rotation = [0.0; 2];
+        for (k, j) in self.rotation.iter().enumerate() {
+            rotation[k] = self.joint_angle(j);
+        }
         BipedState {
             mode: self.config.mode,
             time_s: self.time_s,
             abduction,
+            rotation,
             angles,
             velocities,
             torques: self.torques,
@@ -1030,6 +1103,52 @@ mod tests {
             lowest = lowest.min(b.state().pelvis_pos[1]);
         }
         assert!(lowest < 0.5 * start, "pelvis {start} m at the start, lowest {lowest} m");
+    }
+
+    /// Hip rotation (free mode, opt-in): the biped with the joints stands 10 s on the
+    /// experiment's solver setting and on multibody joints; with the right leg lifted and turned
+    /// out 0.3 rad, the joint reads within 0.05 rad of it in 0.25 s and the right foot's heading
+    /// has turned by about as much against the pelvis'; a biped without the joint reports 0, and
+    /// a sagittal one with it is a named config error.
+    #[test]
+    fn the_hip_rotation_joint_turns_the_foot_and_the_biped_still_stands() {
+        let with = |joint_kind, solver_iterations, pgs_iterations| BipedConfig { mode: Mode::Free, joint_kind, solver_iterations, pgs_iterations, hip_rotation: Some(JointSpec::rotation_default()), ..BipedConfig::default() };
+        stands(&with(Joints::Impulse, 1, 8), 10.0);
+        stands(&with(Joints::Multibody, 1, 1), 10.0);
+        let heading = |q: [f32; 4]| biomim_protocol::physics::heading(q.map(f64::from));
+        for (joint_kind, its, sweeps) in [(Joints::Impulse, 1, 8), (Joints::Multibody, 1, 1)] {
+            let mut b = Biped::new(with(joint_kind, its, sweeps)).unwrap();
+            assert!(b.has_hip_rotation());
+            assert_eq!(b.body_masses().iter().filter(|(n, _)| n.starts_with("hip_yaw")).count(), 2);
+            assert!((b.total_mass() - 70.0).abs() < 1e-3, "{}", b.total_mass());
+            b.set_targets(&[0.6, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+            b.set_rotation_targets([0.3, 0.0]).unwrap();
+            for _ in 0..25 {
+                b.step();
+            }
+            let s = b.state();
+            assert!((s.rotation[0] - 0.3).abs() < 0.05, "{joint_kind:?}: rotation {:?}", s.rotation);
+            // The foot's heading in the pelvis' frame (the pelvis rolls and pitches over the
+            // stance leg meanwhile, which world headings would mix in). External rotation of
+            // the right leg turns its toes to the right, −Z: heading +.
+            let rot = |n: &str| *b.world.bodies[b.bodies.iter().find(|(m, _, _)| m == n).unwrap().1].rotation();
+            let rel = rot("pelvis").inverse() * rot("foot_r");
+            let turn = heading([rel.x, rel.y, rel.z, rel.w]);
+            assert!((turn - 0.3).abs() < 0.08, "{joint_kind:?}: the right foot turned {turn} rad against the pelvis");
+            assert_eq!(b.rotation_targets(), [0.3, 0.0]);
+            assert!(b.set_rotation_targets([0.0, f64::INFINITY]).unwrap_err().to_string().contains("hip_rotation_l"));
+            assert_eq!(b.rotation_targets(), [0.3, 0.0], "a refused target changes nothing");
+        }
+        let mut without = Biped::new(BipedConfig { mode: Mode::Free, ..BipedConfig::default() }).unwrap();
+        assert!(!without.has_hip_rotation());
+        without.set_rotation_targets([0.3, 0.3]).unwrap();
+        without.step();
+        assert_eq!(without.state().rotation, [0.0; 2]);
+        let e = Biped::new(BipedConfig { mode: Mode::Sagittal, hip_rotation: Some(JointSpec::rotation_default()), ..BipedConfig::default() }).err().expect("refused");
+        assert!(e.to_string().contains("hip_rotation needs mode = free"), "{e}");
+        let bad = JointSpec { tau_max: 0.0, ..JointSpec::rotation_default() };
+        let e = Biped::new(BipedConfig { mode: Mode::Free, hip_rotation: Some(bad), ..BipedConfig::default() }).err().expect("refused");
+        assert!(e.to_string().contains("hip_rotation"), "{e}");
     }
 
     #[test]
