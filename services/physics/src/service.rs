@@ -205,7 +205,7 @@ pub struct LockstepOutcome {
     /// Tick at which the controller's liveliness token went, if it did.
     pub controller_lost_at: Option<u64>,
     /// Pelvis position and joint angles after every tick (for comparing runs bit for bit).
-    pub trajectory: Vec<[f64; 14]>,
+    pub trajectory: Vec<Vec<f64>>,
     /// Round trips to the controller (state put to its targets decoded), µs: median and 90th
     /// percentile over the ticks that got a reply.
     pub round_trip_us: [f64; 2],
@@ -363,7 +363,7 @@ struct Walker {
     misses: u64,
     rejected: u64,
     late: u64,
-    trajectory: Vec<[f64; 14]>,
+    trajectory: Vec<Vec<f64>>,
     round_trips: Vec<f64>,
     local: Vec<f64>,
 }
@@ -484,7 +484,7 @@ impl Walker {
         let t_obs = t_obs.elapsed();
         let fell = self.sess.step(targets.as_ref()).map_err(|e| anyhow!(e))?;
         let st = self.sess.state();
-        self.trajectory.push(trajectory_row(st));
+        self.trajectory.push(trajectory_row(st, self.sess.biped.has_hip_rotation()));
         // The observer's time is not the simulator's own work.
         self.local.push(p.local_us + (t0.elapsed() - t_wait - t_obs).as_secs_f64() * 1e6);
         if self.sess.tick % 100 == 0 && self.lost_at.is_none() {
@@ -559,19 +559,22 @@ async fn wait_answer(
 }
 
 /// One tick of a trajectory: pelvis position, the nine joint angles, the two hip ab/adduction
-/// angles (0 in sagittal mode).
-fn trajectory_row(st: &biomim_sim_biped::BipedState) -> [f64; 14] {
-    let mut row = [0.0; 14];
-    row[..3].copy_from_slice(&st.pelvis_pos);
-    row[3..12].copy_from_slice(&st.angles);
-    row[12..].copy_from_slice(&st.abduction);
+/// angles (0 in sagittal mode), and for a biped with hip rotation its two angles.
+fn trajectory_row(st: &biomim_sim_biped::BipedState, has_rotation: bool) -> Vec<f64> {
+    let mut row = Vec::with_capacity(16);
+    row.extend_from_slice(&st.pelvis_pos);
+    row.extend_from_slice(&st.angles);
+    row.extend_from_slice(&st.abduction);
+    if has_rotation {
+        row.extend_from_slice(&st.rotation);
+    }
     row
 }
 
 /// Runs one trial in-process, with the trajectory in the same form as [`run_physics`]'s. With
 /// a codec, the state and targets pass through it each tick, as over the bus (`None`: handed
 /// over as structs, as `biomim walk` does).
-pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_id: &str, codec: Option<LockstepCodec>) -> Result<(TrialMetrics, Vec<[f64; 14]>), WalkError> {
+pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_id: &str, codec: Option<LockstepCodec>) -> Result<(TrialMetrics, Vec<Vec<f64>>), WalkError> {
     let mut phys = PhysicsSession::new(trial, run_id)?;
     let mut ctl = WalkController::new(&setup.params, &setup.structure, &setup.settings, setup.feedback, setup.warm_up_s, setup.ramp_s)?;
     let mut traj = Vec::new();
@@ -588,7 +591,7 @@ pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_i
             }
         };
         let fell = phys.step(Some(&t))?;
-        traj.push(trajectory_row(phys.state()));
+        traj.push(trajectory_row(phys.state(), phys.biped.has_hip_rotation()));
         if fell {
             break;
         }

@@ -110,11 +110,15 @@ impl JointSpec {
         JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-30.0f64).to_radians(), max: 45.0f64.to_radians() }
     }
 
-    /// Hip rotation (free mode, [`BipedConfig::hip_rotation`]): the hip flexion's motor (k 800,
-    /// c 40, τ_max 200); range ±40° internal/external rotation (adult hip rotation is about
-    /// 35–45° each way in the usual goniometry tables (check); the walk uses a few degrees).
+    /// Hip rotation (free mode, [`BipedConfig::hip_rotation`]): k 3000 N·m/rad, c 150
+    /// N·m·s/rad, τ_max 300 N·m; range ±40° internal/external rotation (adult hip rotation is
+    /// about 35–45° each way in the usual goniometry tables (check); the walk uses a few
+    /// degrees). Why stiffer than the other hip hinges (800, 40, 200): the default walker, tuned
+    /// without the joint, walks 60 s without it; with it on zero targets it fell at 8.2 s on the
+    /// flexion's motor and walked 40.3 s on this one (`biomim walk RUN --heading-servo 0,0,0
+    /// --trace t.csv`, session 12): a soft yaw hinge lets the body spin on the stance leg.
     pub fn rotation_default() -> JointSpec {
-        JointSpec { k: 800.0, c: 40.0, tau_max: 200.0, min: (-40.0f64).to_radians(), max: 40.0f64.to_radians() }
+        JointSpec { k: 3000.0, c: 150.0, tau_max: 300.0, min: (-40.0f64).to_radians(), max: 40.0f64.to_radians() }
     }
 }
 
