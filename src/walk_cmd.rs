@@ -461,7 +461,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     if s.exp.walk.hip_rotation {
         writeln!(
             md,
-            "Hip rotation and heading servo (free mode, beyond the paper): stance hip rotation {:.2} rad/rad of heading error, damping {:.3} rad·s/rad, steering back to the line {:.2} rad/m (at most {:.2} rad){}.\n",
+            "Hip rotation and heading servo (free mode, beyond the paper): the hips turn {:.2} of the way from the planted foot's heading (stance) and the pelvis' (swing) to the wanted one, damping {:.3} rad·s/rad, the wanted heading steering back to the line at {:.2} rad/m (at most {:.2} rad){}.\n",
             f.yaw,
             f.yaw_rate,
             f.steer,

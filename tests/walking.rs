@@ -68,10 +68,63 @@ fn the_free_biped_walks_alike_over_the_bus() {
     assert_eq!(aj.len(), a.len(), "the JSON walk ran another number of ticks");
     assert_eq!(aj, bj, "two processes with JSON ticks differ from the in-process loop through JSON");
     assert!(phys.stdout().contains("deadline misses: 0") && phys.stdout().contains("rejected replies: 0"), "{}", phys.stdout());
+    // The heading servo tried on this walker, tuned without hip rotation (`--heading-servo`):
+    // the report says so.
+    let mut p = Proc::biomim(&dir, "walk-servo", &["walk", &from, "--seconds", "1", "--sweep", "2", "--heading-servo", "0.5,0.05,0.2"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("with hip rotation joints") && md.contains("set by `--heading-servo`") && md.contains("the hips turn 0.50 of the way"), "{md}");
     // A codec the simulator does not have: a clear error naming it.
     let mut bad = Proc::biomim(&dir, "physics-bad-codec", &["service", "physics", "--from", &from, "--connect", &ep, "--lockstep-codec", "xml"]);
     assert_ne!(bad.wait(Duration::from_secs(30)), 0);
     assert!(bad.stderr().contains("`xml`"), "{}", bad.logs());
+}
+
+/// The free biped with hip rotation (`walk.hip_rotation`: a yaw hinge at each hip, driven by the
+/// controller's heading servo, whose gains are three more step-(vi) genes): its rotation angles
+/// and targets travel in version-2 lockstep frames, and two processes give the in-process
+/// trajectory bit for bit, rotation columns included; the walking experiment over the bus
+/// gives the in-process report byte for byte, and the report says the biped has the joints.
+#[test]
+fn the_biped_with_hip_rotation_walks_alike_over_the_bus() {
+    let dir = temp_dir("walking-rotation");
+    let ga = small_run_with(&dir, |w| {
+        w["sagittal"] = false.into();
+        w.as_table_mut().expect("[walk]").insert("hip_rotation".into(), true.into());
+    });
+    let from = ga.display().to_string();
+    let results: serde_json::Value = serde_json::from_str(&read(&ga.join("results.json"))).unwrap();
+    let vi = results["steps"].as_array().unwrap().iter().find(|s| s["label"] == "vi").expect("step vi");
+    // 22 genes of 12 bits: 66 hex digits (the free biped without the joint has 19: 57).
+    assert_eq!(vi["best_genome"].as_str().unwrap().len(), 66, "{vi}");
+    let ep = endpoint(free_port());
+    let ctl = Proc::biomim(&dir, "controller", &["service", "cpg-controller", "--from", &from, "--listen", &ep, "--instance", "cpg-rot"]);
+    let (two, reference) = (dir.join("two.json"), dir.join("ref.json"));
+    let (two_s, ref_s) = (two.display().to_string(), reference.display().to_string());
+    let mut phys = Proc::biomim(&dir, "physics", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "cpg-rot", "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
+    let (a, b) = (trajectory(&reference), trajectory(&two));
+    assert!(a.len() > 10, "the trial ran {} ticks", a.len());
+    assert_eq!(a, b, "two processes differ from the in-process loop (hip rotation)");
+    // Columns: pelvis x, y, z, nine joint angles, two ab/adduction, two rotation angles.
+    assert!(a.iter().all(|r| r.len() == 16), "trajectory rows of {} values", a[0].len());
+    let most = a.iter().map(|r| r[14].abs().max(r[15].abs())).fold(0.0, f64::max);
+    assert!(most > 1e-4, "the hips never rotated (largest angle {most} rad)");
+    assert!(phys.stdout().contains("deadline misses: 0") && phys.stdout().contains("rejected replies: 0"), "{}", phys.stdout());
+    let mut p = Proc::biomim(&dir, "walk", &["walk", &from, "--seconds", "2"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("with hip rotation joints") && md.contains("Hip rotation and heading servo") && !md.contains("set by `--heading-servo`"), "{md}");
+    let in_process = read(&ga.join("walk.json"));
+    let mut p = Proc::biomim(&dir, "walk-bus", &["walk", &from, "--seconds", "2", "--over-bus", "--in-flight", "3"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    assert_eq!(read(&ga.join("walk.json")), in_process, "the walking experiment with hip rotation over the bus differs from the in-process one");
+    // The trace has the rotation columns (and only such a walker's trace has them).
+    let csv = dir.join("trace.csv");
+    let mut p = Proc::biomim(&dir, "trace", &["walk", &from, "--seconds", "1", "--trace", &csv.display().to_string()]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 0, "{}", p.logs());
+    let trace = read(&csv);
+    assert!(trace.lines().next().unwrap().ends_with(",hip_rotation_r,hip_rotation_r_target,hip_rotation_l,hip_rotation_l_target"), "{}", trace.lines().next().unwrap());
 }
 
 #[test]
@@ -277,6 +330,13 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         let mut p = Proc::biomim(&dir, "walk-bad-flag", &["walk", &from, "--seconds", "1", flag, value]);
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains(&format!("{flag} {value}")), "{}", p.logs());
+    }
+    // The heading servo: three gains in [0, 10], and a biped whose pelvis can yaw (this run's is
+    // sagittal).
+    for (value, says) in [("1,2", "2 values"), ("1,0,-1", "STEER = -1"), ("1,0,0", "sagittal")] {
+        let mut p = Proc::biomim(&dir, "walk-bad-servo", &["walk", &from, "--seconds", "1", "--heading-servo", value]);
+        assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+        assert!(p.stderr().contains("--heading-servo") && p.stderr().contains(says), "{value}: {}", p.logs());
     }
     // Over the bus: no walker in flight is a named error, and so is a trace (it walks in-process).
     let mut p = Proc::biomim(&dir, "walk-bad-in-flight", &["walk", &from, "--seconds", "1", "--over-bus", "--in-flight", "0"]);

@@ -68,13 +68,18 @@ impl WalkRecorder {
                 rec.log(format!("{p}/joints/{j}/target"), &rerun::Scalars::new([x.to_degrees()]))?;
             }
         }
-        // The free biped's hip ab/adduction (not a network joint: the coronal balance drives it).
-        for (k, j) in ["hip_abduction_r", "hip_abduction_l"].iter().enumerate() {
-            if let Some(a) = s.abduction.get(k) {
-                rec.log(format!("{p}/joints/{j}/angle"), &rerun::Scalars::new([a.to_degrees()]))?;
-            }
-            if let Some(x) = t.and_then(|t| t.abduction.get(k)) {
-                rec.log(format!("{p}/joints/{j}/target"), &rerun::Scalars::new([x.to_degrees()]))?;
+        // The free biped's hip ab/adduction and, with `hip_rotation`, hip rotation (not network
+        // joints: the coronal balance and the heading servo drive them).
+        let pairs: [(&[&str; 2], &[f64], Option<&Vec<f64>>); 2] =
+            [(&["hip_abduction_r", "hip_abduction_l"], &s.abduction, t.map(|t| &t.abduction)), (&["hip_rotation_r", "hip_rotation_l"], &s.rotation, t.map(|t| &t.rotation))];
+        for (names, angles, targets) in pairs {
+            for (k, j) in names.iter().enumerate() {
+                if let Some(a) = angles.get(k) {
+                    rec.log(format!("{p}/joints/{j}/angle"), &rerun::Scalars::new([a.to_degrees()]))?;
+                }
+                if let Some(x) = targets.and_then(|t| t.get(k)) {
+                    rec.log(format!("{p}/joints/{j}/target"), &rerun::Scalars::new([x.to_degrees()]))?;
+                }
             }
         }
         for (k, side) in ["right", "left"].iter().enumerate() {
