@@ -615,7 +615,8 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
 /// the experiment's mode, joints, solver settings and time step on the sim crate's defaults
 /// otherwise (straight legs, standing still, flat ground).
 fn standing_config(t: &biomim_sim_biped::BipedConfig) -> biomim_sim_biped::BipedConfig {
-    biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, ..Default::default() }
+    // The run's joints (hip rotation among them) and solver, at the default posture and gains.
+    biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, hip_rotation: t.hip_rotation.map(|_| biomim_sim_biped::JointSpec::rotation_default()), ..Default::default() }
 }
 
 /// Control ticks per second of the experiment's in-process loop ([`biomim_physics::walk::run_trial`],

@@ -77,8 +77,11 @@ def geometry(cfg: dict) -> dict:
         # (1 kg each, between the ab/adduction and flexion hinges, taken from the pelvis).
         link_m=3.0,
         hip_link_m=1.0 if cfg["mode"] == "free" else 0.0,
+        # With `hip_rotation` (free mode): a yaw link of 0.5 kg per hip ahead of the
+        # ab/adduction hinge, also taken from the pelvis.
+        yaw_link_m=0.5 if cfg.get("hip_rotation") else 0.0,
     )
-    g["m_pelvis"] = 0.1117 * m - 2.0 * g["hip_link_m"]
+    g["m_pelvis"] = 0.1117 * m - 2.0 * (g["hip_link_m"] + g["yaw_link_m"])
     g["m_upper"] = 0.4911 * m - 2.0 * g["link_m"]
     g["m_thigh"] = 0.1416 * m
     g["m_shank"] = 0.0433 * m
@@ -191,9 +194,21 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
         fm = g["m_foot"]
         hip_at = vec(0, -ph, z)
         close = []
+        if not sag and g["yaw_link_m"] > 0.0:
+            # Hip rotation: a yaw hinge (about Y, external positive: −side) from the pelvis to
+            # the yaw link, the ab/adduction hinge hanging from it (lib.rs).
+            lines += [
+                f'      <body name="hip_yaw_{nm}" pos="{hip_at}">',
+                f'        <joint name="hip_rot_{nm}" type="hinge" axis="{vec(0, -side, 0)}" range="{f(spec["hip_rot_" + nm]["min"])} {f(spec["hip_rot_" + nm]["max"])}" limited="true"'
+                + (f' damping="{f(spec["hip_rot_" + nm]["c"])}"' if actuator == "motor_damped" else "") + "/>",
+                "        " + link_inertial(g["yaw_link_m"]),
+                f'        <geom name="hip_yaw_{nm}" type="box" size="0.03 0.03 0.03" mass="{f(g["yaw_link_m"])}" contype="0" conaffinity="0"/>',
+            ]
+            hip_at, close = "0 0 0", ["      </body>"]
         if not sag:
-            # Free mode: ab/adduction (about X, outward positive: −side) from the pelvis to the
-            # hip link, then flexion from the link (lib.rs); the link touches nothing.
+            # Free mode: ab/adduction (about X, outward positive: −side) from the pelvis (or the
+            # yaw link) to the hip link, then flexion from the link (lib.rs); the link touches
+            # nothing.
             lines += [
                 f'      <body name="hip_{nm}" pos="{hip_at}">',
                 f'        <joint name="hip_abd_{nm}" type="hinge" axis="{vec(-side, 0, 0)}" range="{f(spec["hip_abd_" + nm]["min"])} {f(spec["hip_abd_" + nm]["max"])}" limited="true"'
@@ -201,7 +216,7 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
                 "        " + link_inertial(g["hip_link_m"]),
                 f'        <geom name="hip_{nm}" type="box" size="0.03 0.03 0.03" mass="{f(g["hip_link_m"])}" contype="0" conaffinity="0"/>',
             ]
-            hip_at, close = "0 0 0", ["      </body>"]
+            hip_at, close = "0 0 0", close + ["      </body>"]
         lines += [
             # Body frames sit at the joints: hip at the pelvis bottom, knee at the thigh bottom,
             # ankle at the shank bottom (lib.rs anchors). Capsules: half-height L/2 − r, radius r,
@@ -242,7 +257,7 @@ def actuated(cfg: dict) -> list[str]:
     free: the two hip ab/adduction hinges too)."""
     if cfg["mode"] == "sagittal":
         return [j for j in JOINTS if j not in ("waist_obliquity", "waist_rotation")]
-    return list(JOINTS) + ["hip_abd_r", "hip_abd_l"]
+    return list(JOINTS) + ["hip_abd_r", "hip_abd_l"] + (["hip_rot_r", "hip_rot_l"] if cfg.get("hip_rotation") else [])
 
 
 def joint_specs(cfg: dict) -> dict:
@@ -251,6 +266,8 @@ def joint_specs(cfg: dict) -> dict:
     spec = dict(zip(JOINTS, cfg["joints"]))
     if cfg["mode"] != "sagittal":
         spec["hip_abd_r"] = spec["hip_abd_l"] = cfg["hip_abduction"]
+    if cfg.get("hip_rotation"):
+        spec["hip_rot_r"] = spec["hip_rot_l"] = cfg["hip_rotation"]
     return spec
 
 
