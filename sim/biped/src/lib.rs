@@ -9,6 +9,7 @@
 //! | upper body (trunk, head, arms) | 0.4911 M − 2·3 kg | box 0.30 × 0.50 × 0.20 m | de Leva trunk − lower trunk + head + arms |
 //! | waist links (2) | 3 kg each (from the upper body) | small boxes | between the three waist hinges; lighter links make the iterative joint solver wobble; welded to the upper body in sagittal mode |
 //! | hip links (2, free mode) | 1 kg each (from the pelvis) | small boxes | between each hip's ab/adduction and flexion hinges |
+//! | hip yaw links (2, free mode with `hip_rotation` only) | 0.5 kg each (from the pelvis) | small boxes | between the pelvis and each hip's ab/adduction hinge |
 //! | thigh | 0.1416 M | capsule, length 0.245 H | de Leva; Drillis & Contini |
 //! | shank | 0.0433 M | capsule, length 0.246 H | |
 //! | foot | 0.0137 M | heel and toe boxes, length 0.152 H, ankle 0.039 H above the sole | |
@@ -47,7 +48,9 @@
 //!
 //! # Modes
 //! `Mode::Free`: the free 3-D biped, with hip ab/adduction (outward positive; not a joint of the
-//! CPG network: the controller's coronal balance drives it). `Mode::Sagittal`: the pelvis is held
+//! CPG network: the controller's coronal balance drives it), and, opt-in
+//! ([`BipedConfig::hip_rotation`]), hip rotation (external positive; the controller's heading
+//! servo drives it). `Mode::Sagittal`: the pelvis is held
 //! to the sagittal plane (lateral translation and roll and yaw locked, like a boom: body locks
 //! with impulse joints, a planar joint to a fixed body with multibody joints), the non-sagittal
 //! waist hinges are welded and the hips have no ab/adduction; every report says which mode ran.
