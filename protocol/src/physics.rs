@@ -249,6 +249,19 @@ mod tests {
     }
 
     #[test]
+    fn rotation_targets_are_none_or_two_finite_values_and_absent_when_none() {
+        let with = |rotation: Vec<f64>| JointTargets { rotation, ..targets(vec![]) };
+        assert!(with(vec![0.1, -0.1]).validate().is_ok());
+        let three = with(vec![0.0; 3]).validate().unwrap_err();
+        assert!(three.contains("3 rotation targets"), "{three}");
+        assert!(with(vec![0.0, f64::NAN]).validate().unwrap_err().contains("rotation"));
+        // JSON: absent when empty (every walker without the joint), read back when present.
+        assert!(!serde_json::to_string(&with(vec![])).unwrap().contains("rotation"));
+        let back: JointTargets = serde_json::from_str(&serde_json::to_string(&with(vec![0.25, -0.5])).unwrap()).unwrap();
+        assert_eq!(back.rotation, vec![0.25, -0.5]);
+    }
+
+    #[test]
     fn abduction_targets_are_none_or_two_finite_values() {
         assert!(targets(vec![]).validate().is_ok());
         assert!(targets(vec![0.1, -0.1]).validate().is_ok());
