@@ -166,6 +166,12 @@ pub struct WalkConfig {
     /// genome of every run before the option; README, "Hip rotation").
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub hip_rotation: bool,
+    /// Step (vi) starts with this genome (hex, a run's `results.json` `steps[…].best_genome` of
+    /// step vi) among its first population, so that it tunes on from a walker found before; a
+    /// genome of fewer genes (a run without hip rotation) gets 0 for the missing ones (absent:
+    /// every genome drawn; `biomim_ga::engine::FitConfig::walk_seed_genome`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed_genome: Option<String>,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -323,6 +329,7 @@ impl Experiment {
                 population: self.walk.population,
                 generations: self.walk.generations,
             }),
+            walk_seed_genome: self.walk.seed_genome.clone(),
         };
         Ok(fit)
     }
@@ -405,6 +412,50 @@ mod tests {
         score_all(&mut fixed);
         assert_eq!(draw(&fixed), 0);
         assert_eq!(fixed.pending().len(), 9, "fixed replicas keep the elite's error");
+    }
+
+    /// `walk.seed_genome`: step (vi)'s first population starts with that genome (a 19-gene one
+    /// padded with the code of 0 for a hip-rotation run's 22), every other genome the one the
+    /// unseeded fit draws; a seed of the wrong size or not hex, or without step (vi), is a
+    /// named error.
+    #[test]
+    fn a_seed_genome_starts_step_vi_and_the_other_genomes_are_drawn_as_ever() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        let coding = biomim_ga::genome::Coding::PAPER;
+        let seed = biomim_ga::genome::Genome::from_codes(&(0..19).map(|i| 100 * i as u32 + 7).collect::<Vec<_>>(), &coding).to_hex();
+        let config = |seed_genome: Option<String>, hip_rotation: bool| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+            (e.walk.population, e.walk.generations, e.walk.hip_rotation, e.walk.seed_genome) = (10, 2, hip_rotation, seed_genome);
+            e.fit_config(None).unwrap()
+        };
+        let at_step_vi = |c| {
+            let mut fit = StagedFit::new(c).unwrap();
+            while fit.current().label != "vi" {
+                for i in fit.pending() {
+                    fit.record(i, 0.5 + i as f64 * 0.01);
+                }
+                assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+            }
+            fit
+        };
+        let (plain, seeded) = (at_step_vi(config(None, true)), at_step_vi(config(Some(seed.clone()), true)));
+        let g = seeded.genome(0);
+        assert_eq!(g.genes(&coding), 22);
+        assert_eq!(&g.to_hex()[..57], seed.as_str(), "the seed's 19 genes come first");
+        assert!((19..22).all(|i| g.code(i, &coding) == coding.code(0.0)), "the missing genes are 0");
+        assert_ne!(plain.genome(0), g);
+        assert!((1..10).all(|i| plain.genome(i) == seeded.genome(i)), "the rest is drawn as without a seed");
+        // As long as the step's: used as it is.
+        let free = at_step_vi(config(Some(seed.clone()), false));
+        assert_eq!(free.genome(0).to_hex(), seed);
+        for (bad, says) in [(format!("{seed}000"), "20 genes; step (vi) has 19"), ("xyz".to_string(), "not a hex digit"), (String::new(), "0 genes")] {
+            let e = StagedFit::new(config(Some(bad), false)).err().expect("refused").to_string();
+            assert!(e.contains("walk.seed_genome") && e.contains(says), "{e}");
+        }
+        let mut no_vi = config(Some(seed), false);
+        no_vi.walk = None;
+        assert!(StagedFit::new(no_vi).err().expect("refused").to_string().contains("without step (vi)"));
     }
 
     #[test]

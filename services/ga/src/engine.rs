@@ -134,6 +134,27 @@ pub struct FitConfig {
     /// Step (vi), beyond the paper: walk tuning with physics in the loop.
     #[serde(default)]
     pub walk: Option<WalkStep>,
+    /// A step-(vi) genome (hex, as a run's `results.json` has its best) that takes the place of
+    /// the first genome of step (vi)'s first population (`walk.seed_genome`): the GA starts from
+    /// a walker found before. A genome with fewer genes than the step's (a run without hip
+    /// rotation's 19 for a run with it, 22) gets the missing genes at the code of 0. The rest of
+    /// the population is drawn as ever, so the stream of draws does not change. None: every
+    /// genome drawn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walk_seed_genome: Option<String>,
+}
+
+/// The codes of a seed genome for a plan of `genes` genes (see [`FitConfig::walk_seed_genome`]):
+/// its own genes, then the code of 0 for the missing ones. An error names what is wrong.
+pub fn seed_codes(hex: &str, genes: usize, coding: &Coding) -> Result<Vec<u32>, String> {
+    let own = hex.len() * 4 / coding.bits as usize;
+    if own == 0 || own > genes {
+        return Err(format!("walk.seed_genome: {} hex digits hold {own} genes; step (vi) has {genes}", hex.len()));
+    }
+    let g = Genome::from_hex(hex, own * coding.bits as usize).map_err(|e| format!("walk.seed_genome: {e}"))?;
+    let mut codes: Vec<u32> = (0..own).map(|i| g.code(i, coding)).collect();
+    codes.resize(genes, coding.code(0.0));
+    Ok(codes)
 }
 
 /// Settings of step (vi).
@@ -286,6 +307,12 @@ impl StagedFit {
             if w.population < 2 || w.generations == 0 {
                 return Err(FitError::Config(format!("walk: population {} (>= 2) and generations {} (>= 1)", w.population, w.generations)));
             }
+            if let Some(hex) = &config.walk_seed_genome {
+                let genes = crate::walking::genes(w.trial.sagittal, w.trial.hip_rotation);
+                seed_codes(hex, genes, &config.ga.coding()).map_err(FitError::Config)?;
+            }
+        } else if config.walk_seed_genome.is_some() {
+            return Err(FitError::Config("walk.seed_genome without step (vi) (walk.ga_step = false)".into()));
         }
         let schedule = schedule(&config);
         let coding = config.ga.coding();
@@ -512,6 +539,12 @@ impl StagedFit {
                 })
                 .collect();
             pop.push(Genome::from_codes(&codes, &self.coding));
+        }
+        if let (StepId::Walk, Some(hex)) = (sched.step, &self.config.walk_seed_genome) {
+            // Checked in `new`.
+            if let Ok(codes) = seed_codes(hex, self.plan.genes.len(), &self.coding) {
+                pop[0] = Genome::from_codes(&codes, &self.coding);
+            }
         }
         self.errors = vec![None; pop.len()];
         self.population = pop;
