@@ -329,26 +329,27 @@ impl CpgController {
     /// The hip rotation targets of the heading servo (module docs), right and left.
     fn heading_servo(&mut self, s: &Sensors) -> [f64; 2] {
         let f = self.feedback;
-        // The turn since the last tick, taken into (−π, π] (a heading passing ±π is one step).
-        let turn_rate = self.last_heading.map_or(0.0, |h| (s.heading - h + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI) / self.dt;
+        // Angles taken into (−π, π]: a heading passing ±π is one small step, not a turn.
+        let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let turn_rate = self.last_heading.map_or(0.0, |h| wrap(s.heading - h)) / self.dt;
         self.last_heading = Some(s.heading);
         if f.yaw == 0.0 {
             return [0.0; 2];
         }
         let wanted = (f.steer * s.sideways).clamp(-MAX_STEER_RAD, MAX_STEER_RAD);
-        let error = (s.heading - wanted + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let error = wrap(s.heading - wanted);
+        let k = f.yaw.min(1.0);
         let total = s.load[0].max(0.0) + s.load[1].max(0.0);
-        let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         let mut out = [0.0; 2];
         for (leg, side) in [(0usize, 1.0), (1, -1.0)] {
             let w = if total > 1e-3 { s.load[leg].max(0.0) / total } else { 0.0 };
             // The foot's heading is latched when it takes over the load, and forgotten when it
             // gives it up.
-            let planted = if w > 0.5 { *self.planted[leg].get_or_insert(s.heading + side * s.rotation[leg]) } else {
+            let foot = s.heading + side * s.rotation[leg];
+            let planted = if w > 0.5 { *self.planted[leg].get_or_insert(foot) } else {
                 self.planted[leg] = None;
-                s.heading + side * s.rotation[leg]
+                foot
             };
-            let k = f.yaw.min(1.0);
             let goal = planted + k * wrap(wanted - planted);
             let stance = side * (wrap(planted - goal) + f.yaw_rate * turn_rate);
             let swing = -side * k * error;
