@@ -458,6 +458,19 @@ mod tests {
         assert!(StagedFit::new(no_vi).err().expect("refused").to_string().contains("without step (vi)"));
     }
 
+    /// `experiments/hip_rotation.toml` is the paper config but for its name and its walk's
+    /// hip rotation, seed genome and generations (so the two stay in step).
+    #[test]
+    fn the_hip_rotation_config_is_the_paper_config_but_for_its_walk_keys() {
+        let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let mut rot: Experiment = toml::from_str(include_str!("../experiments/hip_rotation.toml")).unwrap();
+        rot.check().unwrap();
+        assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8);
+        assert_eq!((rot.name.as_str(), paper.walk.hip_rotation, paper.walk.seed_genome.as_deref()), ("hip-rotation", false, None));
+        (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations) = (paper.name.clone(), false, None, paper.walk.generations);
+        assert_eq!(rot, paper);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
