@@ -194,28 +194,27 @@ def build_mjcf(export: dict, actuator: str = "motor", integrator: str = INTEGRAT
         fm = g["m_foot"]
         hip_at = vec(0, -ph, z)
         close = []
+        def light_link(body: str, joint: str, axis: str, mass: float) -> list[str]:
+            """A light link's body (a 0.03 m cube that touches nothing) at `hip_at`, hinged to
+            its parent by `joint` (the hip's rotation or ab/adduction; lib.rs)."""
+            j = spec[joint]
+            return [
+                f'      <body name="{body}" pos="{hip_at}">',
+                f'        <joint name="{joint}" type="hinge" axis="{axis}" range="{f(j["min"])} {f(j["max"])}" limited="true"'
+                + (f' damping="{f(j["c"])}"' if actuator == "motor_damped" else "") + "/>",
+                "        " + link_inertial(mass),
+                f'        <geom name="{body}" type="box" size="0.03 0.03 0.03" mass="{f(mass)}" contype="0" conaffinity="0"/>',
+            ]
+
         if not sag and g["yaw_link_m"] > 0.0:
             # Hip rotation: a yaw hinge (about Y, external positive: −side) from the pelvis to
-            # the yaw link, the ab/adduction hinge hanging from it (lib.rs).
-            lines += [
-                f'      <body name="hip_yaw_{nm}" pos="{hip_at}">',
-                f'        <joint name="hip_rot_{nm}" type="hinge" axis="{vec(0, -side, 0)}" range="{f(spec["hip_rot_" + nm]["min"])} {f(spec["hip_rot_" + nm]["max"])}" limited="true"'
-                + (f' damping="{f(spec["hip_rot_" + nm]["c"])}"' if actuator == "motor_damped" else "") + "/>",
-                "        " + link_inertial(g["yaw_link_m"]),
-                f'        <geom name="hip_yaw_{nm}" type="box" size="0.03 0.03 0.03" mass="{f(g["yaw_link_m"])}" contype="0" conaffinity="0"/>',
-            ]
+            # the yaw link, the ab/adduction hinge hanging from it.
+            lines += light_link(f"hip_yaw_{nm}", f"hip_rot_{nm}", vec(0, -side, 0), g["yaw_link_m"])
             hip_at, close = "0 0 0", ["      </body>"]
         if not sag:
             # Free mode: ab/adduction (about X, outward positive: −side) from the pelvis (or the
-            # yaw link) to the hip link, then flexion from the link (lib.rs); the link touches
-            # nothing.
-            lines += [
-                f'      <body name="hip_{nm}" pos="{hip_at}">',
-                f'        <joint name="hip_abd_{nm}" type="hinge" axis="{vec(-side, 0, 0)}" range="{f(spec["hip_abd_" + nm]["min"])} {f(spec["hip_abd_" + nm]["max"])}" limited="true"'
-                + (f' damping="{f(spec["hip_abd_" + nm]["c"])}"' if actuator == "motor_damped" else "") + "/>",
-                "        " + link_inertial(g["hip_link_m"]),
-                f'        <geom name="hip_{nm}" type="box" size="0.03 0.03 0.03" mass="{f(g["hip_link_m"])}" contype="0" conaffinity="0"/>',
-            ]
+            # yaw link) to the hip link, then flexion from the link.
+            lines += light_link(f"hip_{nm}", f"hip_abd_{nm}", vec(-side, 0, 0), g["hip_link_m"])
             hip_at, close = "0 0 0", close + ["      </body>"]
         lines += [
             # Body frames sit at the joints: hip at the pelvis bottom, knee at the thigh bottom,
