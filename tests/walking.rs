@@ -30,6 +30,23 @@ fn small_run_with(dir: &Path, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
     run_dir
 }
 
+/// Walks a 3 s trial of the run folder `from` with the simulator and a controller (`instance`)
+/// as two processes of the real binary; asserts that it equals the in-process loop bit for
+/// bit (`what` names the biped) and returns its trajectory, the simulator's stdout, the
+/// controller (still running) and its endpoint.
+fn walks_alike_in_two_processes(dir: &Path, from: &str, instance: &str, what: &str) -> (Vec<Vec<f64>>, String, Proc, String) {
+    let ep = endpoint(free_port());
+    let ctl = Proc::biomim(dir, "controller", &["service", "cpg-controller", "--from", from, "--listen", &ep, "--instance", instance]);
+    let (two, reference) = (dir.join("two.json"), dir.join("ref.json"));
+    let (two_s, ref_s) = (two.display().to_string(), reference.display().to_string());
+    let mut phys = Proc::biomim(dir, "physics", &["service", "physics", "--from", from, "--connect", &ep, "--controller", instance, "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s]);
+    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
+    let (a, b) = (trajectory(&reference), trajectory(&two));
+    assert!(a.len() > 10, "the trial ran {} ticks", a.len());
+    assert_eq!(a, b, "two processes differ from the in-process loop ({what})");
+    (a, phys.stdout(), ctl, ep)
+}
+
 fn trajectory(p: &Path) -> Vec<Vec<f64>> {
     let v: serde_json::Value = serde_json::from_str(&read(p)).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
     serde_json::from_value(v["trajectory"].clone()).expect("trajectory")
@@ -43,20 +60,12 @@ fn the_free_biped_walks_alike_over_the_bus() {
     let dir = temp_dir("walking-free");
     let ga = small_run_with(&dir, |w| w["sagittal"] = false.into());
     let from = ga.display().to_string();
-    let ep = endpoint(free_port());
-    let ctl = Proc::biomim(&dir, "controller", &["service", "cpg-controller", "--from", &from, "--listen", &ep, "--instance", "cpg-free"]);
-    let (two, reference) = (dir.join("two.json"), dir.join("ref.json"));
-    let (two_s, ref_s) = (two.display().to_string(), reference.display().to_string());
-    let mut phys = Proc::biomim(&dir, "physics", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "cpg-free", "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s]);
-    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
-    let (a, b) = (trajectory(&reference), trajectory(&two));
-    assert!(a.len() > 10, "the trial ran {} ticks", a.len());
-    assert_eq!(a, b, "two processes differ from the in-process loop (free biped)");
+    let (a, stdout, ctl, ep) = walks_alike_in_two_processes(&dir, &from, "cpg-free", "free biped");
     // Columns: pelvis x, y, z, nine joint angles, then the two ab/adduction angles.
     assert!(a.iter().all(|r| r.len() == 14), "trajectory rows of {} values", a[0].len());
     let most = a.iter().map(|r| r[12].abs().max(r[13].abs())).fold(0.0, f64::max);
     assert!(most > 1e-3, "the hips never ab/adducted (largest angle {most} rad)");
-    assert!(phys.stdout().contains("deadline misses: 0"), "{}", phys.stdout());
+    assert!(stdout.contains("deadline misses: 0"), "{stdout}");
     // The same against the same controller process with JSON ticks (`--lockstep-codec json`):
     // the controller answers in JSON, and the walk equals the in-process loop that passes
     // through JSON too (serde_json may change a last digit, so not necessarily the one above).
@@ -97,20 +106,12 @@ fn the_biped_with_hip_rotation_walks_alike_over_the_bus() {
     let vi = results["steps"].as_array().unwrap().iter().find(|s| s["label"] == "vi").expect("step vi");
     // 22 genes of 12 bits: 66 hex digits (the free biped without the joint has 19: 57).
     assert_eq!(vi["best_genome"].as_str().unwrap().len(), 66, "{vi}");
-    let ep = endpoint(free_port());
-    let ctl = Proc::biomim(&dir, "controller", &["service", "cpg-controller", "--from", &from, "--listen", &ep, "--instance", "cpg-rot"]);
-    let (two, reference) = (dir.join("two.json"), dir.join("ref.json"));
-    let (two_s, ref_s) = (two.display().to_string(), reference.display().to_string());
-    let mut phys = Proc::biomim(&dir, "physics", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "cpg-rot", "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s]);
-    assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
-    let (a, b) = (trajectory(&reference), trajectory(&two));
-    assert!(a.len() > 10, "the trial ran {} ticks", a.len());
-    assert_eq!(a, b, "two processes differ from the in-process loop (hip rotation)");
+    let (a, stdout, _ctl, _) = walks_alike_in_two_processes(&dir, &from, "cpg-rot", "hip rotation");
     // Columns: pelvis x, y, z, nine joint angles, two ab/adduction, two rotation angles.
     assert!(a.iter().all(|r| r.len() == 16), "trajectory rows of {} values", a[0].len());
     let most = a.iter().map(|r| r[14].abs().max(r[15].abs())).fold(0.0, f64::max);
     assert!(most > 1e-4, "the hips never rotated (largest angle {most} rad)");
-    assert!(phys.stdout().contains("deadline misses: 0") && phys.stdout().contains("rejected replies: 0"), "{}", phys.stdout());
+    assert!(stdout.contains("deadline misses: 0") && stdout.contains("rejected replies: 0"), "{stdout}");
     let mut p = Proc::biomim(&dir, "walk", &["walk", &from, "--seconds", "2"]);
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     let md = read(&ga.join("walk.md"));
