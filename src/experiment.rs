@@ -286,6 +286,9 @@ impl Experiment {
         if d.batch_size == 0 {
             return Err("distribution.batch_size must be at least 1".into());
         }
+        if self.walk.seed_genome.is_some() && !self.walk.ga_step {
+            return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
+        }
         for (n, v) in [("distribution.batch_timeout_s", d.batch_timeout_s), ("distribution.worker_wait_s", d.worker_wait_s)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{n} = {v} must be > 0"));
@@ -328,8 +331,8 @@ impl Experiment {
                 trial: self.walk.ga_problem(),
                 population: self.walk.population,
                 generations: self.walk.generations,
+                seed_genome: self.walk.seed_genome.clone(),
             }),
-            walk_seed_genome: self.walk.seed_genome.clone(),
         };
         Ok(fit)
     }
@@ -453,9 +456,9 @@ mod tests {
             let e = StagedFit::new(config(Some(bad), false)).err().expect("refused").to_string();
             assert!(e.contains("walk.seed_genome") && e.contains(says), "{e}");
         }
-        let mut no_vi = config(Some(seed), false);
-        no_vi.walk = None;
-        assert!(StagedFit::new(no_vi).err().expect("refused").to_string().contains("without step (vi)"));
+        let (mut no_vi, _, _) = Experiment::load(None).unwrap();
+        (no_vi.walk.ga_step, no_vi.walk.seed_genome) = (false, Some(seed));
+        assert!(no_vi.check().unwrap_err().contains("without step (vi)"));
     }
 
     /// `experiments/hip_rotation.toml` is the paper config but for its name and its walk's

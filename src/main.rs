@@ -124,8 +124,9 @@ enum Cmd {
         #[arg(long)]
         sweep: Option<usize>,
         /// Give the free biped hip rotation joints and the controller a heading servo with these
-        /// gains: rad of stance-hip rotation per rad of heading error, per rad/s of turning, and
-        /// rad of wanted heading per m off the walk's line (e.g. `1,0.05,0.3`). For trying the
+        /// gains: the share (0 to 1) of the way to the wanted heading the hips turn, rad of
+        /// stance-hip rotation per rad/s of turning, and rad of wanted heading per m off the
+        /// walk's line (e.g. `0.5,0.05,0.3`). For trying the
         /// servo on a run tuned without it; walk.md says so. A run with `walk.hip_rotation`
         /// has both already, its gains from step (vi).
         #[arg(long, value_delimiter = ',', value_name = "YAW,YAW_RATE,STEER")]

@@ -574,14 +574,15 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
 impl WalkSetup {
     /// Gives the run's free biped hip rotation joints and its controller the heading servo
     /// `[yaw, yaw_rate, steer]` (`biomim walk --heading-servo`): for trying the servo on a
-    /// walker step (vi) tuned without it. Each gain finite and in [0, 10].
+    /// walker step (vi) tuned without it. YAW, a share of the way, in [0, 1]; the others in
+    /// [0, 10].
     pub fn set_heading_servo(&mut self, gains: &[f64]) -> Result<(), String> {
         let [yaw, yaw_rate, steer] = gains else {
             return Err(format!("{} values: need three, YAW,YAW_RATE,STEER", gains.len()));
         };
-        for (name, g) in [("YAW", yaw), ("YAW_RATE", yaw_rate), ("STEER", steer)] {
-            if !(g.is_finite() && (0.0..=10.0).contains(g)) {
-                return Err(format!("{name} = {g} must be in [0, 10]"));
+        for (name, g, most) in [("YAW", yaw, 1.0), ("YAW_RATE", yaw_rate, 10.0), ("STEER", steer, 10.0)] {
+            if !(g.is_finite() && (0.0..=most).contains(g)) {
+                return Err(format!("{name} = {g} must be in [0, {most}]"));
             }
         }
         if self.exp.walk.sagittal {

@@ -334,7 +334,7 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     }
     // The heading servo: three gains in [0, 10], and a biped whose pelvis can yaw (this run's is
     // sagittal).
-    for (value, says) in [("1,2", "2 values"), ("1,0,-1", "STEER = -1"), ("1,0,0", "sagittal")] {
+    for (value, says) in [("1,2", "2 values"), ("1,0,-1", "STEER = -1"), ("1.5,0,0", "YAW = 1.5 must be in [0, 1]"), ("1,0,0", "sagittal")] {
         let mut p = Proc::biomim(&dir, "walk-bad-servo", &["walk", &from, "--seconds", "1", "--heading-servo", value]);
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains("--heading-servo") && p.stderr().contains(says), "{value}: {}", p.logs());

@@ -240,6 +240,13 @@ pub fn heading(q: [f64; 4]) -> f64 {
     (-fz).atan2(fx)
 }
 
+/// An angle taken into [−π, π): a heading's change from one tick to the next, or its difference
+/// from another heading, read as the short way round (a heading passing ±π is a small step, not
+/// a turn).
+pub fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -329,8 +329,7 @@ impl CpgController {
     /// The hip rotation targets of the heading servo (module docs), right and left.
     fn heading_servo(&mut self, s: &Sensors) -> [f64; 2] {
         let f = self.feedback;
-        // Angles taken into (−π, π]: a heading passing ±π is one small step, not a turn.
-        let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let wrap = biomim_protocol::physics::wrap_angle;
         let turn_rate = self.last_heading.map_or(0.0, |h| wrap(s.heading - h)) / self.dt;
         self.last_heading = Some(s.heading);
         if f.yaw == 0.0 {

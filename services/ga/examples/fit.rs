@@ -19,7 +19,6 @@ fn main() {
         structure: Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional },
         compare_structures: true,
         walk: None,
-        walk_seed_genome: None,
     };
     let mut fit = StagedFit::new(config).unwrap();
     let t0 = Instant::now();

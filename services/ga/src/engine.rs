@@ -134,17 +134,9 @@ pub struct FitConfig {
     /// Step (vi), beyond the paper: walk tuning with physics in the loop.
     #[serde(default)]
     pub walk: Option<WalkStep>,
-    /// A step-(vi) genome (hex, as a run's `results.json` has its best) that takes the place of
-    /// the first genome of step (vi)'s first population (`walk.seed_genome`): the GA starts from
-    /// a walker found before. A genome with fewer genes than the step's (a run without hip
-    /// rotation's 19 for a run with it, 22) gets the missing genes at the code of 0. The rest of
-    /// the population is drawn as ever, so the stream of draws does not change. None: every
-    /// genome drawn.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub walk_seed_genome: Option<String>,
 }
 
-/// The codes of a seed genome for a plan of `genes` genes (see [`FitConfig::walk_seed_genome`]):
+/// The codes of a seed genome for a plan of `genes` genes (see [`WalkStep::seed_genome`]):
 /// its own genes, then the code of 0 for the missing ones. An error names what is wrong.
 pub fn seed_codes(hex: &str, genes: usize, coding: &Coding) -> Result<Vec<u32>, String> {
     let own = hex.len() * 4 / coding.bits as usize;
@@ -158,13 +150,21 @@ pub fn seed_codes(hex: &str, genes: usize, coding: &Coding) -> Result<Vec<u32>, 
 }
 
 /// Settings of step (vi).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WalkStep {
     pub trial: biomim_protocol::ga::WalkProblem,
     /// Population and generations of this step (a trial costs far more than a fit evaluation).
     pub population: usize,
     pub generations: u32,
+    /// A step-(vi) genome (hex, as a run's `results.json` has its best) that takes the place of
+    /// the first genome of step (vi)'s first population (`walk.seed_genome`): the GA starts from
+    /// a walker found before. A genome with fewer genes than the step's (a run without hip
+    /// rotation's 19 for a run with it, 22) gets the missing genes at the code of 0. The rest of
+    /// the population is drawn as ever, so the stream of draws does not change. None: every
+    /// genome drawn.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed_genome: Option<String>,
 }
 
 /// One entry of the schedule of staged steps.
@@ -209,7 +209,7 @@ pub fn schedule(c: &FitConfig) -> Vec<ScheduledStep> {
     let iii = push("iii".into(), StepId::LowerBody, main, Some(ii));
     let iv = push("iv".into(), StepId::UpperBody, main, Some(iii));
     let vv = push("v".into(), StepId::Whole, main, Some(iv));
-    if let Some(w) = c.walk {
+    if let Some(w) = &c.walk {
         v.push(ScheduledStep {
             label: "vi".into(),
             step: StepId::Walk,
@@ -307,12 +307,10 @@ impl StagedFit {
             if w.population < 2 || w.generations == 0 {
                 return Err(FitError::Config(format!("walk: population {} (>= 2) and generations {} (>= 1)", w.population, w.generations)));
             }
-            if let Some(hex) = &config.walk_seed_genome {
+            if let Some(hex) = &w.seed_genome {
                 let genes = crate::walking::genes(w.trial.sagittal, w.trial.hip_rotation);
                 seed_codes(hex, genes, &config.ga.coding()).map_err(FitError::Config)?;
             }
-        } else if config.walk_seed_genome.is_some() {
-            return Err(FitError::Config("walk.seed_genome without step (vi) (walk.ga_step = false)".into()));
         }
         let schedule = schedule(&config);
         let coding = config.ga.coding();
@@ -540,7 +538,7 @@ impl StagedFit {
                 .collect();
             pop.push(Genome::from_codes(&codes, &self.coding));
         }
-        if let (StepId::Walk, Some(hex)) = (sched.step, &self.config.walk_seed_genome) {
+        if let (StepId::Walk, Some(hex)) = (sched.step, self.config.walk.as_ref().and_then(|w| w.seed_genome.as_ref())) {
             // Checked in `new`.
             if let Ok(codes) = seed_codes(hex, self.plan.genes.len(), &self.coding) {
                 pop[0] = Genome::from_codes(&codes, &self.coding);
@@ -679,7 +677,7 @@ fn problem_for(c: &FitConfig, s: &ScheduledStep, base: &[f64]) -> EvalProblem {
     let base_params = if base.is_empty() { vec![0.0; biomim_cpg::biped::SLOT_COUNT] } else { base.to_vec() };
     EvalProblem {
         step: s.step,
-        walk: if s.step == StepId::Walk { c.walk.map(|w| w.trial) } else { None },
+        walk: if s.step == StepId::Walk { c.walk.as_ref().map(|w| w.trial) } else { None },
         bits: c.ga.bits,
         range: c.ga.range,
         structure: s.structure,

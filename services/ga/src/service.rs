@@ -649,7 +649,7 @@ fn step_summary(fit: &StagedFit, r: &crate::engine::StepResult, run_id: &str) ->
     // The per-joint fit of the best network, computed on the step's own problem.
     let problem = biomim_protocol::ga::EvalProblem {
         step: r.step,
-        walk: if r.step == biomim_protocol::ga::StepId::Walk { fit.config().walk.map(|w| w.trial) } else { None },
+        walk: if r.step == biomim_protocol::ga::StepId::Walk { fit.config().walk.as_ref().map(|w| w.trial) } else { None },
         bits: fit.config().ga.bits,
         range: fit.config().ga.range,
         structure: r.structure,

@@ -484,7 +484,7 @@ impl Walker {
         let t_obs = t_obs.elapsed();
         let fell = self.sess.step(targets.as_ref()).map_err(|e| anyhow!(e))?;
         let st = self.sess.state();
-        self.trajectory.push(trajectory_row(st, self.sess.biped.has_hip_rotation()));
+        self.trajectory.push(trajectory_row(st));
         // The observer's time is not the simulator's own work.
         self.local.push(p.local_us + (t0.elapsed() - t_wait - t_obs).as_secs_f64() * 1e6);
         if self.sess.tick % 100 == 0 && self.lost_at.is_none() {
@@ -560,13 +560,13 @@ async fn wait_answer(
 
 /// One tick of a trajectory: pelvis position, the nine joint angles, the two hip ab/adduction
 /// angles (0 in sagittal mode), and for a biped with hip rotation its two angles.
-fn trajectory_row(st: &biomim_sim_biped::BipedState, has_rotation: bool) -> Vec<f64> {
+fn trajectory_row(st: &biomim_sim_biped::BipedState) -> Vec<f64> {
     let mut row = Vec::with_capacity(16);
     row.extend_from_slice(&st.pelvis_pos);
     row.extend_from_slice(&st.angles);
     row.extend_from_slice(&st.abduction);
-    if has_rotation {
-        row.extend_from_slice(&st.rotation);
+    if let Some(r) = &st.rotation {
+        row.extend_from_slice(r);
     }
     row
 }
@@ -591,7 +591,7 @@ pub fn in_process_trajectory(setup: &ControllerSetup, trial: &TrialConfig, run_i
             }
         };
         let fell = phys.step(Some(&t))?;
-        traj.push(trajectory_row(phys.state(), phys.biped.has_hip_rotation()));
+        traj.push(trajectory_row(phys.state()));
         if fell {
             break;
         }

@@ -139,9 +139,7 @@ pub fn sensors(s: &WalkerState, heading_frame: bool) -> Sensors {
 }
 
 /// The state message of a biped state (what the simulator puts on the bus).
-/// `has_rotation`: whether the biped has hip rotation joints (`Biped::has_hip_rotation`); only
-/// then does the message carry their angles.
-pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64, has_rotation: bool) -> WalkerState {
+pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> WalkerState {
     let f = |c: &biomim_sim_biped::FootContact| FootSense { heel: c.heel, toe: c.toe, heel_force: c.heel_force, toe_force: c.toe_force };
     WalkerState {
         run_id: run_id.to_string(),
@@ -160,7 +158,7 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64, has
         weight_n,
         applied_targets: Vec::new(),
         abduction: if s.mode == Mode::Free { s.abduction.to_vec() } else { Vec::new() },
-        rotation: if has_rotation { s.rotation.to_vec() } else { Vec::new() },
+        rotation: s.rotation.map_or(Vec::new(), |r| r.to_vec()),
         bodies: s
             .bodies
             .iter()
@@ -231,7 +229,7 @@ impl PhysicsSession {
 
     /// The state message of the current tick.
     pub fn message(&self) -> WalkerState {
-        let mut m = state_message(&self.run_id, self.tick, &self.state, self.monitor.weight_n(), self.biped.has_hip_rotation());
+        let mut m = state_message(&self.run_id, self.tick, &self.state, self.monitor.weight_n());
         if self.tick > 0 {
             m.applied_targets = self.biped.targets().to_vec();
         }
@@ -342,12 +340,12 @@ impl TrialMonitor {
         self.time_s = s.time_s;
         self.x = s.pelvis_pos[0];
         self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
-        // The heading's change since the last tick, taken into (−π, π]: a tick turns the pelvis
+        // The heading's change since the last tick, taken into [−π, π): a tick turns the pelvis
         // by far less than half a turn. This runs in step (vi)'s evaluations too, which do not
         // score it: about 41 ns a tick (heading, unwrap, range; a stand-alone loop of these lines,
         // session 11) against a tick of about 100 µs, 0.04 %.
         let h = heading(s.pelvis_rot);
-        let turn = (h - self.heading + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let turn = biomim_protocol::physics::wrap_angle(h - self.heading);
         self.heading = h;
         self.heading_unwrapped += turn;
         self.heading_min = self.heading_min.min(self.heading_unwrapped);

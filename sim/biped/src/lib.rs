@@ -355,8 +355,8 @@ pub struct BipedState {
     /// Right and left hip ab/adduction angle (rad, outward positive; free mode; 0 in sagittal).
     pub abduction: [f64; 2],
     /// Right and left hip rotation angle (rad, external positive), when the biped has the joint
-    /// ([`BipedConfig::hip_rotation`]); 0 without it.
-    pub rotation: [f64; 2],
+    /// ([`BipedConfig::hip_rotation`]); None without it.
+    pub rotation: Option<[f64; 2]>,
     pub feet: [FootContact; 2],
     /// Pelvis position (m), orientation (quaternion x, y, z, w), linear velocity (m/s).
     pub pelvis_pos: [f64; 3],
@@ -688,7 +688,8 @@ impl Biped {
                 js.push(Joint { handle: JointHandle::Welded, parent: trunk, child: trunk, axis: Vector::Z, sign: 1.0 });
                 continue;
             };
-            let spec = c.joints.get(i).copied().unwrap_or(if i < 11 { c.hip_abduction } else { c.hip_rotation.unwrap_or(c.hip_abduction) });
+            // Joints 11 and 12 exist only with `hip_rotation`.
+            let spec = c.joints.get(i).copied().or(c.hip_rotation.filter(|_| i >= 11)).unwrap_or(c.hip_abduction);
             let name = JOINTS.get(i).copied().unwrap_or(["hip_abduction_r", "hip_abduction_l", "hip_rotation_r", "hip_rotation_l"][(i - 9).min(3)]);
             let (lo, hi) = (spec.min, spec.max);
             // Limits in rotation-about-axis terms: sign flips them for knee.
@@ -948,19 +949,18 @@ impl Biped {
                 BodyPose { name: n.clone(), pos: [t.x, t.y, t.z], rot: [r.x, r.y, r.z, r.w], half_size: *half }
             })
             .collect();
-        let mut abduction = [0.0; 2];
-        for (k, j) in self.abduction.iter().enumerate() {
-            abduction[k] = self.joint_angle(j);
-        }
-        let mut rotation = [0.0; 2];
-        for (k, j) in self.rotation.iter().enumerate() {
-            rotation[k] = self.joint_angle(j);
-        }
+        let pair = |joints: &[Joint]| {
+            let mut a = [0.0; 2];
+            for (k, j) in joints.iter().enumerate() {
+                a[k] = self.joint_angle(j);
+            }
+            a
+        };
         BipedState {
             mode: self.config.mode,
             time_s: self.time_s,
-            abduction,
-            rotation,
+            abduction: pair(&self.abduction),
+            rotation: self.has_hip_rotation().then(|| pair(&self.rotation)),
             angles,
             velocities,
             torques: self.torques,
@@ -1134,7 +1134,8 @@ mod tests {
                 b.step();
             }
             let s = b.state();
-            assert!((s.rotation[0] - 0.3).abs() < 0.05, "{joint_kind:?}: rotation {:?}", s.rotation);
+            let r = s.rotation.expect("the biped has hip rotation");
+            assert!((r[0] - 0.3).abs() < 0.05, "{joint_kind:?}: rotation {r:?}");
             // The foot's heading in the pelvis' frame (the pelvis rolls and pitches over the
             // stance leg meanwhile, which world headings would mix in). External rotation of
             // the right leg turns its toes to the right, −Z: heading +.
@@ -1150,7 +1151,7 @@ mod tests {
         assert!(!without.has_hip_rotation());
         without.set_rotation_targets([0.3, 0.3]).unwrap();
         without.step();
-        assert_eq!(without.state().rotation, [0.0; 2]);
+        assert_eq!(without.state().rotation, None);
         let e = Biped::new(BipedConfig { mode: Mode::Sagittal, hip_rotation: Some(JointSpec::rotation_default()), ..BipedConfig::default() }).err().expect("refused");
         assert!(e.to_string().contains("hip_rotation needs mode = free"), "{e}");
         let bad = JointSpec { tau_max: 0.0, ..JointSpec::rotation_default() };
