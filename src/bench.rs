@@ -463,7 +463,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let phys_s = t0.elapsed().as_secs_f64();
     let steps = ticks * cfg.substeps as u64;
     println!(
-        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations × {} PGS sweeps), real-time factor {:.1}",
+        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations × {} PGS sweeps, {} stabilization sweep(s), friction in {}), real-time factor {:.1}",
         steps as f64 / phys_s,
         cfg.dt_s,
         b.state().bodies.len(),
@@ -471,6 +471,8 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         cfg.joint_kind,
         cfg.solver_iterations,
         cfg.pgs_iterations,
+        cfg.stabilization_iterations,
+        if cfg.friction_in_bias_pass { "every sweep" } else { "the stabilization sweep only" },
         seconds / phys_s
     );
     // Its own line, after the rate's (the MuJoCo script reads our CPU time when that one appears).
@@ -616,7 +618,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
 /// otherwise (straight legs, standing still, flat ground).
 fn standing_config(t: &biomim_sim_biped::BipedConfig) -> biomim_sim_biped::BipedConfig {
     // The run's joints (hip rotation among them) and solver, at the default posture and gains.
-    biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, dt_s: t.dt_s, substeps: t.substeps, hip_rotation: t.hip_rotation.map(|_| biomim_sim_biped::JointSpec::rotation_default()), ..Default::default() }
+    biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, friction_in_bias_pass: t.friction_in_bias_pass, stabilization_iterations: t.stabilization_iterations, dt_s: t.dt_s, substeps: t.substeps, hip_rotation: t.hip_rotation.map(|_| biomim_sim_biped::JointSpec::rotation_default()), ..Default::default() }
 }
 
 /// Control ticks per second of the experiment's in-process loop ([`biomim_physics::walk::run_trial`],

@@ -183,6 +183,13 @@ pub struct WalkConfig {
     /// rapier's Gauss–Seidel sweeps per solver iteration (absent: 1, rapier's default).
     #[serde(default = "biomim_protocol::ga::one_iteration")]
     pub pgs_iterations: u32,
+    /// rapier solves friction in every Gauss–Seidel sweep, not in the stabilization sweep alone
+    /// (`BipedConfig::friction_in_bias_pass`; absent: false, the runs before the option).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub friction_in_bias_pass: bool,
+    /// rapier's stabilization sweeps per solver iteration (absent: 1, its default).
+    #[serde(default = "biomim_protocol::ga::one_iteration", skip_serializing_if = "biomim_protocol::ga::is_one")]
+    pub stabilization_iterations: u32,
     pub friction: f64,
     pub warm_up_s: f64,
     /// The walking experiment: trial length, the slope sweep and the pushes.
@@ -205,6 +212,8 @@ impl WalkConfig {
             joints: self.joints,
             solver_iterations: self.solver_iterations,
             pgs_iterations: self.pgs_iterations,
+            friction_in_bias_pass: self.friction_in_bias_pass,
+            stabilization_iterations: self.stabilization_iterations,
             slope_replicas_deg: 0.0,
             fresh_trials: false,
             draw: 0,

@@ -440,7 +440,12 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     };
     let w = &s.exp.walk;
     let rotation = if w.hip_rotation { ", with hip rotation joints (a yaw hinge at each hip)" } else { "" };
-    writeln!(md, "The biped: {joints}{rotation}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) per physics step.\n", w.solver_iterations, w.pgs_iterations)?;
+    let friction = if w.friction_in_bias_pass { "friction solved in every sweep (rapier's `friction_in_bias_pass`)" } else { "friction solved in the stabilization sweep only (rapier's default)" };
+    writeln!(
+        md,
+        "The biped: {joints}{rotation}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) and {} stabilization sweep(s) per physics step, {friction}.\n",
+        w.solver_iterations, w.pgs_iterations, w.stabilization_iterations
+    )?;
     writeln!(
         md,
         "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",

@@ -204,6 +204,12 @@ pub struct WalkProblem {
     /// impulse joints on 1 iteration × 8 sweeps or 2 × 4 stand still, where 4 × 1 topple.
     #[serde(default = "one_iteration")]
     pub pgs_iterations: u32,
+    /// rapier's friction in every biased sweep (`BipedConfig::friction_in_bias_pass`; absent:
+    /// false, every run before the option) and its stabilization sweeps per iteration (absent: 1).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub friction_in_bias_pass: bool,
+    #[serde(default = "one_iteration", skip_serializing_if = "is_one")]
+    pub stabilization_iterations: u32,
     /// Two more trials per evaluation, walking onto slopes of −this and +this degrees from 2 m
     /// on (as the walking experiment's slope sweep does), at the tuned start speed (absent or 0:
     /// none). A gait tuned on flat ground alone fell within a second of every slope.
@@ -264,6 +270,11 @@ pub fn four_iterations() -> u32 {
     4
 }
 
+/// For `skip_serializing_if`: a count at its default of 1 stays out of the file.
+pub fn is_one(n: &u32) -> bool {
+    *n == 1
+}
+
 impl WalkProblem {
     pub fn check(&self) -> Result<(), String> {
         if !(self.trial_s.is_finite() && self.trial_s > 0.0 && self.trial_s <= 600.0) {
@@ -277,6 +288,9 @@ impl WalkProblem {
         }
         if !(1..=50).contains(&self.pgs_iterations) {
             return Err(format!("walk.pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
+        }
+        if self.stabilization_iterations > 50 {
+            return Err(format!("walk.stabilization_iterations = {} must be in 0..=50", self.stabilization_iterations));
         }
         if !(1..=16).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));

@@ -150,6 +150,8 @@ impl WalkTuning {
             joint_kind: w.joints,
             solver_iterations: w.solver_iterations,
             pgs_iterations: w.pgs_iterations,
+            friction_in_bias_pass: w.friction_in_bias_pass,
+            stabilization_iterations: w.stabilization_iterations,
             ground_half_width_m: w.ground_half_width_m,
             hip_rotation: w.hip_rotation.then(biomim_sim_biped::JointSpec::rotation_default),
             ..BipedConfig::default()
@@ -344,6 +346,8 @@ mod tests {
             joints: biomim_protocol::physics::Joints::Impulse,
             solver_iterations: 2,
             pgs_iterations: 4,
+            friction_in_bias_pass: false,
+            stabilization_iterations: 1,
             slope_replicas_deg: 0.0,
             fresh_trials: false,
             draw: 0,

@@ -157,6 +157,20 @@ pub struct BipedConfig {
     /// rapier's default 4 × 1 topples and 8 × 1 stands at 11–22k (examples/standing.rs).
     #[serde(default = "biomim_protocol::ga::one_iteration")]
     pub pgs_iterations: u32,
+    /// rapier's `friction_in_bias_pass`: friction (the feet's sliding and twisting) is solved in
+    /// every Gauss–Seidel sweep of the biased pass as well as in the stabilization pass, rather
+    /// than in the stabilization pass alone (rapier's default, false: one sweep a step,
+    /// whatever `pgs_iterations` says). Absent: false, the model of every run before the option.
+    /// On 1 × 8 with false the default walker's stance feet twisted (median 0.46 rad a stance,
+    /// session 12) and its heading swung over 100–253° in 60 s; with true the same genome walked
+    /// straight, 54–60°, from 21 of 21 starts (README, "Friction in every sweep").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub friction_in_bias_pass: bool,
+    /// rapier's stabilization (unbiased, "relax") sweeps per solver iteration
+    /// (`num_internal_stabilization_iterations`; its default and absent from a file: 1). 0: no
+    /// such pass, and rapier then solves friction in the biased sweeps.
+    #[serde(default = "biomim_protocol::ga::one_iteration", skip_serializing_if = "biomim_protocol::ga::is_one")]
+    pub stabilization_iterations: u32,
     /// Initial joint angles (rad, joint convention) and forward speed (m/s).
     pub initial_angles: [f64; 9],
     pub initial_speed: f64,
@@ -212,6 +226,8 @@ impl Default for BipedConfig {
             joint_kind: Joints::Multibody,
             solver_iterations: 1,
             pgs_iterations: 1,
+            friction_in_bias_pass: false,
+            stabilization_iterations: 1,
             initial_angles: [0.0; 9],
             initial_speed: 0.0,
             hip_abduction: JointSpec::abduction_default(),
@@ -278,6 +294,9 @@ impl BipedConfig {
         }
         if self.pgs_iterations == 0 || self.pgs_iterations > 50 {
             return bad(format!("pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
+        }
+        if self.stabilization_iterations > 50 {
+            return bad(format!("stabilization_iterations = {} must be in 0..=50", self.stabilization_iterations));
         }
         if self.hip_rotation.is_some() && self.mode != Mode::Free {
             return bad("hip_rotation needs mode = free (the sagittal biped's pelvis cannot yaw)".into());
@@ -471,6 +490,8 @@ impl Biped {
         world.integration_parameters.dt = c.dt_s as f32;
         world.integration_parameters.num_solver_iterations = c.solver_iterations as usize;
         world.integration_parameters.num_internal_pgs_iterations = c.pgs_iterations as usize;
+        world.integration_parameters.friction_in_bias_pass = c.friction_in_bias_pass;
+        world.integration_parameters.num_internal_stabilization_iterations = c.stabilization_iterations as usize;
         let mut bodies_list = Vec::new();
 
         // Segment geometry (Drillis & Contini fractions of H).
