@@ -463,7 +463,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     let phys_s = t0.elapsed().as_secs_f64();
     let steps = ticks * cfg.substeps as u64;
     println!(
-        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations × {} PGS sweeps, {} stabilization sweep(s), friction in {}), real-time factor {:.1}",
+        "biped physics, in-process: {:.0} steps/s (dt {} s, {} bodies, {:?} mode, {:?} joints, {} solver iterations × {} PGS sweeps, {} stabilization sweep(s), friction solved {}), real-time factor {:.1}",
         steps as f64 / phys_s,
         cfg.dt_s,
         b.state().bodies.len(),
@@ -472,7 +472,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
         cfg.solver_iterations,
         cfg.pgs_iterations,
         cfg.stabilization_iterations,
-        if cfg.friction_in_bias_pass { "every sweep" } else { "the stabilization sweep only" },
+        biomim_sim_biped::friction_solved(cfg.friction_in_bias_pass, cfg.stabilization_iterations),
         seconds / phys_s
     );
     // Its own line, after the rate's (the MuJoCo script reads our CPU time when that one appears).

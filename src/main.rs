@@ -131,6 +131,16 @@ enum Cmd {
         /// has both already, its gains from step (vi).
         #[arg(long, value_delimiter = ',', value_name = "YAW,YAW_RATE,STEER")]
         heading_servo: Option<Vec<f64>>,
+        /// Walk on rapier's friction solved in every Gauss–Seidel sweep (true) or in the
+        /// stabilization sweep only (false, rapier's default) instead of the run's
+        /// `walk.friction_in_bias_pass`: for trying a walker on the contact solver it was not
+        /// tuned on; walk.md says so.
+        #[arg(long, value_name = "true|false", action = clap::ArgAction::Set)]
+        friction_in_bias_pass: Option<bool>,
+        /// rapier's stabilization sweeps per solver iteration (0 to 50) instead of the run's
+        /// `walk.stabilization_iterations`; walk.md says so.
+        #[arg(long, value_name = "N")]
+        stabilization_iterations: Option<u32>,
         /// Walk the trials through the physics simulator and CPG controller services over Zenoh
         /// (in this process, as `biomim run` does) instead of the in-process loop: the same
         /// report, bit for bit.
@@ -474,7 +484,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep, heading_servo, over_bus, in_flight, session } => {
+        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep, heading_servo, friction_in_bias_pass, stabilization_iterations, over_bus, in_flight, session } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
@@ -490,6 +500,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
             }
+            setup.set_solver(friction_in_bias_pass, stabilization_iterations).map_err(|e| anyhow!("{e}"))?;
             if let Some(p) = trace {
                 if over_bus {
                     return Err(anyhow!("--trace walks its one trial in-process: drop --over-bus"));

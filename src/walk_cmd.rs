@@ -32,6 +32,10 @@ pub struct WalkSetup {
     /// Hip rotation and the heading servo's gains were set by `biomim walk --heading-servo`
     /// ([`WalkSetup::set_heading_servo`]), not by the run.
     pub heading_servo_set: bool,
+    /// The run's own contact solver (`walk.friction_in_bias_pass`, `walk.stabilization_iterations`)
+    /// when `biomim walk --friction-in-bias-pass` or `--stabilization-iterations` set another
+    /// ([`WalkSetup::set_solver`]); None: the run's.
+    pub solver_set_from: Option<(bool, u32)>,
 }
 
 
@@ -120,7 +124,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
         tau_scale_s: c.tau_scale_s * tuning.tempo,
     };
     let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
-    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec(), heading_servo_set: false })
+    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec(), heading_servo_set: false, solver_set_from: None })
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -440,11 +444,20 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     };
     let w = &s.exp.walk;
     let rotation = if w.hip_rotation { ", with hip rotation joints (a yaw hinge at each hip)" } else { "" };
-    let friction = if w.friction_in_bias_pass { "friction solved in every sweep (rapier's `friction_in_bias_pass`)" } else { "friction solved in the stabilization sweep only (rapier's default)" };
+    let friction = biomim_sim_biped::friction_solved(w.friction_in_bias_pass, w.stabilization_iterations);
     writeln!(
         md,
-        "The biped: {joints}{rotation}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) and {} stabilization sweep(s) per physics step, {friction}.\n",
-        w.solver_iterations, w.pgs_iterations, w.stabilization_iterations
+        "The biped: {joints}{rotation}, {} solver iteration(s) × {} Gauss–Seidel sweep(s) and {} stabilization sweep(s) per physics step, friction solved {friction}{}.\n",
+        w.solver_iterations,
+        w.pgs_iterations,
+        w.stabilization_iterations,
+        match s.solver_set_from {
+            Some((fib, stab)) => format!(
+                " (**set by `biomim walk`: step (vi) tuned this walker on {stab} stabilization sweep(s), friction solved {}**)",
+                biomim_sim_biped::friction_solved(fib, stab)
+            ),
+            None => String::new(),
+        }
     )?;
     writeln!(
         md,
@@ -597,6 +610,26 @@ impl WalkSetup {
         let f = &mut self.tuning.feedback;
         (f.yaw, f.yaw_rate, f.steer) = (*yaw, *yaw_rate, *steer);
         self.heading_servo_set = true;
+        Ok(())
+    }
+
+    /// Walks the run's walker on another contact solver than step (vi) tuned it on (`biomim walk
+    /// --friction-in-bias-pass`, `--stabilization-iterations`): rapier's friction in every
+    /// Gauss–Seidel sweep or in the stabilization sweep only, and that pass's sweeps (0..=50).
+    /// None keeps the run's. walk.md says what the run had.
+    pub fn set_solver(&mut self, friction_in_bias_pass: Option<bool>, stabilization_iterations: Option<u32>) -> Result<(), String> {
+        if let Some(n) = stabilization_iterations {
+            if n > 50 {
+                return Err(format!("--stabilization-iterations {n}: must be in 0..=50"));
+            }
+        }
+        let w = &mut self.exp.walk;
+        let run = (w.friction_in_bias_pass, w.stabilization_iterations);
+        w.friction_in_bias_pass = friction_in_bias_pass.unwrap_or(w.friction_in_bias_pass);
+        w.stabilization_iterations = stabilization_iterations.unwrap_or(w.stabilization_iterations);
+        if (w.friction_in_bias_pass, w.stabilization_iterations) != run {
+            self.solver_set_from = Some(self.solver_set_from.unwrap_or(run));
+        }
         Ok(())
     }
 

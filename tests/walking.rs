@@ -83,6 +83,13 @@ fn the_free_biped_walks_alike_over_the_bus() {
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     let md = read(&ga.join("walk.md"));
     assert!(md.contains("with hip rotation joints") && md.contains("set by `--heading-servo`") && md.contains("the hips turn 0.50 of the way"), "{md}");
+    // The walker on rapier's default contact solver, not the one step (vi) tuned it on
+    // (`--friction-in-bias-pass false`): the report says so.
+    let mut p = Proc::biomim(&dir, "walk-solver", &["walk", &from, "--seconds", "1", "--sweep", "2", "--friction-in-bias-pass", "false"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    let says = "1 stabilization sweep(s) per physics step, friction solved in the stabilization sweep only (**set by `biomim walk`: step (vi) tuned this walker on 1 stabilization sweep(s), friction solved in every sweep**)";
+    assert!(md.contains(says), "{md}");
     // A codec the simulator does not have: a clear error naming it.
     let mut bad = Proc::biomim(&dir, "physics-bad-codec", &["service", "physics", "--from", &from, "--connect", &ep, "--lockstep-codec", "xml"]);
     assert_ne!(bad.wait(Duration::from_secs(30)), 0);
@@ -327,7 +334,7 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     let md = read(&ga.join("walk.md"));
     assert!(md.contains("The ground is 200 m wide") && md.contains("from 5 start speeds every 0.875 %") && md.contains(" of 5**"), "{md}");
-    for (flag, value) in [("--sweep", "1"), ("--ground-half-width", "0.5")] {
+    for (flag, value) in [("--sweep", "1"), ("--ground-half-width", "0.5"), ("--stabilization-iterations", "51")] {
         let mut p = Proc::biomim(&dir, "walk-bad-flag", &["walk", &from, "--seconds", "1", flag, value]);
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains(&format!("{flag} {value}")), "{}", p.logs());

@@ -506,7 +506,7 @@ def ensure_run_dir(bin_: Path, run_dir: Path | None, tmp: Path) -> Path:
     return ga
 
 
-PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations × (\d+) PGS sweeps(?:, (\d+) stabilization sweep\(s\), friction in ([\w ]+))?\), real-time factor ([\d.]+)")
+PHYS_RE = re.compile(r"biped physics, in-process: ([\d.]+) steps/s \(dt ([\d.e-]+) s, (\d+) bodies, (\w+) mode, (\w+) joints, (\d+) solver iterations × (\d+) PGS sweeps(?:, (\d+) stabilization sweep\(s\), friction solved ([\w ]+))?\), real-time factor ([\d.]+)")
 FALL_RE = re.compile(r"biped standing on zero targets for [\d.]+ s: it (stays up|falls at ([\d.]+) s)")
 LOOP_RE = re.compile(r"closed loop in-process: ([\d.]+) control ticks/s")
 
@@ -563,7 +563,7 @@ def run_biomim(bin_: Path, run_dir: Path, seconds: float, cfg: dict) -> dict:
         "pgs_iterations": int(mp.group(7)),
         # Absent from the line of a biomim before the option: rapier's defaults.
         "stabilization_iterations": int(mp.group(8)) if mp.group(8) else 1,
-        "friction_in": mp.group(9) or "the stabilization sweep only",
+        "friction_solved": mp.group(9) or "in the stabilization sweep only",
         "real_time_factor": float(mp.group(10)),
         # The time of the fall; None (JSON null) when it stayed up.
         "fell_at_s": float(mf.group(2)) if mf.group(2) else None,
@@ -668,7 +668,7 @@ def main() -> int:
           f"tolerance {o['tolerance']:g} (all defaults but the integrator); biomim = rapier3d via `biomim bench walk`, "
           f"{ours_runs[0]['joints']} joints, {ours_runs[0]['solver_iterations']} solver iterations × "
           f"{ours_runs[0]['pgs_iterations']} PGS sweeps, {ours_runs[0]['stabilization_iterations']} stabilization "
-          f"sweep(s), friction in {ours_runs[0]['friction_in']} (the run folder's biped)")
+          f"sweep(s), friction solved {ours_runs[0]['friction_solved']} (the run folder's biped)")
     print(f"load average during the run: {min(loads):.2f}..{max(loads):.2f} on {os.cpu_count()} CPUs")
     if max(loads) > 0.75 * (os.cpu_count() or 1):
         print("WARNING: the machine was busy during the run (other processes competing for the CPUs): the absolute "

@@ -481,7 +481,10 @@ mod walk_problem_tests {
         assert_eq!(p.slope_replicas_deg, 0.0);
         assert_eq!((p.fresh_trials, p.draw, p.heading_frame), (false, 0, false), "fixed replicas, world frame");
         assert_eq!(p.ground_half_width_m, 20.0, "the 40 m wide ground");
+        assert_eq!((p.friction_in_bias_pass, p.stabilization_iterations), (false, 1), "rapier's contact solver defaults");
         p.check().unwrap();
+        let json = serde_json::to_string(&p).unwrap();
+        assert!(!json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations"), "the defaults stay out of the message: {json}");
     }
 
     #[test]
@@ -493,5 +496,8 @@ mod walk_problem_tests {
         assert!(p.check().unwrap_err().contains("walk.solver_iterations = 51"));
         let p = WalkProblem { solver_iterations: 2, slope_replicas_deg: f64::NAN, ..p };
         assert!(p.check().unwrap_err().contains("walk.slope_replicas_deg = NaN"));
+        let p = WalkProblem { slope_replicas_deg: 0.0, stabilization_iterations: 51, ..p };
+        assert!(p.check().unwrap_err().contains("walk.stabilization_iterations = 51"));
+        WalkProblem { stabilization_iterations: 0, ..p }.check().unwrap();
     }
 }

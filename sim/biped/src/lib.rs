@@ -240,6 +240,23 @@ impl Default for BipedConfig {
     }
 }
 
+/// Where rapier 0.36 solves friction: in every Gauss–Seidel sweep when `friction_in_bias_pass`
+/// is set or there is no stabilization pass to keep it for (`staged_island_solver/solve.rs`:
+/// `wo_bias || friction_in_bias_pass || num_internal_stabilization_iterations == 0`), else in
+/// the stabilization sweeps only.
+pub fn friction_in_every_sweep(friction_in_bias_pass: bool, stabilization_iterations: u32) -> bool {
+    friction_in_bias_pass || stabilization_iterations == 0
+}
+
+/// How walk.md and the benchmarks name where friction is solved.
+pub fn friction_solved(friction_in_bias_pass: bool, stabilization_iterations: u32) -> &'static str {
+    if friction_in_every_sweep(friction_in_bias_pass, stabilization_iterations) {
+        "in every sweep"
+    } else {
+        "in the stabilization sweep only"
+    }
+}
+
 /// Half the width of each foot's sole boxes (heel and toe), m.
 pub const FOOT_HALF_WIDTH_M: f64 = 0.05;
 
@@ -1339,5 +1356,49 @@ mod tests {
                 assert!(b.set_abduction_targets([f64::NAN, 0.0]).is_err());
             }
         }
+    }
+
+    /// Friction solved in every sweep ([`BipedConfig::friction_in_bias_pass`], or no
+    /// stabilization pass) holds the planted feet against a yaw push that rapier's default
+    /// (friction in its one stabilization sweep a step) lets them slip under: the walker's
+    /// weave of sessions 9–12 (README, "Friction in every sweep").
+    #[test]
+    fn friction_in_every_sweep_holds_the_planted_feet_against_a_yaw_push() {
+        // The turn of each foot 10 s after an 80 N·m yaw torque on the pelvis for 0.2 s, on
+        // the free biped standing on the experiment's solver (1 iteration × 8 sweeps). Measured:
+        // rapier's default 0.09 and 0.12 rad (slipped); friction in every sweep −0.006 and
+        // −0.004, no stabilization pass −0.009 and −0.011, as standing unpushed (−0.004 to
+        // −0.010); 120 N·m topples every setting.
+        let turn = |friction_in_bias_pass, stabilization_iterations| {
+            let cfg = BipedConfig { mode: Mode::Free, joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, friction_in_bias_pass, stabilization_iterations, ..BipedConfig::default() };
+            let mut b = Biped::new(cfg).unwrap();
+            let heading = |b: &Biped, n: &str| {
+                let r = *b.world.bodies[b.bodies.iter().find(|(m, _, _)| m == n).unwrap().1].rotation();
+                biomim_protocol::physics::heading([r.x, r.y, r.z, r.w].map(f64::from))
+            };
+            for _ in 0..50 {
+                b.step();
+            }
+            let h0 = [heading(&b, "foot_r"), heading(&b, "foot_l")];
+            for k in 0..1000 {
+                let p = b.pelvis;
+                if k < 20 {
+                    b.world.bodies.get_mut(p).unwrap().add_torque(Vector::new(0.0, 80.0, 0.0), true);
+                }
+                b.step();
+                b.world.bodies.get_mut(p).unwrap().reset_torques(true);
+            }
+            assert!(b.pelvis_height_m() > 0.9, "it stands ({friction_in_bias_pass}, {stabilization_iterations})");
+            [heading(&b, "foot_r") - h0[0], heading(&b, "foot_l") - h0[1]]
+        };
+        let default = turn(false, 1);
+        assert!(default.iter().all(|t| *t > 0.05), "rapier's default: the feet slip {default:?}");
+        for (fib, stab) in [(true, 1), (false, 0)] {
+            let t = turn(fib, stab);
+            assert!(t.iter().all(|t| t.abs() < 0.02), "friction in every sweep ({fib}, {stab}): the feet turned {t:?}");
+        }
+        assert!(friction_in_every_sweep(true, 1) && friction_in_every_sweep(false, 0) && !friction_in_every_sweep(false, 1));
+        let bad = BipedConfig { stabilization_iterations: 51, ..BipedConfig::default() };
+        assert!(Biped::new(bad).err().expect("51 sweeps refused").to_string().contains("stabilization_iterations = 51"));
     }
 }
