@@ -1,7 +1,7 @@
 //! One biped configuration standing on zero targets, stepped for a given simulated time: a
 //! target for `perf record` (the standing example mixes eight configurations).
 //!
-//! `cargo run --release -p biomim-sim-biped --example rate -- [impulse|multibody] [ITERATIONS] [SECONDS] [sagittal|free] [SWEEPS]`
+//! `cargo run --release -p biomim-sim-biped --example rate -- [impulse|multibody] [ITERATIONS] [SECONDS] [sagittal|free] [SWEEPS] [FRICTION_EVERY_SWEEP: true|false] [STABILIZATION_SWEEPS]`
 use biomim_sim_biped::{Biped, BipedConfig, Joints, Mode};
 use std::time::Instant;
 
@@ -12,7 +12,9 @@ fn main() {
     let seconds: f64 = a.get(3).and_then(|x| x.parse().ok()).unwrap_or(20.0);
     let mode = if a.get(4).is_some_and(|x| x == "free") { Mode::Free } else { Mode::Sagittal };
     let sweeps: u32 = a.get(5).and_then(|x| x.parse().ok()).unwrap_or(1);
-    let cfg = BipedConfig { mode, joint_kind: kind, solver_iterations: iterations, pgs_iterations: sweeps, ..BipedConfig::default() };
+    let friction_in_bias_pass = a.get(6).is_some_and(|x| x == "true");
+    let stabilization_iterations: u32 = a.get(7).and_then(|x| x.parse().ok()).unwrap_or(1);
+    let cfg = BipedConfig { mode, joint_kind: kind, solver_iterations: iterations, pgs_iterations: sweeps, friction_in_bias_pass, stabilization_iterations, ..BipedConfig::default() };
     let mut b = Biped::new(cfg.clone()).expect("the default biped builds");
     let ticks = (seconds / cfg.tick_s()).round() as u32;
     let t0 = Instant::now();
@@ -31,5 +33,6 @@ fn main() {
     };
     s.angles.iter().chain(&s.velocities).chain(&s.pelvis_pos).for_each(|x| eat(x.to_bits()));
     s.bodies.iter().flat_map(|p| p.pos.iter().chain(&p.rot)).for_each(|x| eat(x.to_bits() as u64));
-    println!("{mode:?}, {kind:?} joints, {iterations} iterations × {sweeps} sweeps: {rate:.0} steps/s over {seconds} s; pelvis at {:.3} m; state digest {h:016x}", b.pelvis_height_m());
+    let friction = biomim_sim_biped::friction_solved(friction_in_bias_pass, stabilization_iterations);
+    println!("{mode:?}, {kind:?} joints, {iterations} iterations × {sweeps} sweeps, {stabilization_iterations} stabilization sweep(s), friction solved {friction}: {rate:.0} steps/s over {seconds} s; pelvis at {:.3} m; state digest {h:016x}", b.pelvis_height_m());
 }
