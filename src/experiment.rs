@@ -471,15 +471,16 @@ mod tests {
     }
 
     /// `experiments/hip_rotation.toml` is the paper config but for its name and its walk's
-    /// hip rotation, seed genome and generations (so the two stay in step).
+    /// hip rotation, seed genome, generations and contact solver (the session-12 model its seed
+    /// walker was found on), so the two stay in step.
     #[test]
     fn the_hip_rotation_config_is_the_paper_config_but_for_its_walk_keys() {
         let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
         let mut rot: Experiment = toml::from_str(include_str!("../experiments/hip_rotation.toml")).unwrap();
         rot.check().unwrap();
-        assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8);
-        assert_eq!((rot.name.as_str(), paper.walk.hip_rotation, paper.walk.seed_genome.as_deref()), ("hip-rotation", false, None));
-        (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations) = (paper.name.clone(), false, None, paper.walk.generations);
+        assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8 && !rot.walk.friction_in_bias_pass);
+        assert_eq!((rot.name.as_str(), paper.walk.hip_rotation, paper.walk.seed_genome.as_deref(), paper.walk.friction_in_bias_pass), ("hip-rotation", false, None, true));
+        (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations, rot.walk.friction_in_bias_pass) = (paper.name.clone(), false, None, paper.walk.generations, true);
         assert_eq!(rot, paper);
     }
 
