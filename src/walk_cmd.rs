@@ -41,7 +41,7 @@ pub struct WalkSetup {
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
 /// step-(vi) elite of a free run (seed 2, generation 8) stayed up the 60 s taking 75 strides of
-/// 0.06 m (4.5 m, 0.07 m/s). Every walker found so far strode 0.37–1.44 m (README); adults
+/// 0.06 m (4.5 m, 0.07 m/s). Every walker found so far strode 0.37–1.60 m (README); adults
 /// about 1.4 m.
 pub const MIN_STRIDE_M: f64 = 0.2;
 
