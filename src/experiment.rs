@@ -426,6 +426,29 @@ mod tests {
         assert_eq!(fixed.pending().len(), 9, "fixed replicas keep the elite's error");
     }
 
+    /// A worker that stops mid-batch (`evaluate_batch_while`'s `go` says no) stops before the
+    /// next genome and returns no errors at all; one that goes on scores the batch as before.
+    #[test]
+    fn a_batch_stops_within_one_genome_when_its_worker_stops() {
+        use biomim_ga::evaluation::evaluate_batch_while;
+        let (mut e, _, _) = Experiment::load(None).unwrap();
+        (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+        let fit = biomim_ga::engine::StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+        let genomes: Vec<String> = (0..10).map(|i| fit.genome(i).to_hex()).collect();
+        let all = evaluate_batch_while(fit.problem(), &genomes, || true).unwrap().expect("not stopped");
+        assert_eq!(all.len(), 10);
+        assert!(all.iter().all(|x| x.is_finite()));
+        let asked = std::cell::Cell::new(0);
+        let two = evaluate_batch_while(fit.problem(), &genomes, || {
+            asked.set(asked.get() + 1);
+            asked.get() <= 2
+        });
+        assert_eq!(two, Ok(None), "stopped after two genomes: nothing answered");
+        assert_eq!(asked.get(), 3, "asked before each genome, and not after the no");
+        let bad = evaluate_batch_while(fit.problem(), &["zz".to_string()], || true).unwrap_err();
+        assert!(bad.contains("genome 0"), "{bad}");
+    }
+
     /// `walk.seed_genome`: step (vi)'s first population starts with that genome (a 19-gene one
     /// padded with the code of 0 for a hip-rotation run's 22), every other genome the one the
     /// unseeded fit draws; a seed of the wrong size or not hex, or without step (vi), is a

@@ -273,18 +273,24 @@ impl Evaluator {
     }
 }
 
-/// Scores a batch of hex-packed genomes: what a worker does with an `EvalBatch`.
-pub fn evaluate_batch(problem: &EvalProblem, genomes: &[String]) -> Result<Vec<f64>, String> {
+/// Scores a batch of hex-packed genomes: what a worker does with an `EvalBatch`. Asks `go`
+/// before each genome and returns `Ok(None)` when it says no: a worker shutting down stops
+/// within one genome, not one batch (a batch of step-(vi) walkers that stay up takes tens of
+/// seconds), and its coordinator re-queues what was not answered, so nothing is lost.
+pub fn evaluate_batch_while(problem: &EvalProblem, genomes: &[String], go: impl Fn() -> bool) -> Result<Option<Vec<f64>>, String> {
     let mut ev = Evaluator::new(problem).map_err(|e| e.to_string())?;
     let coding = crate::genome::Coding { bits: problem.bits, range: problem.range };
     let bits = ev.plan.bits(problem.bits);
     let mut out = Vec::with_capacity(genomes.len());
     for (i, h) in genomes.iter().enumerate() {
+        if !go() {
+            return Ok(None);
+        }
         let g = crate::genome::Genome::from_hex(h, bits)
             .map_err(|e| format!("genome {i} for step ({}): {e}", problem.step.roman()))?;
         out.push(ev.error(&g.values(&coding)).map_err(|e| e.to_string())?);
     }
-    Ok(out)
+    Ok(Some(out))
 }
 
 fn resample_sd(sd: &[f64]) -> Vec<f64> {

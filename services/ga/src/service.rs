@@ -9,7 +9,7 @@
 //! is the same whoever computed it.
 
 use crate::engine::{Advance, StagedFit};
-use crate::evaluation::evaluate_batch;
+use crate::evaluation::evaluate_batch_while;
 use anyhow::{anyhow, Result};
 use biomim_protocol::ga::{EvalBatch, EvalProblem, EvalResult, GenerationReport, RunSummary, StepSummary};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
@@ -51,7 +51,10 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
     let (jobs, job_rx) = std::sync::mpsc::channel::<(Arc<EvalProblem>, EvalBatch, biomim_runtime::zenoh::query::Query)>();
     // The problems this worker was sent, by id (the last few: a step's problem is sent once).
     let mut problems: VecDeque<(String, Arc<EvalProblem>)> = VecDeque::new();
-    let (counters, instance, reply_key, busy) = (ctx.counters.clone(), ctx.instance.clone(), key.clone(), busy_us.clone());
+    // Set when the worker stops: the evaluation thread then stops within one genome and answers
+    // what it did not finish with an error, which its coordinator re-queues.
+    let stopping = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (counters, instance, reply_key, busy, stop) = (ctx.counters.clone(), ctx.instance.clone(), key.clone(), busy_us.clone(), stopping.clone());
     let evaluator = std::thread::Builder::new()
         .name(format!("ga-eval-{}", ctx.instance))
         .spawn(move || {
@@ -69,10 +72,15 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
                 if let Some(d) = opts.delay_per_genome {
                     std::thread::sleep(d * batch.genomes.len() as u32);
                 }
-                let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| evaluate_batch(&problem, &batch.genomes)));
+                let go = || !stop.load(std::sync::atomic::Ordering::Relaxed);
+                let res = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| evaluate_batch_while(&problem, &batch.genomes, go)));
                 busy.fetch_add(t.elapsed().as_micros() as u64, std::sync::atomic::Ordering::Relaxed);
                 match res {
-                    Ok(Ok(errors)) => {
+                    Ok(Ok(None)) => {
+                        tracing::info!("ga-worker {instance}: stopping; batch {} not finished, left to its coordinator", batch.batch_id);
+                        let _ = query.reply_err(format!("{reply_key}: the worker is stopping: batch {} not finished", batch.batch_id)).wait();
+                    }
+                    Ok(Ok(Some(errors))) => {
                         counters.handled();
                         let reply = EvalResult { run_id: batch.run_id, batch_id: batch.batch_id, worker: instance.clone(), errors };
                         if let Err(e) = query.reply(reply_key.as_str(), encode(&reply)).encoding(ENCODING_JSON).express(true).wait() {
@@ -148,8 +156,10 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             return Err(anyhow!("ga-worker {}: the evaluation thread stopped", ctx.instance));
         }
     }
-    // The thread answers what is queued (the coordinator keeps at most `in_flight` batches
-    // here), then stops.
+    // The thread stops within one genome and answers what is queued (the coordinator keeps at
+    // most `in_flight` batches here) with an error, then stops. Before, it finished them: a
+    // `biomim run` late in step (vi) took 52 s to exit on SIGTERM.
+    stopping.store(true, std::sync::atomic::Ordering::Relaxed);
     drop(jobs);
     let _ = evaluator.join();
     if let Some(t0) = first_batch {
