@@ -169,7 +169,7 @@ pub struct WalkConfig {
     /// Step (vi) starts with this genome (hex, a run's `results.json` `steps[…].best_genome` of
     /// step vi) among its first population, so that it tunes on from a walker found before; a
     /// genome of fewer genes (a run without hip rotation) gets 0 for the missing ones (absent:
-    /// every genome drawn; `biomim_ga::engine::FitConfig::walk_seed_genome`).
+    /// every genome drawn; `biomim_ga::engine::WalkStep::seed_genome`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed_genome: Option<String>,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.

@@ -500,7 +500,10 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
             }
-            setup.set_solver(friction_in_bias_pass, stabilization_iterations).map_err(|e| anyhow!("{e}"))?;
+            if let Some(n) = stabilization_iterations {
+                biomim_protocol::ga::check_stabilization_iterations("the stabilization sweeps", n).map_err(|e| anyhow!("--stabilization-iterations {n}: {e}"))?;
+            }
+            setup.set_solver(friction_in_bias_pass, stabilization_iterations);
             if let Some(p) = trace {
                 if over_bus {
                     return Err(anyhow!("--trace walks its one trial in-process: drop --over-bus"));

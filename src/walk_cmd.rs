@@ -615,14 +615,10 @@ impl WalkSetup {
 
     /// Walks the run's walker on another contact solver than step (vi) tuned it on (`biomim walk
     /// --friction-in-bias-pass`, `--stabilization-iterations`): rapier's friction in every
-    /// Gauss–Seidel sweep or in the stabilization sweep only, and that pass's sweeps (0..=50).
-    /// None keeps the run's. walk.md says what the run had.
-    pub fn set_solver(&mut self, friction_in_bias_pass: Option<bool>, stabilization_iterations: Option<u32>) -> Result<(), String> {
-        if let Some(n) = stabilization_iterations {
-            if n > 50 {
-                return Err(format!("--stabilization-iterations {n}: must be in 0..=50"));
-            }
-        }
+    /// Gauss–Seidel sweep or in the stabilization sweep only, and that pass's sweeps (checked
+    /// by the caller, `biomim_protocol::ga::check_stabilization_iterations`). None keeps the
+    /// run's. walk.md says what the run had.
+    pub fn set_solver(&mut self, friction_in_bias_pass: Option<bool>, stabilization_iterations: Option<u32>) {
         let w = &mut self.exp.walk;
         let run = (w.friction_in_bias_pass, w.stabilization_iterations);
         w.friction_in_bias_pass = friction_in_bias_pass.unwrap_or(w.friction_in_bias_pass);
@@ -630,7 +626,6 @@ impl WalkSetup {
         if (w.friction_in_bias_pass, w.stabilization_iterations) != run {
             self.solver_set_from = Some(self.solver_set_from.unwrap_or(run));
         }
-        Ok(())
     }
 
     /// The controller side of the flat, feedback trial.

@@ -258,6 +258,17 @@ pub fn check_ground_half_width(what: &str, w: f64) -> Result<(), String> {
     }
 }
 
+/// Checks rapier's stabilization sweeps per solver iteration (the config key, the biped's field
+/// and `biomim walk --stabilization-iterations` alike); `what` names it in the error. 0 is
+/// allowed: no stabilization pass (rapier then solves friction in every sweep).
+pub fn check_stabilization_iterations(what: &str, n: u32) -> Result<(), String> {
+    if n <= 50 {
+        Ok(())
+    } else {
+        Err(format!("{what} = {n} must be in 0..=50"))
+    }
+}
+
 fn one_replica() -> u32 {
     1
 }
@@ -289,9 +300,7 @@ impl WalkProblem {
         if !(1..=50).contains(&self.pgs_iterations) {
             return Err(format!("walk.pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
         }
-        if self.stabilization_iterations > 50 {
-            return Err(format!("walk.stabilization_iterations = {} must be in 0..=50", self.stabilization_iterations));
-        }
+        check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
         if !(1..=16).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));
         }

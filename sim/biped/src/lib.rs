@@ -163,7 +163,8 @@ pub struct BipedConfig {
     /// whatever `pgs_iterations` says). Absent: false, the model of every run before the option.
     /// On 1 × 8 with false the default walker's stance feet twisted (median 0.46 rad a stance,
     /// session 12) and its heading swung over 100–253° in 60 s; with true the same genome walked
-    /// straight, 54–60°, from 21 of 21 starts (README, "Friction in every sweep").
+    /// 60 s from 21 of 21 starts, its heading swinging over 54–60° (README, "Friction in every
+    /// sweep").
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub friction_in_bias_pass: bool,
     /// rapier's stabilization (unbiased, "relax") sweeps per solver iteration
@@ -312,9 +313,7 @@ impl BipedConfig {
         if self.pgs_iterations == 0 || self.pgs_iterations > 50 {
             return bad(format!("pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
         }
-        if self.stabilization_iterations > 50 {
-            return bad(format!("stabilization_iterations = {} must be in 0..=50", self.stabilization_iterations));
-        }
+        biomim_protocol::ga::check_stabilization_iterations("stabilization_iterations", self.stabilization_iterations).map_err(BipedError::Config)?;
         if self.hip_rotation.is_some() && self.mode != Mode::Free {
             return bad("hip_rotation needs mode = free (the sagittal biped's pelvis cannot yaw)".into());
         }
@@ -1066,6 +1065,11 @@ mod tests {
         v
     }
 
+    /// A body's orientation by its name (`Biped::bodies`).
+    fn rotation_of(b: &Biped, name: &str) -> Rotation {
+        *b.world.bodies[b.bodies.iter().find(|(n, _, _)| n == name).expect("a body of that name").1].rotation()
+    }
+
     #[test]
     fn mass_matches_de_leva() {
         for cfg in variants() {
@@ -1177,8 +1181,7 @@ mod tests {
             // The foot's heading in the pelvis' frame (the pelvis rolls and pitches over the
             // stance leg meanwhile, which world headings would mix in). External rotation of
             // the right leg turns its toes to the right, −Z: heading +.
-            let rot = |n: &str| *b.world.bodies[b.bodies.iter().find(|(m, _, _)| m == n).unwrap().1].rotation();
-            let rel = rot("pelvis").inverse() * rot("foot_r");
+            let rel = rotation_of(&b, "pelvis").inverse() * rotation_of(&b, "foot_r");
             let turn = heading([rel.x, rel.y, rel.z, rel.w]);
             assert!((turn - 0.3).abs() < 0.08, "{joint_kind:?}: the right foot turned {turn} rad against the pelvis");
             assert_eq!(b.rotation_targets(), [0.3, 0.0]);
@@ -1373,7 +1376,7 @@ mod tests {
             let cfg = BipedConfig { mode: Mode::Free, joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, friction_in_bias_pass, stabilization_iterations, ..BipedConfig::default() };
             let mut b = Biped::new(cfg).unwrap();
             let heading = |b: &Biped, n: &str| {
-                let r = *b.world.bodies[b.bodies.iter().find(|(m, _, _)| m == n).unwrap().1].rotation();
+                let r = rotation_of(b, n);
                 biomim_protocol::physics::heading([r.x, r.y, r.z, r.w].map(f64::from))
             };
             for _ in 0..50 {
