@@ -151,6 +151,10 @@ pub struct WalkConfig {
     /// fixed −2 %, …, +2 %, so a genome cannot pass by memorising its trials (absent: fixed).
     #[serde(default)]
     pub ga_fresh_trials: bool,
+    /// Step (vi)'s credit loses this much per radian the pelvis' heading swings over a trial,
+    /// m/rad (`WalkProblem::heading_m_per_rad`; absent or 0: none, every run before the option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
+    pub ga_heading_m_per_rad: f64,
     /// The balance layer measures in the pelvis' heading frame rather than the world's (free
     /// mode; absent: the world's).
     #[serde(default)]
@@ -220,6 +224,7 @@ impl WalkConfig {
             heading_frame: self.heading_frame,
             hip_rotation: self.hip_rotation,
             ground_half_width_m: self.ground_half_width_m,
+            heading_m_per_rad: 0.0,
         }
     }
 
@@ -230,6 +235,7 @@ impl WalkConfig {
             replicas: self.ga_replicas,
             slope_replicas_deg: self.ga_slope_deg,
             fresh_trials: self.ga_fresh_trials,
+            heading_m_per_rad: self.ga_heading_m_per_rad,
             ..self.problem(self.ga_trial_s)
         }
     }
@@ -295,6 +301,7 @@ impl Experiment {
         if d.batch_size == 0 {
             return Err("distribution.batch_size must be at least 1".into());
         }
+        biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
         if self.walk.seed_genome.is_some() && !self.walk.ga_step {
             return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
         }
@@ -358,6 +365,17 @@ mod tests {
         assert_eq!(e.ga.bits, 12);
         let f = e.fit_config(None).unwrap();
         assert_eq!(f.targets.joints.len(), 9);
+    }
+
+    /// `walk.ga_heading_m_per_rad` reaches step (vi)'s problem only, and a bad one is named.
+    #[test]
+    fn the_heading_weight_scores_step_vi_only() {
+        let bad = PAPER_TOML.replace("[walk]\n", "[walk]\nga_heading_m_per_rad = -2.0\n");
+        let err = toml::from_str::<Experiment>(&bad).unwrap().check().unwrap_err();
+        assert_eq!(err, "walk.ga_heading_m_per_rad = -2 must be in [0, 100] m/rad");
+        let good: Experiment = toml::from_str(&PAPER_TOML.replace("[walk]\n", "[walk]\nga_heading_m_per_rad = 10.0\n")).unwrap();
+        assert_eq!(good.walk.ga_problem().heading_m_per_rad, 10.0, "step (vi)'s problem carries the weight");
+        assert_eq!(good.walk.problem(60.0).heading_m_per_rad, 0.0, "the walking experiment's trial does not score");
     }
 
     #[test]

@@ -241,6 +241,28 @@ pub struct WalkProblem {
     /// are three more step-(vi) genes (absent or false: neither, every run before the option).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub hip_rotation: bool,
+    /// Credit a trial loses per radian its pelvis' heading swung over (the range of
+    /// `TrialMetrics::heading_range_rad`), m/rad (absent or 0: none, every run before the
+    /// option). Distance is credited only up to 1 m a stride, so a walker that weaves loses
+    /// nothing by it: session 13's default walker swung 75° in 60 s, its stance feet turning
+    /// 10–18° a step (README).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub heading_m_per_rad: f64,
+}
+
+/// For `skip_serializing_if`: a weight at its default of 0 stays out of the message.
+pub fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// Checks the heading range's weight in step (vi)'s credit, m/rad (the config key and the
+/// problem's field alike); `what` names it in the error.
+pub fn check_heading_weight(what: &str, w: f64) -> Result<(), String> {
+    if w.is_finite() && (0.0..=100.0).contains(&w) {
+        Ok(())
+    } else {
+        Err(format!("{what} = {w} must be in [0, 100] m/rad"))
+    }
 }
 
 /// Half the width of the ground of the runs made before `ground_half_width_m` existed, m.
@@ -301,6 +323,7 @@ impl WalkProblem {
             return Err(format!("walk.pgs_iterations = {} must be in 1..=50", self.pgs_iterations));
         }
         check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
+        check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         if !(1..=16).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));
         }
@@ -491,9 +514,10 @@ mod walk_problem_tests {
         assert_eq!((p.fresh_trials, p.draw, p.heading_frame), (false, 0, false), "fixed replicas, world frame");
         assert_eq!(p.ground_half_width_m, 20.0, "the 40 m wide ground");
         assert_eq!((p.friction_in_bias_pass, p.stabilization_iterations), (false, 1), "rapier's contact solver defaults");
+        assert_eq!(p.heading_m_per_rad, 0.0, "no heading term");
         p.check().unwrap();
         let json = serde_json::to_string(&p).unwrap();
-        assert!(!json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations"), "the defaults stay out of the message: {json}");
+        assert!(!json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations") && !json.contains("heading_m_per_rad"), "the defaults stay out of the message: {json}");
     }
 
     #[test]
@@ -505,7 +529,11 @@ mod walk_problem_tests {
         assert!(p.check().unwrap_err().contains("walk.solver_iterations = 51"));
         let p = WalkProblem { solver_iterations: 2, slope_replicas_deg: f64::NAN, ..p };
         assert!(p.check().unwrap_err().contains("walk.slope_replicas_deg = NaN"));
-        let p = WalkProblem { slope_replicas_deg: 0.0, stabilization_iterations: 51, ..p };
+        let p = WalkProblem { slope_replicas_deg: 0.0, heading_m_per_rad: -1.0, ..p };
+        assert_eq!(p.check().unwrap_err(), "walk.heading_m_per_rad = -1 must be in [0, 100] m/rad");
+        let p = WalkProblem { heading_m_per_rad: f64::NAN, ..p };
+        assert!(p.check().unwrap_err().contains("walk.heading_m_per_rad = NaN"));
+        let p = WalkProblem { heading_m_per_rad: 0.0, stabilization_iterations: 51, ..p };
         assert!(p.check().unwrap_err().contains("walk.stabilization_iterations = 51"));
         WalkProblem { stabilization_iterations: 0, ..p }.check().unwrap();
     }

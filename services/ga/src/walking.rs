@@ -47,6 +47,12 @@
 //! (measured: without it the best walker fell at 59.5 s of 60 with 18.9 m). The roulette fitness
 //! 1/E² grows with all three.
 //!
+//! Heading (`walk.ga_heading_m_per_rad`, h; absent: 0): each trial's credit loses h·Δψ, Δψ the
+//! range its pelvis' heading swung over (max − min, unwrapped). Distance counts only up to 1 m a
+//! stride, so without it a weave costs a walker nothing: session 13's default walker, scored
+//! without it, swung 75° over its 60 s walk (README). With h = 10, a 75° swing costs 13 m of
+//! credit, about what 26 s of survival earns.
+//!
 //! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
 //! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
 //! t seconds; the goal, 20 strides in 60 s, is one per 3 s). A stride is a right heel
@@ -167,8 +173,9 @@ impl WalkTuning {
     }
 }
 
-/// The error of one walk genome: E = 1 / (1 + mean over the replicas of (d⁺ + 0.5·t + 10·u)),
-/// with d⁺ and u earned by stepping ([`credit`]).
+/// The error of one walk genome: E = 1 / (1 + mean over the replicas of (d⁺ + 0.5·t + 10·u −
+/// h·Δψ)), with d⁺ and u earned by stepping ([`credit`]), h the problem's `heading_m_per_rad`
+/// and Δψ the range the pelvis' heading swung over in the trial (`TrialMetrics::heading_range_rad`).
 pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
@@ -180,7 +187,7 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
         cfg.biped.initial_speed = *speed;
         cfg.biped.slope_deg = *slope_deg;
         let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-        credit += self::credit(&m);
+        credit += trial_credit(&m, w.heading_m_per_rad);
     }
     Ok(1.0 / (1.0 + credit / trials.len() as f64))
 }
@@ -193,6 +200,12 @@ pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
     let rate = if m.time_s > 0.0 { (strides * GOAL_STRIDE_PERIOD_S / m.time_s).min(1.0) } else { 0.0 };
     let upright = if m.fell { 0.0 } else { COMPLETION_M * rate };
     distance + (STANDING_M_PER_S + (SURVIVAL_M_PER_S - STANDING_M_PER_S) * rate) * m.time_s + upright
+}
+
+/// One trial's credit in the score: [`credit`] less `heading_m_per_rad` for every radian the
+/// pelvis' heading swung over the trial (`WalkProblem::heading_m_per_rad`; 0: [`credit`]).
+pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, heading_m_per_rad: f64) -> f64 {
+    credit(m) - heading_m_per_rad * m.heading_range_rad
 }
 
 /// The most distance a stride earns, m (human strides are about 1.4 m; our walkers' 0.3–0.4 m).
@@ -276,6 +289,13 @@ mod tests {
         assert!(credit(&m(true, 8.0, 4.0, 3)) > credit(&m(false, 60.0, 0.0, 0)));
         // Backward: no distance credit (1 stride in 2 s: r = 1).
         assert!((credit(&m(true, 2.0, -1.0, 1)) - 1.0).abs() < 1e-12);
+        // The heading term: the walker above, its heading swinging over 1.3 rad.
+        let weave = biomim_physics::walk::TrialMetrics { heading_range_rad: 1.3, ..m(false, 60.0, 17.0, 46) };
+        assert_eq!(trial_credit(&weave, 0.0), credit(&weave), "no weight, no term");
+        assert!((trial_credit(&weave, 10.0) - (57.0 - 13.0)).abs() < 1e-12);
+        // A straighter walk of the same distance scores higher.
+        let straight = biomim_physics::walk::TrialMetrics { heading_range_rad: 0.4, ..weave };
+        assert!(trial_credit(&straight, 10.0) > trial_credit(&weave, 10.0));
     }
 
     #[test]
@@ -354,6 +374,7 @@ mod tests {
             heading_frame: false,
             ground_half_width_m: 20.0,
             hip_rotation: false,
+            heading_m_per_rad: 0.0,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);
