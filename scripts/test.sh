@@ -12,5 +12,12 @@ if ! [ -x "$VENV/bin/python" ] || ! cmp -s "$REQ" "$VENV/.biomim-requirements"; 
   cp "$REQ" "$VENV/.biomim-requirements"
 fi
 export BIOMIM_VENV="$VENV"
+# The house style (rustfmt.toml): checked first, as it takes a second; skipped, said, where the
+# toolchain has no rustfmt.
+if cargo fmt --version >/dev/null 2>&1; then
+  cargo fmt --all -- --check || { echo "cargo fmt --all -- --check: the code above is not in the house style (run cargo fmt --all)" >&2; exit 1; }
+else
+  echo "rustfmt not installed: the style check is skipped" >&2
+fi
 # Build once, with the optimised profile the experiments need; tests run the real binary.
 exec cargo test --release --workspace "$@"

@@ -135,13 +135,8 @@ struct ServiceChild(Child);
 impl ServiceChild {
     fn spawn(args: &[&std::ffi::OsStr]) -> Result<Self> {
         let exe = std::env::current_exe()?;
-        let child = Command::new(&exe)
-            .args(args)
-            .env("RUST_LOG", "warn")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .spawn()
-            .map_err(|e| anyhow!("spawn `biomim {:?}`: {e}", args))?;
+        let child =
+            Command::new(&exe).args(args).env("RUST_LOG", "warn").stdin(Stdio::null()).stdout(Stdio::null()).spawn().map_err(|e| anyhow!("spawn `biomim {:?}`: {e}", args))?;
         Ok(Self(child))
     }
 }
@@ -324,25 +319,27 @@ fn bench_eval(seconds: f64) -> Result<u8> {
 
 /// The same staged fit three ways: worker processes over Zenoh, and the in-process baseline
 /// (the same engine, `workers` threads evaluating directly, no bus).
-async fn bench_distributed(workers: usize, generations: u32, population: usize, compare: bool, no_baseline: bool, batch_size: usize, in_flight: usize, repeats: usize) -> Result<u8> {
+async fn bench_distributed(
+    workers: usize,
+    generations: u32,
+    population: usize,
+    compare: bool,
+    no_baseline: bool,
+    batch_size: usize,
+    in_flight: usize,
+    repeats: usize,
+) -> Result<u8> {
     let config = paper_fit_config(generations, population, compare)?;
     let steps = StagedFit::new(config.clone())?.schedule().len();
-    println!(
-        "staged fit: {steps} steps x {generations} generations x {population} genomes, {workers} workers, {repeats} repeat(s)"
-    );
+    println!("staged fit: {steps} steps x {generations} generations x {population} genomes, {workers} workers, {repeats} repeat(s)");
     let ep = free_endpoint()?;
     let session = biomim_runtime::open(&SessionOptions { mode: Mode::Peer, listen: vec![ep.clone()], connect: vec![], multicast: false }).await?;
-    let children: Vec<ServiceChild> = (0..workers)
-        .map(|k| ServiceChild::spawn(args!["service", "ga-worker", "--instance", &format!("bench-{k}"), "--connect", &ep]))
-        .collect::<Result<_>>()?;
+    let children: Vec<ServiceChild> =
+        (0..workers).map(|k| ServiceChild::spawn(args!["service", "ga-worker", "--instance", &format!("bench-{k}"), "--connect", &ep])).collect::<Result<_>>()?;
     // Wait until every worker process is alive.
     let t_wait = Instant::now();
     loop {
-        let n = biomim_runtime::live_instances(&session, Duration::from_millis(500))
-            .await?
-            .iter()
-            .filter(|(s, i)| s == service::GA_WORKER && i.starts_with("bench-"))
-            .count();
+        let n = biomim_runtime::live_instances(&session, Duration::from_millis(500)).await?.iter().filter(|(s, i)| s == service::GA_WORKER && i.starts_with("bench-")).count();
         if n == workers {
             break;
         }
@@ -381,11 +378,7 @@ async fn bench_distributed(workers: usize, generations: u32, population: usize, 
         let secs = t0.elapsed().as_secs_f64();
         let o = outcome?;
         let evals = o.summary.evaluations;
-        println!(
-            "{workers} worker processes over Zenoh: {secs:.2} s, {evals} evaluations, {:.0}/s, final error {:.4}",
-            evals as f64 / secs,
-            o.summary.final_error
-        );
+        println!("{workers} worker processes over Zenoh: {secs:.2} s, {evals} evaluations, {:.0}/s, final error {:.4}", evals as f64 / secs, o.summary.final_error);
         if let Some((bsecs, berr)) = baseline {
             if berr != o.summary.final_error {
                 return Err(anyhow!("final errors differ: in-process {berr}, distributed {}", o.summary.final_error));
@@ -618,7 +611,18 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
 /// otherwise (straight legs, standing still, flat ground).
 fn standing_config(t: &biomim_sim_biped::BipedConfig) -> biomim_sim_biped::BipedConfig {
     // The run's joints (hip rotation among them) and solver, at the default posture and gains.
-    biomim_sim_biped::BipedConfig { mode: t.mode, joint_kind: t.joint_kind, solver_iterations: t.solver_iterations, pgs_iterations: t.pgs_iterations, friction_in_bias_pass: t.friction_in_bias_pass, stabilization_iterations: t.stabilization_iterations, dt_s: t.dt_s, substeps: t.substeps, hip_rotation: t.hip_rotation.map(|_| biomim_sim_biped::JointSpec::rotation_default()), ..Default::default() }
+    biomim_sim_biped::BipedConfig {
+        mode: t.mode,
+        joint_kind: t.joint_kind,
+        solver_iterations: t.solver_iterations,
+        pgs_iterations: t.pgs_iterations,
+        friction_in_bias_pass: t.friction_in_bias_pass,
+        stabilization_iterations: t.stabilization_iterations,
+        dt_s: t.dt_s,
+        substeps: t.substeps,
+        hip_rotation: t.hip_rotation.map(|_| biomim_sim_biped::JointSpec::rotation_default()),
+        ..Default::default()
+    }
 }
 
 /// Control ticks per second of the experiment's in-process loop ([`biomim_physics::walk::run_trial`],

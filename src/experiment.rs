@@ -280,10 +280,7 @@ impl Experiment {
     pub fn load(path: Option<&Path>) -> Result<(Self, String, String)> {
         let (text, source) = match path {
             None => (PAPER_TOML.to_string(), "experiments/paper.toml (embedded)".to_string()),
-            Some(p) => (
-                std::fs::read_to_string(p).map_err(|e| anyhow!("cannot read experiment {}: {e}", p.display()))?,
-                p.display().to_string(),
-            ),
+            Some(p) => (std::fs::read_to_string(p).map_err(|e| anyhow!("cannot read experiment {}: {e}", p.display()))?, p.display().to_string()),
         };
         let exp: Experiment = toml::from_str(&text).map_err(|e| anyhow!("{source}: {e}"))?;
         exp.check().map_err(|e| anyhow!("{source}: {e}"))?;
@@ -322,24 +319,14 @@ impl Experiment {
                 Some(b) if Path::new(&self.gait.csv).is_relative() => b.join(&self.gait.csv),
                 _ => Path::new(&self.gait.csv).to_path_buf(),
             };
-            (
-                std::fs::read_to_string(&p).map_err(|e| anyhow!("gait.csv {}: {e}", p.display()))?,
-                p.display().to_string(),
-            )
+            (std::fs::read_to_string(&p).map_err(|e| anyhow!("gait.csv {}: {e}", p.display()))?, p.display().to_string())
         };
         let targets = load_targets(&csv, &name, &self.gait.speed, self.gait.stride_period_s)?;
         let c = &self.cpg;
         let fit = FitConfig {
             seed: self.seed,
             ga: self.ga.clone(),
-            settings: EvalSettings {
-                dt_s: c.dt_s,
-                transient_s: c.transient_s,
-                cycles: c.cycles,
-                u0: c.u0,
-                tau_min_s: c.tau_min_s,
-                tau_scale_s: c.tau_scale_s,
-            },
+            settings: EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s, tau_scale_s: c.tau_scale_s },
             targets,
             structure: Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links },
             compare_structures: c.compare_structures,
@@ -521,7 +508,8 @@ mod tests {
         rot.check().unwrap();
         assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8 && !rot.walk.friction_in_bias_pass);
         assert_eq!((rot.name.as_str(), paper.walk.hip_rotation, paper.walk.seed_genome.as_deref(), paper.walk.friction_in_bias_pass), ("hip-rotation", false, None, true));
-        (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations, rot.walk.friction_in_bias_pass) = (paper.name.clone(), false, None, paper.walk.generations, true);
+        (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations, rot.walk.friction_in_bias_pass) =
+            (paper.name.clone(), false, None, paper.walk.generations, true);
         assert_eq!(rot, paper);
     }
 

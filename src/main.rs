@@ -336,12 +336,7 @@ struct SessionArgs {
 
 impl SessionArgs {
     fn options(&self) -> SessionOptions {
-        SessionOptions {
-            mode: self.mode,
-            listen: self.listen.clone(),
-            connect: self.connect.clone(),
-            multicast: self.multicast,
-        }
+        SessionOptions { mode: self.mode, listen: self.listen.clone(), connect: self.connect.clone(), multicast: self.multicast }
     }
 }
 
@@ -404,10 +399,7 @@ struct RunArgs {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn,zenoh_transport=warn,re_sdk=warn".into()),
-        )
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,zenoh=warn,zenoh_transport=warn,re_sdk=warn".into()))
         .with_writer(std::io::stderr)
         .init();
     // Zenoh panics under a current-thread runtime (NOTES.md): always multi-threaded.
@@ -484,7 +476,22 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             session.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }
-        Cmd::Walk { run_dir, seconds, runs_dir, trace, slope, speed_scale, ground_half_width, sweep, heading_servo, friction_in_bias_pass, stabilization_iterations, over_bus, in_flight, session } => {
+        Cmd::Walk {
+            run_dir,
+            seconds,
+            runs_dir,
+            trace,
+            slope,
+            speed_scale,
+            ground_half_width,
+            sweep,
+            heading_servo,
+            friction_in_bias_pass,
+            stabilization_iterations,
+            over_bus,
+            in_flight,
+            session,
+        } => {
             let dir = match run_dir {
                 Some(d) => d,
                 None => runs::newest_with_results(&runs_dir)?,
@@ -531,21 +538,9 @@ fn default_instance(prefix: &str) -> String {
 }
 
 fn print_status_table(alive: &[(String, String)], st: &[biomim_protocol::status::Status]) {
-    println!(
-        "{:<16} {:<18} {:>9} {:>9} {:>9}  {:<26} work",
-        "service", "instance", "uptime_s", "handled", "rejected", "run"
-    );
+    println!("{:<16} {:<18} {:>9} {:>9} {:>9}  {:<26} work", "service", "instance", "uptime_s", "handled", "rejected", "run");
     for s in st {
-        println!(
-            "{:<16} {:<18} {:>9.1} {:>9} {:>9}  {:<26} {}",
-            s.service,
-            s.instance,
-            s.uptime_s,
-            s.handled,
-            s.rejected,
-            s.run_id.as_deref().unwrap_or("-"),
-            s.work
-        );
+        println!("{:<16} {:<18} {:>9.1} {:>9} {:>9}  {:<26} {}", s.service, s.instance, s.uptime_s, s.handled, s.rejected, s.run_id.as_deref().unwrap_or("-"), s.work);
     }
     for (svc, inst) in alive {
         if !st.iter().any(|s| &s.service == svc && &s.instance == inst) {
@@ -570,15 +565,9 @@ fn prepare(a: &FitArgs) -> Result<Prepared> {
         let run = runs::RunDir::open(dir)?;
         let cp = run.read_checkpoint()?;
         let config_text = run.read_config_text()?;
-        let exp: Experiment =
-            toml::from_str(&config_text).map_err(|e| anyhow!("{}/config.toml: {e}", dir.display()))?;
+        let exp: Experiment = toml::from_str(&config_text).map_err(|e| anyhow!("{}/config.toml: {e}", dir.display()))?;
         let fit = StagedFit::restore(cp).map_err(|e| anyhow!("{}: {e}", dir.display()))?;
-        tracing::info!(
-            "resuming {} at step {} generation {}",
-            run.id,
-            fit.current().label,
-            fit.generation()
-        );
+        tracing::info!("resuming {} at step {} generation {}", run.id, fit.current().label, fit.generation());
         return Ok(Prepared { fit, exp, config_text, run });
     }
     let (mut exp, _, _) = Experiment::load(a.experiment.as_deref())?;
@@ -649,9 +638,7 @@ async fn run(a: RunArgs) -> Result<u8> {
     if opts.listen.is_empty() {
         opts.listen = vec!["tcp/127.0.0.1:7447".into()];
     }
-    let session = biomim_runtime::open(&opts).await.map_err(|e| {
-        anyhow!("{e:#}\n(is another biomim running on that port? pass --listen tcp/127.0.0.1:<port>)")
-    })?;
+    let session = biomim_runtime::open(&opts).await.map_err(|e| anyhow!("{e:#}\n(is another biomim running on that port? pass --listen tcp/127.0.0.1:<port>)"))?;
     let shutdown = Shutdown::new();
     shutdown.on_signals();
     let targets = a.rerun_targets()?;
@@ -762,11 +749,8 @@ fn plan(dir: &std::path::Path, rollouts: u32) -> Result<()> {
     );
     std::fs::write(dir.join("tops.md"), &md).map_err(|e| anyhow!("write tops.md: {e}"))?;
     biomim_ga::service::write_json_atomic(&dir.join("tops.json"), &r)?;
-    let curves: Vec<biomim_dashboards::tops_figure::ModelCurves> = r
-        .models
-        .iter()
-        .map(|m| biomim_dashboards::tops_figure::ModelCurves { label: &m.label, hand_m: &m.path.hand_m, dt_s: m.path.dt_s, speed_mps: &m.path.speed_mps })
-        .collect();
+    let curves: Vec<biomim_dashboards::tops_figure::ModelCurves> =
+        r.models.iter().map(|m| biomim_dashboards::tops_figure::ModelCurves { label: &m.label, hand_m: &m.path.hand_m, dt_s: m.path.dt_s, speed_mps: &m.path.speed_mps }).collect();
     biomim_dashboards::tops_figure::write_fig6(dir, &curves, &r.target_path_m)?;
     let id = dir.file_name().and_then(|n| n.to_str()).unwrap_or("tops").to_string();
     let t = r.task.timing;
@@ -914,11 +898,7 @@ async fn progress_bar(session: &biomim_runtime::zenoh::Session, p: &Prepared) ->
     let gens: Vec<u64> = (0..p.fit.schedule().len()).map(|i| p.fit.generations_of(i) as u64).collect();
     let total: u64 = gens.iter().sum();
     let pb = ProgressBar::new(total);
-    pb.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} generations {msg}")
-            .ok()?
-            .progress_chars("=> "),
-    );
+    pb.set_style(ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} generations {msg}").ok()?.progress_chars("=> "));
     let key = biomim_protocol::keys::GA_TOPICS_ALL;
     let sub = session.declare_subscriber(key).await.ok()?;
     let run_id = p.run.id.clone();
@@ -961,7 +941,22 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             code
         }
-        ServiceCmd::Physics { session, from, controller, local_controller, deadline_ms, spin_us, lockstep_codec, seconds, out, reference_out, sweep, in_flight, run_id, instance } => {
+        ServiceCmd::Physics {
+            session,
+            from,
+            controller,
+            local_controller,
+            deadline_ms,
+            spin_us,
+            lockstep_codec,
+            seconds,
+            out,
+            reference_out,
+            sweep,
+            in_flight,
+            run_id,
+            instance,
+        } => {
             let setup = walk_cmd::setup_from_run(&from)?;
             let trial = setup.trial(seconds)?;
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));

@@ -150,21 +150,14 @@ pub fn newest_with_results(runs_dir: &Path) -> Result<PathBuf> {
 }
 
 fn folder_id(path: &Path) -> Result<String> {
-    let id = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .ok_or_else(|| anyhow!("run folder {} has no usable name", path.display()))?
-        .to_string();
+    let id = path.file_name().and_then(|n| n.to_str()).ok_or_else(|| anyhow!("run folder {} has no usable name", path.display()))?.to_string();
     biomim_protocol::check_id("run folder name", &id).map_err(|e| anyhow!(e))?;
     Ok(id)
 }
 
 /// `YYYYMMDDTHHMMSSZ` for now, in UTC (Howard Hinnant's civil-from-days).
 pub fn utc_stamp() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs() as i64)
-        .unwrap_or(0);
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs() as i64).unwrap_or(0);
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     let z = days + 719_468;
     let era = z.div_euclid(146_097);
@@ -192,13 +185,7 @@ pub fn summary_text(o: &FitOutcome) -> String {
         for f in &last.best_fit {
             let ok = f.rms_deg <= f.mean_sd_deg;
             within += usize::from(ok);
-            s.push_str(&format!(
-                "{:<16} {:>9.2} {:>9.2} {:>7}\n",
-                f.joint,
-                f.rms_deg,
-                f.mean_sd_deg,
-                if ok { "yes" } else { "no" }
-            ));
+            s.push_str(&format!("{:<16} {:>9.2} {:>9.2} {:>7}\n", f.joint, f.rms_deg, f.mean_sd_deg, if ok { "yes" } else { "no" }));
         }
         s.push_str(&format!("{within} of {} joints within one SD\n", last.best_fit.len()));
     }

@@ -5,9 +5,9 @@
 use crate::experiment::Experiment;
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
+use biomim_dashboards::walk_figures::{GaitTrace, Progress};
 use biomim_ga::genome::Coding;
 use biomim_ga::walking::WalkTuning;
-use biomim_dashboards::walk_figures::{GaitTrace, Progress};
 use biomim_physics::walk::{run_trial, Push, TrialMetrics};
 use biomim_protocol::ga::{EvalSettings, Structure, WalkProblem};
 use serde::Serialize;
@@ -37,7 +37,6 @@ pub struct WalkSetup {
     /// ([`WalkSetup::set_solver`]); None: the run's.
     pub solver_set_from: Option<(bool, u32)>,
 }
-
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
 /// step-(vi) elite of a free run (seed 2, generation 8) stayed up the 60 s taking 75 strides of
@@ -86,8 +85,7 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", p.display()))?;
     let cfg = v["config_toml"].as_str().ok_or_else(|| anyhow!("{}: no config_toml", p.display()))?;
     let exp: Experiment = toml::from_str(cfg).map_err(|e| anyhow!("{}: config_toml: {e}", p.display()))?;
-    let params: Vec<f64> = serde_json::from_value(v["summary"]["final_params"].clone())
-        .map_err(|e| anyhow!("{}: summary.final_params: {e}", p.display()))?;
+    let params: Vec<f64> = serde_json::from_value(v["summary"]["final_params"].clone()).map_err(|e| anyhow!("{}: summary.final_params: {e}", p.display()))?;
     if params.len() != biomim_cpg::biped::SLOT_COUNT || params.iter().any(|x| !x.is_finite()) {
         return Err(anyhow!("{}: final_params must be {} finite numbers", p.display(), biomim_cpg::biped::SLOT_COUNT));
     }
@@ -107,23 +105,14 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
             let source = format!("GA step (vi), each genome scored on {flat}{drawn}{slopes}{heading}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
-        None => (
-            WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 },
-            "defaults (the run has no step vi)".to_string(),
-        ),
+        None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
     };
     // The controller side measures as the trials do (`WalkTuning::trial` sets it there).
     let mut tuning = tuning;
     tuning.feedback.heading_frame = exp.walk.heading_frame;
     let c = &exp.cpg;
-    let settings = EvalSettings {
-        dt_s: c.dt_s,
-        transient_s: c.transient_s,
-        cycles: c.cycles,
-        u0: c.u0,
-        tau_min_s: c.tau_min_s * tuning.tempo,
-        tau_scale_s: c.tau_scale_s * tuning.tempo,
-    };
+    let settings =
+        EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s * tuning.tempo, tau_scale_s: c.tau_scale_s * tuning.tempo };
     let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
     Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec(), heading_servo_set: false, solver_set_from: None })
 }
@@ -405,7 +394,17 @@ pub fn trace(s: &WalkSetup, seconds: Option<f64>, slope_deg: f64, speed_scale: f
         let load = |k: usize| (st.feet[k].heel_force + st.feet[k].toe_force) / st.weight_n;
         let roll = biomim_physics::walk::sensors(st, false).roll;
         let yaw = biomim_physics::walk::heading(st.pelvis_rot);
-        let _ = write!(csv, "{:.3},{:.4},{:.4},{:.4},{:.4},{roll:.4},{yaw:.4},{:.3},{:.3}", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.pelvis_pos[2], st.trunk_tilt, load(0), load(1));
+        let _ = write!(
+            csv,
+            "{:.3},{:.4},{:.4},{:.4},{:.4},{roll:.4},{yaw:.4},{:.3},{:.3}",
+            st.time_s,
+            st.pelvis_pos[0],
+            st.pelvis_pos[1],
+            st.pelvis_pos[2],
+            st.trunk_tilt,
+            load(0),
+            load(1)
+        );
         for (a, b) in st.angles.iter().zip(&t.targets) {
             let _ = write!(csv, ",{a:.4},{b:.4}");
         }
@@ -508,7 +507,15 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             md,
             "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.2} |",
             r.trial,
-            if r.trial.starts_with("push") { if m.pushed { "yes" } else { "no (too few strides)" } } else { "–" },
+            if r.trial.starts_with("push") {
+                if m.pushed {
+                    "yes"
+                } else {
+                    "no (too few strides)"
+                }
+            } else {
+                "–"
+            },
             match (m.fell, m.off_ground) {
                 (true, true) => "yes, off the edge",
                 (true, false) => "yes",

@@ -59,9 +59,7 @@ fn start_workers(dir: &std::path::Path, client: &[&str], workers: &[(&str, &[&st
             Proc::biomim(dir, w, &a)
         })
         .collect();
-    wait_for(Duration::from_secs(30), "the workers", &procs.iter().collect::<Vec<_>>(), || {
-        procs.iter().all(|w| w.stderr().contains("up (service up")).then_some(())
-    });
+    wait_for(Duration::from_secs(30), "the workers", &procs.iter().collect::<Vec<_>>(), || procs.iter().all(|w| w.stderr().contains("up (service up")).then_some(()));
     procs
 }
 
@@ -81,9 +79,7 @@ fn killed_worker_gives_the_same_result_as_one_process() {
     let w2 = Proc::biomim(&dir, "w2", &w2args);
     // Both workers serving (their "up" line comes after the eval queryable) before the fit starts,
     // so that w1 gets the batches it is to crash on.
-    wait_for(Duration::from_secs(30), "the workers", &[&w1, &w2], || {
-        (w1.stderr().contains("w1 up (service up") && w2.stderr().contains("w2 up (service up")).then_some(())
-    });
+    wait_for(Duration::from_secs(30), "the workers", &[&w1, &w2], || (w1.stderr().contains("w1 up (service up") && w2.stderr().contains("w2 up (service up")).then_some(()));
 
     let (mut coord, run_dir) = start_coordinator(&dir, None, &client, FIT);
     let code = coord.wait(Duration::from_secs(300));
@@ -93,11 +89,7 @@ fn killed_worker_gives_the_same_result_as_one_process() {
     assert_eq!(code, 0, "coordinator failed\n{}", logs());
     assert!(!w1_running, "w1 should have crashed\n{}", logs());
     assert!(w1.stderr().contains("crashing on batch"), "w1 never crashed\n{}", logs());
-    assert!(
-        coord.stderr().contains("GA worker lost; batch re-queued"),
-        "the coordinator never re-queued the lost batch\n{}",
-        logs()
-    );
+    assert!(coord.stderr().contains("GA worker lost; batch re-queued"), "the coordinator never re-queued the lost batch\n{}", logs());
 
     assert_eq!(best_genomes(&reference).len(), 5);
     assert_same_fit(&reference, &results(&run_dir), &logs());
@@ -141,11 +133,7 @@ fn interrupted_run_resumes_to_the_identical_result() {
     let mut r = Proc::biomim(&dir, "resumed", &["run", "--listen", &ep2, "--workers", "2", "--resume", &rd]);
     let code = r.wait(Duration::from_secs(240));
     assert_eq!(code, 0, "resume failed\n{}", r.logs());
-    assert!(
-        r.stderr().contains("resumed run: after the fit no experiment runs (walking, navigation and TOPS skipped) (as the run was started)"),
-        "{}",
-        r.logs()
-    );
+    assert!(r.stderr().contains("resumed run: after the fit no experiment runs (walking, navigation and TOPS skipped) (as the run was started)"), "{}", r.logs());
     for skipped in ["walk.md", "navigation", "tops"] {
         assert!(!run_dir.join(skipped).exists(), "the resumed run made {skipped}\n{}", r.logs());
     }
@@ -232,11 +220,7 @@ fn slow_worker_is_waited_for_and_stalled_worker_replaced() {
     assert!(workers[2].stderr().contains("stalling from batch"), "w3 never stalled\n{}", logs());
     let err = coord.stderr();
     let requeued: Vec<&str> = err.lines().filter(|l| l.contains("re-queued")).collect();
-    assert!(
-        requeued.iter().any(|l| l.contains("no answer from w3")),
-        "the stalled worker's batches were never re-sent\n{}",
-        logs()
-    );
+    assert!(requeued.iter().any(|l| l.contains("no answer from w3")), "the stalled worker's batches were never re-sent\n{}", logs());
     assert!(!requeued.iter().any(|l| l.contains("w1")), "the slow worker's queued batches were re-sent: {requeued:#?}\n{}", logs());
     // Who answered what (the report's worker list): w3 its one batch, w1 a share.
     let report = std::fs::read_to_string(run_dir.join("report.md")).unwrap();

@@ -12,14 +12,7 @@ fn tops_planner_answers_zenoh_cli_and_rejects_bad_tasks() {
     let ep = endpoint(free_port());
     let mut planner = Proc::biomim(&dir, "planner", &["service", "tops-planner", "--listen", &ep, "--instance", "tops"]);
     wait_for(Duration::from_secs(30), "the planner", &[&planner], || planner.stderr().contains("tops-planner tops up").then_some(()));
-    let req = PlanRequest {
-        request_id: "cli-1".into(),
-        task: TaskSpec::paper(),
-        model: TrajectoryModel::MinimumJerk,
-        alpha: 5.0,
-        monte_carlo_rollouts: 200,
-        seed: 3,
-    };
+    let req = PlanRequest { request_id: "cli-1".into(), task: TaskSpec::paper(), model: TrajectoryModel::MinimumJerk, alpha: 5.0, monte_carlo_rollouts: 200, seed: 3 };
     let body = String::from_utf8(biomim_protocol::encode(&req)).unwrap();
     let zenoh = venv_bin("zenoh");
     let mut cli = Proc::spawn(&dir, "zenoh-get", &zenoh, &["--connect", &ep, "get", "-s", "biomim/tops-planner/tops/plan", "-v", &body, "--encoder", "text", "--decoder", "json"]);
@@ -46,7 +39,8 @@ fn tops_planner_answers_zenoh_cli_and_rejects_bad_tasks() {
     let mut bad = req.clone();
     bad.task.timing.t_f_s = bad.task.timing.t_e_s + 0.1;
     let body = String::from_utf8(biomim_protocol::encode(&bad)).unwrap();
-    let mut cli = Proc::spawn(&dir, "zenoh-get-bad", &zenoh, &["--connect", &ep, "get", "-s", "biomim/tops-planner/tops/plan", "-v", &body, "--encoder", "text", "--decoder", "json"]);
+    let mut cli =
+        Proc::spawn(&dir, "zenoh-get-bad", &zenoh, &["--connect", &ep, "get", "-s", "biomim/tops-planner/tops/plan", "-v", &body, "--encoder", "text", "--decoder", "json"]);
     cli.wait(Duration::from_secs(60));
     let all = cli.stdout() + &cli.stderr();
     assert!(all.contains("t_f"), "the error reply should name the field:\n{all}");
@@ -94,7 +88,11 @@ fn sonar_world_and_navigator_walk_alike_across_processes_and_reject_bad_readings
     // One process (world and navigator over the bus), the pure loop, and two processes.
     let (one, reference) = (dir.join("one.json"), dir.join("ref.json"));
     let (one_s, ref_s, ep1) = (one.display().to_string(), reference.display().to_string(), endpoint(free_port()));
-    let mut w = Proc::biomim(&dir, "world-one", &["service", "sonar-world", "--listen", &ep1, "--local-map", &map, "--world", "test_zigzag", "--steps", "400", "--out", &one_s, "--reference-out", &ref_s]);
+    let mut w = Proc::biomim(
+        &dir,
+        "world-one",
+        &["service", "sonar-world", "--listen", &ep1, "--local-map", &map, "--world", "test_zigzag", "--steps", "400", "--out", &one_s, "--reference-out", &ref_s],
+    );
     assert_eq!(w.wait(Duration::from_secs(120)), 0, "{}", w.logs());
     let ep2 = endpoint(free_port());
     let nav = Proc::biomim(&dir, "navigator", &["service", "som-navigator", "--map", &map, "--listen", &ep2, "--instance", "nav-a"]);
@@ -106,7 +104,8 @@ fn sonar_world_and_navigator_walk_alike_across_processes_and_reject_bad_readings
     std::thread::sleep(Duration::from_millis(500));
     let two = dir.join("two.json");
     let two_s = two.display().to_string();
-    let mut w = Proc::biomim(&dir, "world-two", &["service", "sonar-world", "--connect", &ep2, "--navigator", "nav-a", "--world", "test_zigzag", "--steps", "400", "--out", &two_s]);
+    let mut w =
+        Proc::biomim(&dir, "world-two", &["service", "sonar-world", "--connect", &ep2, "--navigator", "nav-a", "--world", "test_zigzag", "--steps", "400", "--out", &two_s]);
     assert_eq!(w.wait(Duration::from_secs(120)), 0, "{}\n{}", w.logs(), nav.logs());
     let traj = |p: &std::path::Path| -> serde_json::Value { serde_json::from_str::<serde_json::Value>(&read(p)).unwrap()["trajectory"].clone() };
     assert_eq!(traj(&reference).as_array().map(|a| a.len()), Some(400));

@@ -39,7 +39,11 @@ fn walks_alike_in_two_processes(dir: &Path, from: &str, instance: &str, what: &s
     let ctl = Proc::biomim(dir, "controller", &["service", "cpg-controller", "--from", from, "--listen", &ep, "--instance", instance]);
     let (two, reference) = (dir.join("two.json"), dir.join("ref.json"));
     let (two_s, ref_s) = (two.display().to_string(), reference.display().to_string());
-    let mut phys = Proc::biomim(dir, "physics", &["service", "physics", "--from", from, "--connect", &ep, "--controller", instance, "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s]);
+    let mut phys = Proc::biomim(
+        dir,
+        "physics",
+        &["service", "physics", "--from", from, "--connect", &ep, "--controller", instance, "--seconds", "3", "--out", &two_s, "--reference-out", &ref_s],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
     let (a, b) = (trajectory(&reference), trajectory(&two));
     assert!(a.len() > 10, "the trial ran {} ticks", a.len());
@@ -71,7 +75,28 @@ fn the_free_biped_walks_alike_over_the_bus() {
     // through JSON too (serde_json may change a last digit, so not necessarily the one above).
     let (two_j, ref_j) = (dir.join("two-json.json"), dir.join("ref-json.json"));
     let (two_js, ref_js) = (two_j.display().to_string(), ref_j.display().to_string());
-    let mut phys = Proc::biomim(&dir, "physics-json", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "cpg-free", "--seconds", "3", "--lockstep-codec", "json", "--out", &two_js, "--reference-out", &ref_js]);
+    let mut phys = Proc::biomim(
+        &dir,
+        "physics-json",
+        &[
+            "service",
+            "physics",
+            "--from",
+            &from,
+            "--connect",
+            &ep,
+            "--controller",
+            "cpg-free",
+            "--seconds",
+            "3",
+            "--lockstep-codec",
+            "json",
+            "--out",
+            &two_js,
+            "--reference-out",
+            &ref_js,
+        ],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
     let (aj, bj) = (trajectory(&ref_j), trajectory(&two_j));
     assert_eq!(aj.len(), a.len(), "the JSON walk ran another number of ticks");
@@ -144,7 +169,11 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     // One process (simulator and controller over the bus in one process) and the pure loop.
     let (one, reference) = (dir.join("one.json"), dir.join("ref.json"));
     let (one_s, ref_s, ep1) = (one.display().to_string(), reference.display().to_string(), endpoint(free_port()));
-    let mut p = Proc::biomim(&dir, "physics-one", &["service", "physics", "--from", &from, "--listen", &ep1, "--local-controller", "--seconds", "6", "--out", &one_s, "--reference-out", &ref_s]);
+    let mut p = Proc::biomim(
+        &dir,
+        "physics-one",
+        &["service", "physics", "--from", &from, "--listen", &ep1, "--local-controller", "--seconds", "6", "--out", &one_s, "--reference-out", &ref_s],
+    );
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     // The controller's liveliness token comes only after its tick subscriber: no tick finds nobody.
     assert!(p.stdout().contains("deadline misses: 0"), "{}", p.logs());
@@ -172,7 +201,32 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     // bit, though their ticks interleave on the bus.
     let (sw, sw_ref) = (dir.join("sweep.json"), dir.join("sweep-ref.json"));
     let (sw_s, sw_ref_s) = (sw.display().to_string(), sw_ref.display().to_string());
-    let mut phys = Proc::biomim(&dir, "physics-sweep", &["service", "physics", "--from", &from, "--connect", &ep2, "--controller", "cpg-a", "--seconds", "3", "--sweep", "3", "--in-flight", "3", "--run-id", "sw", "--out", &sw_s, "--reference-out", &sw_ref_s]);
+    let mut phys = Proc::biomim(
+        &dir,
+        "physics-sweep",
+        &[
+            "service",
+            "physics",
+            "--from",
+            &from,
+            "--connect",
+            &ep2,
+            "--controller",
+            "cpg-a",
+            "--seconds",
+            "3",
+            "--sweep",
+            "3",
+            "--in-flight",
+            "3",
+            "--run-id",
+            "sw",
+            "--out",
+            &sw_s,
+            "--reference-out",
+            &sw_ref_s,
+        ],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
     let (got, want): (serde_json::Value, serde_json::Value) = (serde_json::from_str(&read(&sw)).unwrap(), serde_json::from_str(&read(&sw_ref)).unwrap());
     let (got, want) = (got.as_array().expect("a list of walks"), want.as_array().expect("a list of references"));
@@ -195,11 +249,7 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     // The simulator puts the full state only while someone subscribes (a matching listener):
     // the dashboard, subscribed before the walk, got it, tick for tick (a put may drop under
     // congestion, so at least half).
-    let states: u64 = dash
-        .stderr()
-        .lines()
-        .find_map(|l| l.split("dashboard: ").nth(1)?.split(' ').next()?.parse().ok())
-        .unwrap_or(0);
+    let states: u64 = dash.stderr().lines().find_map(|l| l.split("dashboard: ").nth(1)?.split(' ').next()?.parse().ok()).unwrap_or(0);
     assert!(2 * states as usize >= c.len(), "the dashboard got {states} walker states of {} ticks\n{}", c.len(), dash.logs());
     let mut verify = Proc::spawn(&dir, "rerun-verify", &venv_bin("rerun"), &["rrd", "verify", &rrd_s]);
     assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());
@@ -225,7 +275,11 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     let ctl = Proc::biomim(&dir, "dying-controller", &["service", "cpg-controller", "--from", &from, "--listen", &ep3, "--instance", "cpg-b", "--crash-after-ticks", "20"]);
     let lost = dir.join("lost.json");
     let lost_s = lost.display().to_string();
-    let mut phys = Proc::biomim(&dir, "physics-lost", &["service", "physics", "--from", &from, "--connect", &ep3, "--controller", "cpg-b", "--seconds", "5", "--deadline-ms", "300", "--out", &lost_s]);
+    let mut phys = Proc::biomim(
+        &dir,
+        "physics-lost",
+        &["service", "physics", "--from", &from, "--connect", &ep3, "--controller", "cpg-b", "--seconds", "5", "--deadline-ms", "300", "--out", &lost_s],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
     let v: serde_json::Value = serde_json::from_str(&read(&lost)).unwrap();
     let at = v["controller_lost_at"].as_u64().unwrap_or_else(|| panic!("controller loss not reported: {v}\n{}", phys.logs()));
@@ -239,7 +293,30 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     // The same with two walkers in flight: both report the loss and walk out their trials.
     let ep4 = endpoint(free_port());
     let ctl = Proc::biomim(&dir, "dying-controller-2", &["service", "cpg-controller", "--from", &from, "--listen", &ep4, "--instance", "cpg-c", "--crash-after-ticks", "20"]);
-    let mut phys = Proc::biomim(&dir, "physics-lost-2", &["service", "physics", "--from", &from, "--connect", &ep4, "--controller", "cpg-c", "--seconds", "3", "--sweep", "2", "--in-flight", "2", "--deadline-ms", "300", "--out", &lost_s]);
+    let mut phys = Proc::biomim(
+        &dir,
+        "physics-lost-2",
+        &[
+            "service",
+            "physics",
+            "--from",
+            &from,
+            "--connect",
+            &ep4,
+            "--controller",
+            "cpg-c",
+            "--seconds",
+            "3",
+            "--sweep",
+            "2",
+            "--in-flight",
+            "2",
+            "--deadline-ms",
+            "300",
+            "--out",
+            &lost_s,
+        ],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), ctl.logs());
     let v: serde_json::Value = serde_json::from_str(&read(&lost)).unwrap();
     let walks = v.as_array().expect("a list of walks");
@@ -270,7 +347,9 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let ga = small_run(&dir);
     let from = ga.display().to_string();
     // A sweep of one start, or no walker in flight: named errors, before any walk.
-    for (flags, named) in [(["--sweep", "1", "--in-flight", "2"], "--sweep 1"), (["--sweep", "2", "--in-flight", "0"], "--in-flight 0"), (["--sweep", "2", "--in-flight", "65"], "--in-flight 65")] {
+    for (flags, named) in
+        [(["--sweep", "1", "--in-flight", "2"], "--sweep 1"), (["--sweep", "2", "--in-flight", "0"], "--in-flight 0"), (["--sweep", "2", "--in-flight", "65"], "--in-flight 65")]
+    {
         let mut args = vec!["service", "physics", "--from", &from, "--local-controller"];
         args.extend(flags);
         let mut p = Proc::biomim(&dir, "physics-bad-sweep", &args);
@@ -360,7 +439,11 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     wait_for(Duration::from_secs(30), "the rogue controller", &[&rogue], || rogue.stdout().contains("up").then_some(()));
     let out = dir.join("rogue.json");
     let out_s = out.display().to_string();
-    let mut phys = Proc::biomim(&dir, "physics-rogue", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "rogue", "--seconds", "1", "--deadline-ms", "1000", "--out", &out_s]);
+    let mut phys = Proc::biomim(
+        &dir,
+        "physics-rogue",
+        &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "rogue", "--seconds", "1", "--deadline-ms", "1000", "--out", &out_s],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), rogue.logs());
     let v: serde_json::Value = serde_json::from_str(&read(&out)).unwrap();
     let ticks = v["ticks"].as_u64().unwrap();
@@ -383,7 +466,11 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     wait_for(Duration::from_secs(30), "the late controller", &[&late], || late.stdout().contains("up").then_some(()));
     let out = dir.join("late.json");
     let out_s = out.display().to_string();
-    let mut phys = Proc::biomim(&dir, "physics-late", &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "late", "--seconds", "1", "--deadline-ms", "100", "--out", &out_s]);
+    let mut phys = Proc::biomim(
+        &dir,
+        "physics-late",
+        &["service", "physics", "--from", &from, "--connect", &ep, "--controller", "late", "--seconds", "1", "--deadline-ms", "100", "--out", &out_s],
+    );
     assert_eq!(phys.wait(Duration::from_secs(120)), 0, "{}\n{}", phys.logs(), late.logs());
     let v: serde_json::Value = serde_json::from_str(&read(&out)).unwrap();
     let (misses, late_n) = (v["deadline_misses"].as_u64().unwrap(), v["late_replies"].as_u64().unwrap());

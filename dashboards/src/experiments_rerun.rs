@@ -5,10 +5,7 @@ use anyhow::{anyhow, Result};
 use std::path::Path;
 
 fn open(run_id: &str, rrd: &Path) -> Result<rerun::RecordingStream> {
-    rerun::RecordingStreamBuilder::new(crate::rerun_bridge::APP_ID)
-        .recording_id(run_id)
-        .save(rrd)
-        .map_err(|e| anyhow!("rerun file {}: {e}", rrd.display()))
+    rerun::RecordingStreamBuilder::new(crate::rerun_bridge::APP_ID).recording_id(run_id).save(rrd).map_err(|e| anyhow!("rerun file {}: {e}", rrd.display()))
 }
 
 /// The TOPS experiment: every model's hand path, the target's path, and on the `time` timeline

@@ -371,7 +371,8 @@ mod tests {
         let mut view = NavigationView::default();
         let walls = vec![true, true, true, true, false, true, true, true, true];
         let map = WorldMapView { name: "m".into(), width: 3, height: 3, resolution_m: 0.5, radius_m: 0.2, walls_rle: WorldMapView::encode_walls(&walls) };
-        let som = SomView { cols: 2, rows: 1, lattice: "rectangular".into(), positions: vec![[0.0, 0.0], [1.0, 0.0]], headings: vec![[1.0, 0.0], [0.0, 1.0]], u_matrix: vec![0.1, 0.3] };
+        let som =
+            SomView { cols: 2, rows: 1, lattice: "rectangular".into(), positions: vec![[0.0, 0.0], [1.0, 0.0]], headings: vec![[1.0, 0.0], [0.0, 1.0]], u_matrix: vec![0.1, 0.3] };
         assert!(view.needs_map("r") && view.needs_som("r"));
         view.set_map(&rec, "r", Some(&map)).unwrap();
         view.set_som(&rec, "r", Some(&som)).unwrap();
@@ -379,7 +380,16 @@ mod tests {
         for tick in 0..12 {
             let r = SonarReading { run_id: "r".into(), tick, ranges_m: vec![0.3; 6], target: None, pose: Some(PoseMsg { x_m: 0.75, y_m: 0.75, theta: 0.0 }) };
             view.reading(&rec, &r).unwrap();
-            let a = AppliedHeading { run_id: "r".into(), tick, navigator: "n".into(), heading: [1.0, 0.0], winner: Some(1), outcome: "ok".into(), collided: tick == 3, collisions: u64::from(tick >= 3) };
+            let a = AppliedHeading {
+                run_id: "r".into(),
+                tick,
+                navigator: "n".into(),
+                heading: [1.0, 0.0],
+                winner: Some(1),
+                outcome: "ok".into(),
+                collided: tick == 3,
+                collisions: u64::from(tick >= 3),
+            };
             view.applied(&rec, &a).unwrap();
         }
         assert_eq!(view.runs["r"].path.len(), 12);

@@ -85,8 +85,7 @@ pub fn write_report(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>>
     let convergence = dir.join("convergence.png");
     let has_convergence = input.steps.iter().any(|s| !s.logbook.is_empty());
     if has_convergence {
-        draw_convergence(&convergence, input.steps)
-            .with_context(|| format!("drawing {}", convergence.display()))?;
+        draw_convergence(&convergence, input.steps).with_context(|| format!("drawing {}", convergence.display()))?;
         written.push(convergence);
     }
 
@@ -99,8 +98,7 @@ pub fn write_report(dir: &Path, input: &ReportInput<'_>) -> Result<Vec<PathBuf>>
         }
     }
 
-    let md = render_markdown(input, has_convergence, &fit_names)
-        .map_err(|_| anyhow!("formatting report.md"))?;
+    let md = render_markdown(input, has_convergence, &fit_names).map_err(|_| anyhow!("formatting report.md"))?;
     let md_path = dir.join("report.md");
     std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))?;
     written.push(md_path);
@@ -116,10 +114,8 @@ fn register_embedded_font() -> Result<()> {
     // plotters keeps one process-wide font table; parsing the font again on every report would
     // only repeat the same work.
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok()
-            && register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok()
-    });
+    let ok =
+        *REGISTERED.get_or_init(|| register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_ok() && register_font(FONT, FontStyle::Bold, dejavu::sans::bold()).is_ok());
     ensure!(ok, "the embedded DejaVu Sans font could not be parsed");
     Ok(())
 }
@@ -135,17 +131,7 @@ fn fit_file_names(steps: &[StepSummary]) -> Vec<Option<String>> {
             if s.best_fit.is_empty() {
                 return None;
             }
-            let safe: String = s
-                .label
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_alphanumeric() || "._-".contains(c) {
-                        c
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
+            let safe: String = s.label.chars().map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' }).collect();
             let mut name = format!("fit_{safe}.png");
             if !used.insert(name.clone()) {
                 name = format!("fit_{safe}_{}.png", s.step_index);
@@ -169,28 +155,15 @@ fn draw_convergence(path: &Path, steps: &[StepSummary]) -> Result<()> {
         .filter(|s| !s.logbook.is_empty())
         .map(|s| {
             let points = |f: fn(&Stats) -> f64| -> Vec<(u32, f64)> {
-                s.logbook
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, st)| f(st).is_finite())
-                    .map(|(g, st)| (g as u32, f(st).clamp(MIN_ERROR, WORST_ERROR)))
-                    .collect()
+                s.logbook.iter().enumerate().filter(|(_, st)| f(st).is_finite()).map(|(g, st)| (g as u32, f(st).clamp(MIN_ERROR, WORST_ERROR))).collect()
             };
-            Convergence {
-                label: &s.label,
-                best: points(|st| st.min),
-                mean: points(|st| st.mean),
-            }
+            Convergence { label: &s.label, best: points(|st| st.min), mean: points(|st| st.mean) }
         })
         .collect();
 
     let all_points = || curves.iter().flat_map(|c| c.best.iter().chain(&c.mean));
     let last_gen = all_points().map(|p| p.0).max().unwrap_or(0).max(1);
-    let (lo, hi) = all_points()
-        .map(|p| p.1)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
-            (lo.min(y), hi.max(y))
-        });
+    let (lo, hi) = all_points().map(|p| p.1).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
     // Whole decades keep the log axis' ticks on round numbers.
     let (y_lo, y_hi) = if lo.is_finite() && hi.is_finite() {
         let y_lo = 10f64.powf(lo.log10().floor());
@@ -202,10 +175,7 @@ fn draw_convergence(path: &Path, steps: &[StepSummary]) -> Result<()> {
     let root = BitMapBackend::new(path, CONVERGENCE_SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Convergence of the staged fit",
-            (FONT, 24).into_font().style(FontStyle::Bold),
-        )
+        .caption("Convergence of the staged fit", (FONT, 24).into_font().style(FontStyle::Bold))
         .margin(16)
         .x_label_area_size(48)
         .y_label_area_size(80)
@@ -222,39 +192,18 @@ fn draw_convergence(path: &Path, steps: &[StepSummary]) -> Result<()> {
     for (curve, colour) in curves.iter().zip(STEP_COLOURS.iter().cycle()) {
         let colour = *colour;
         chart
-            .draw_series(LineSeries::new(
-                curve.best.iter().copied(),
-                colour.stroke_width(2),
-            ))?
+            .draw_series(LineSeries::new(curve.best.iter().copied(), colour.stroke_width(2)))?
             .label(curve.label)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], colour.stroke_width(3)));
-        chart.draw_series(DashedLineSeries::new(
-            curve.mean.iter().copied(),
-            6,
-            4,
-            colour.stroke_width(1),
-        ))?;
+        chart.draw_series(DashedLineSeries::new(curve.mean.iter().copied(), 6, 4, colour.stroke_width(1)))?;
     }
     // Key entries for the two line styles, which the per-step colours alone don't explain.
-    chart
-        .draw_series(std::iter::empty::<PathElement<(u32, f64)>>())?
-        .label("solid: best (min)")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], BLACK.stroke_width(2)));
+    chart.draw_series(std::iter::empty::<PathElement<(u32, f64)>>())?.label("solid: best (min)").legend(|(x, y)| PathElement::new([(x, y), (x + 24, y)], BLACK.stroke_width(2)));
     chart
         .draw_series(std::iter::empty::<PathElement<(u32, f64)>>())?
         .label(format!("dashed: mean (clamped to {WORST_ERROR})"))
-        .legend(|(x, y)| {
-            EmptyElement::at((x, y))
-                + PathElement::new([(0, 0), (8, 0)], BLACK.stroke_width(1))
-                + PathElement::new([(14, 0), (22, 0)], BLACK.stroke_width(1))
-        });
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 14))
-        .draw()?;
+        .legend(|(x, y)| EmptyElement::at((x, y)) + PathElement::new([(0, 0), (8, 0)], BLACK.stroke_width(1)) + PathElement::new([(14, 0), (22, 0)], BLACK.stroke_width(1)));
+    chart.configure_series_labels().position(SeriesLabelPosition::UpperRight).background_style(WHITE.mix(0.85)).border_style(BLACK).label_font((FONT, 14)).draw()?;
     root.present()?;
     Ok(())
 }
@@ -277,16 +226,8 @@ fn draw_fit(path: &Path, step: &StepSummary) -> Result<()> {
     root.fill(&WHITE)?;
     let (header, body) = root.split_vertically(FIT_HEADER_H);
 
-    let title = format!(
-        "Step {} ({}): best network against the data over one gait cycle",
-        step.step.roman(),
-        step.label
-    );
-    header.draw(&Text::new(
-        title,
-        (12, 8),
-        (FONT, 20).into_font().style(FontStyle::Bold),
-    ))?;
+    let title = format!("Step {} ({}): best network against the data over one gait cycle", step.step.roman(), step.label);
+    header.draw(&Text::new(title, (12, 8), (FONT, 20).into_font().style(FontStyle::Bold)))?;
     draw_fit_key(&header, (12, 40))?;
 
     let cols = step.best_fit.len().clamp(1, FIT_COLUMNS);
@@ -303,11 +244,8 @@ type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 fn draw_fit_key(area: &Area<'_>, at: (i32, i32)) -> Result<()> {
     let font: TextStyle = (FONT, 14).into();
     let (mut x, y) = at;
-    let items: [(&str, ShapeStyle); 3] = [
-        ("data mean", TARGET_COLOUR.stroke_width(2)),
-        ("±1 SD between subjects", BAND_COLOUR.mix(0.6).filled()),
-        ("CPG output", OUTPUT_COLOUR.stroke_width(2)),
-    ];
+    let items: [(&str, ShapeStyle); 3] =
+        [("data mean", TARGET_COLOUR.stroke_width(2)), ("±1 SD between subjects", BAND_COLOUR.mix(0.6).filled()), ("CPG output", OUTPUT_COLOUR.stroke_width(2))];
     for (text, style) in items {
         if style.filled {
             area.draw(&Rectangle::new([(x, y - 5), (x + 24, y + 5)], style))?;
@@ -326,12 +264,7 @@ fn draw_fit_key(area: &Area<'_>, at: (i32, i32)) -> Result<()> {
 /// periodic (without it every curve would stop one sample short of the right edge).
 fn cycle_points(values: impl ExactSizeIterator<Item = f64> + Clone) -> Vec<(f64, f64)> {
     let n = values.len() as f64;
-    values
-        .clone()
-        .chain(values.take(1))
-        .enumerate()
-        .map(|(k, v)| (100.0 * k as f64 / n, v))
-        .collect()
+    values.clone().chain(values.take(1)).enumerate().map(|(k, v)| (100.0 * k as f64 / n, v)).collect()
 }
 
 fn draw_joint_panel(area: &Area<'_>, fit: &JointFit) -> Result<()> {
@@ -346,9 +279,7 @@ fn draw_joint_panel(area: &Area<'_>, fit: &JointFit) -> Result<()> {
         .into_iter()
         .flat_map(|pts| pts.iter().map(|p| p.1))
         .filter(|y| y.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
-            (lo.min(y), hi.max(y))
-        });
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| (lo.min(y), hi.max(y)));
     let (y_lo, y_hi) = if lo.is_finite() && hi - lo > 1e-9 {
         let pad = 0.08 * (hi - lo);
         (lo - pad, hi + pad)
@@ -358,10 +289,7 @@ fn draw_joint_panel(area: &Area<'_>, fit: &JointFit) -> Result<()> {
         (-1.0, 1.0)
     };
 
-    let caption = format!(
-        "{}: RMS {:.1}° (SD {:.1}°)",
-        fit.joint, fit.rms_deg, fit.mean_sd_deg
-    );
+    let caption = format!("{}: RMS {:.1}° (SD {:.1}°)", fit.joint, fit.rms_deg, fit.mean_sd_deg);
     let mut chart = ChartBuilder::on(area)
         .caption(caption, (FONT, 16))
         .margin(8)
@@ -385,10 +313,7 @@ fn draw_joint_panel(area: &Area<'_>, fit: &JointFit) -> Result<()> {
     // A NaN vertex would be cast to pixel 0 and draw a spike, so a curve with one is left out.
     if finite(&upper) && finite(&lower) && !upper.is_empty() {
         let band: Vec<(f64, f64)> = upper.iter().chain(lower.iter().rev()).copied().collect();
-        chart.draw_series(std::iter::once(Polygon::new(
-            band,
-            BAND_COLOUR.mix(0.5).filled(),
-        )))?;
+        chart.draw_series(std::iter::once(Polygon::new(band, BAND_COLOUR.mix(0.5).filled())))?;
     }
     for (pts, colour) in [(&target, TARGET_COLOUR), (&output, OUTPUT_COLOUR)] {
         if finite(pts) {
@@ -401,11 +326,7 @@ fn draw_joint_panel(area: &Area<'_>, fit: &JointFit) -> Result<()> {
 // ---------------------------------------------------------------------------------------------
 // report.md
 
-fn render_markdown(
-    input: &ReportInput<'_>,
-    has_convergence: bool,
-    fit_names: &[Option<String>],
-) -> Result<String, fmt::Error> {
+fn render_markdown(input: &ReportInput<'_>, has_convergence: bool, fit_names: &[Option<String>]) -> Result<String, fmt::Error> {
     let mut md = String::new();
     writeln!(md, "# {}\n", input.title)?;
     writeln!(md, "Run id: `{}`\n", input.run_id)?;
@@ -417,24 +338,14 @@ fn render_markdown(
 
     writeln!(md, "## Figures\n")?;
     if has_convergence {
-        writeln!(
-            md,
-            "![Best (solid) and mean (dashed) error per generation of each staged step](convergence.png)\n"
-        )?;
+        writeln!(md, "![Best (solid) and mean (dashed) error per generation of each staged step](convergence.png)\n")?;
     } else {
-        writeln!(
-            md,
-            "No step recorded a logbook, so there is no convergence plot.\n"
-        )?;
+        writeln!(md, "No step recorded a logbook, so there is no convergence plot.\n")?;
     }
     for (step, name) in input.steps.iter().zip(fit_names) {
         let label = &step.label;
         match name {
-            Some(name) => writeln!(
-                md,
-                "![Step {} (`{label}`): best network against the data mean ± SD]({name})\n",
-                step.step.roman()
-            )?,
+            Some(name) => writeln!(md, "![Step {} (`{label}`): best network against the data mean ± SD]({name})\n", step.step.roman())?,
             None => writeln!(md, "Step `{label}` reported no per-joint fit.\n")?,
         }
     }
@@ -442,10 +353,7 @@ fn render_markdown(
     write_run_summary(&mut md, input)?;
 
     writeln!(md, "## Configuration\n")?;
-    writeln!(
-        md,
-        "<details>\n<summary>Experiment config (TOML)</summary>\n"
-    )?;
+    writeln!(md, "<details>\n<summary>Experiment config (TOML)</summary>\n")?;
     writeln!(md, "{}", fenced("toml", input.config_toml))?;
     writeln!(md, "</details>")?;
     Ok(md)
@@ -456,10 +364,7 @@ fn write_staged_table(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
     if steps.is_empty() {
         return writeln!(md, "No staged step finished.\n");
     }
-    writeln!(
-        md,
-        "| label | step | self-recurrent | leg links | generations | best error | elapsed (s) |"
-    )?;
+    writeln!(md, "| label | step | self-recurrent | leg links | generations | best error | elapsed (s) |")?;
     writeln!(md, "|---|---|---|---|---:|---:|---:|")?;
     for s in steps {
         writeln!(
@@ -480,11 +385,7 @@ fn write_staged_table(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
 /// The first step of `step` whose structure satisfies `pick`, and the first whose doesn't.
 /// Matched on the reported structure rather than on labels, because runs name the variants
 /// differently (`i-self` vs `i`, `i` vs `i-noself`).
-fn variants(
-    steps: &[StepSummary],
-    step: StepId,
-    pick: fn(&Structure) -> bool,
-) -> Option<(&StepSummary, &StepSummary)> {
+fn variants(steps: &[StepSummary], step: StepId, pick: fn(&Structure) -> bool) -> Option<(&StepSummary, &StepSummary)> {
     let of_step = || steps.iter().filter(move |s| s.step == step);
     let yes = of_step().find(|s| pick(&s.structure))?;
     let no = of_step().find(|s| !pick(&s.structure))?;
@@ -493,38 +394,21 @@ fn variants(
 
 fn write_comparisons(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
     let hips = variants(steps, StepId::Hips, |s| s.self_recurrent);
-    let legs = variants(steps, StepId::OneLeg, |s| {
-        s.leg_links == LegLinks::Bidirectional
-    });
+    let legs = variants(steps, StepId::OneLeg, |s| s.leg_links == LegLinks::Bidirectional);
     if hips.is_none() && legs.is_none() {
         return Ok(());
     }
     writeln!(md, "## Structure comparisons\n")?;
     if let Some((with, without)) = hips {
-        write_comparison(
-            md,
-            "Step (i), self-recurrent connections",
-            ("with", with),
-            ("without", without),
-        )?;
+        write_comparison(md, "Step (i), self-recurrent connections", ("with", with), ("without", without))?;
     }
     if let Some((bi, uni)) = legs {
-        write_comparison(
-            md,
-            "Step (ii), hip–knee–ankle links",
-            ("bidirectional", bi),
-            ("unidirectional", uni),
-        )?;
+        write_comparison(md, "Step (ii), hip–knee–ankle links", ("bidirectional", bi), ("unidirectional", uni))?;
     }
     Ok(())
 }
 
-fn write_comparison(
-    md: &mut String,
-    what: &str,
-    (a_name, a): (&str, &StepSummary),
-    (b_name, b): (&str, &StepSummary),
-) -> fmt::Result {
+fn write_comparison(md: &mut String, what: &str, (a_name, a): (&str, &StepSummary), (b_name, b): (&str, &StepSummary)) -> fmt::Result {
     let (ea, eb) = (a.best_error, b.best_error);
     let verdict = match ea.partial_cmp(&eb) {
         Some(std::cmp::Ordering::Less) => format!("lower: {a_name}, by {:.4}", eb - ea),
@@ -532,11 +416,7 @@ fn write_comparison(
         Some(std::cmp::Ordering::Equal) => "equal".to_owned(),
         None => "not comparable (an error is NaN)".to_owned(),
     };
-    writeln!(
-        md,
-        "- {what}: {a_name} (`{}`) best error {ea:.4}, {b_name} (`{}`) best error {eb:.4}; {verdict}.",
-        a.label, b.label
-    )?;
+    writeln!(md, "- {what}: {a_name} (`{}`) best error {ea:.4}, {b_name} (`{}`) best error {eb:.4}; {verdict}.", a.label, b.label)?;
     writeln!(md)
 }
 
@@ -545,19 +425,11 @@ fn write_final_joints(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
     let Some(last) = steps.iter().rev().find(|s| !s.best_fit.is_empty()).or(steps.last()) else {
         return Ok(());
     };
-    writeln!(
-        md,
-        "## Final step (`{}`, step {}): per joint\n",
-        last.label,
-        last.step.roman()
-    )?;
+    writeln!(md, "## Final step (`{}`, step {}): per joint\n", last.label, last.step.roman())?;
     if last.best_fit.is_empty() {
         return writeln!(md, "The final step reported no per-joint fit.\n");
     }
-    writeln!(
-        md,
-        "| joint | RMS error (deg) | data between-subject SD (deg) | RMS / SD | within SD |"
-    )?;
+    writeln!(md, "| joint | RMS error (deg) | data between-subject SD (deg) | RMS / SD | within SD |")?;
     writeln!(md, "|---|---:|---:|---:|---|")?;
     let mut outside = Vec::new();
     for j in &last.best_fit {
@@ -565,19 +437,8 @@ fn write_final_joints(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
         if !within {
             outside.push(format!("`{}`", j.joint));
         }
-        let ratio = if j.mean_sd_deg > 0.0 {
-            format!("{:.2}", j.rms_deg / j.mean_sd_deg)
-        } else {
-            "n/a".to_owned()
-        };
-        writeln!(
-            md,
-            "| {} | {:.2} | {:.2} | {ratio} | {} |",
-            cell(&j.joint),
-            j.rms_deg,
-            j.mean_sd_deg,
-            yes_no(within)
-        )?;
+        let ratio = if j.mean_sd_deg > 0.0 { format!("{:.2}", j.rms_deg / j.mean_sd_deg) } else { "n/a".to_owned() };
+        writeln!(md, "| {} | {:.2} | {:.2} | {ratio} | {} |", cell(&j.joint), j.rms_deg, j.mean_sd_deg, yes_no(within))?;
     }
     let n = last.best_fit.len();
     let k = n - outside.len();
@@ -606,11 +467,7 @@ fn write_run_summary(md: &mut String, input: &ReportInput<'_>) -> fmt::Result {
     writeln!(md, "- Evaluations: {}", s.evaluations)?;
     writeln!(md, "- Elapsed: {:.1} s", s.elapsed_s)?;
     if s.elapsed_s > 0.0 {
-        writeln!(
-            md,
-            "- Evaluations per second: {:.1}",
-            s.evaluations as f64 / s.elapsed_s
-        )?;
+        writeln!(md, "- Evaluations per second: {:.1}", s.evaluations as f64 / s.elapsed_s)?;
     } else {
         writeln!(md, "- Evaluations per second: n/a (no elapsed time)")?;
     }

@@ -31,10 +31,7 @@ impl RerunTarget {
             [m] if m == "connect" => Ok(RerunTarget::Connect(DEFAULT_URL.into())),
             [m, url] if m == "connect" => Ok(RerunTarget::Connect(url.clone())),
             [m, f] if m == "save" => Ok(RerunTarget::Save(PathBuf::from(f))),
-            _ => Err(anyhow!(
-                "--rerun {}: expected `spawn`, `connect [URL]` or `save FILE`",
-                words.join(" ")
-            )),
+            _ => Err(anyhow!("--rerun {}: expected `spawn`, `connect [URL]` or `save FILE`", words.join(" "))),
         }
     }
 }
@@ -60,8 +57,7 @@ impl GaDashboard {
         for t in targets {
             match t {
                 RerunTarget::Spawn => {
-                    rerun::spawn(&rerun::SpawnOptions::default())
-                        .map_err(|e| anyhow!("cannot spawn the rerun viewer (pip install rerun-sdk==0.36.3): {e}"))?;
+                    rerun::spawn(&rerun::SpawnOptions::default()).map_err(|e| anyhow!("cannot spawn the rerun viewer (pip install rerun-sdk==0.36.3): {e}"))?;
                     sinks.push(Box::new(grpc_sink(DEFAULT_URL)?));
                 }
                 RerunTarget::Connect(url) => sinks.push(Box::new(grpc_sink(url)?)),
@@ -75,10 +71,7 @@ impl GaDashboard {
             let sink = rerun::sink::FileSink::new(&f).map_err(|e| anyhow!("rerun file {}: {e}", f.display()))?;
             sinks.push(Box::new(sink));
         }
-        let rec = rerun::RecordingStreamBuilder::new(APP_ID)
-            .recording_id(run_id)
-            .set_sinks(sinks)
-            .map_err(|e| anyhow!("rerun recording: {e}"))?;
+        let rec = rerun::RecordingStreamBuilder::new(APP_ID).recording_id(run_id).set_sinks(sinks).map_err(|e| anyhow!("rerun recording: {e}"))?;
         Ok(Self { rec, generations_seen: 0 })
     }
 
@@ -99,9 +92,12 @@ impl GaDashboard {
             let lo: Vec<f64> = f.target_deg.iter().zip(&f.sd_deg).map(|(m, s)| m - s).collect();
             rec.log(
                 format!("ga/fit/{}", f.joint),
-                &rerun::LineStrips2D::new([curve(&f.target_deg), curve(&hi), curve(&lo), curve(&f.output_deg)])
-                    .with_colors([TARGET, BAND, BAND, OUTPUT])
-                    .with_labels(["target", "+1 SD", "−1 SD", &format!("CPG ({l}) rms {:.1}°", f.rms_deg)]),
+                &rerun::LineStrips2D::new([curve(&f.target_deg), curve(&hi), curve(&lo), curve(&f.output_deg)]).with_colors([TARGET, BAND, BAND, OUTPUT]).with_labels([
+                    "target",
+                    "+1 SD",
+                    "−1 SD",
+                    &format!("CPG ({l}) rms {:.1}°", f.rms_deg),
+                ]),
             )?;
         }
         Ok(())
@@ -111,26 +107,13 @@ impl GaDashboard {
         let worst = s.best_fit.iter().map(|f| f.rms_deg / f.mean_sd_deg).fold(0.0, f64::max);
         self.rec.log(
             "ga/log",
-            &rerun::TextLog::new(format!(
-                "step {} ({}) done: error {:.4}, worst joint at {:.2} SD, {:.1} s",
-                s.label,
-                s.step.roman(),
-                s.best_error,
-                worst,
-                s.elapsed_s
-            )),
+            &rerun::TextLog::new(format!("step {} ({}) done: error {:.4}, worst joint at {:.2} SD, {:.1} s", s.label, s.step.roman(), s.best_error, worst, s.elapsed_s)),
         )?;
         Ok(())
     }
 
     pub fn on_run(&mut self, r: &RunSummary) -> Result<()> {
-        self.rec.log(
-            "ga/log",
-            &rerun::TextLog::new(format!(
-                "run {} done: final error {:.4}, {} evaluations in {:.1} s",
-                r.run_id, r.final_error, r.evaluations, r.elapsed_s
-            )),
-        )?;
+        self.rec.log("ga/log", &rerun::TextLog::new(format!("run {} done: final error {:.4}, {} evaluations in {:.1} s", r.run_id, r.final_error, r.evaluations, r.elapsed_s)))?;
         Ok(())
     }
 
@@ -152,8 +135,7 @@ impl GaDashboard {
 }
 
 fn grpc_sink(url: &str) -> Result<rerun::sink::GrpcSink> {
-    let uri: rerun::external::re_uri::RedapUri =
-        url.parse().map_err(|e| anyhow!("rerun URL `{url}`: {e}"))?;
+    let uri: rerun::external::re_uri::RedapUri = url.parse().map_err(|e| anyhow!("rerun URL `{url}`: {e}"))?;
     match uri {
         rerun::external::re_uri::RedapUri::Proxy(p) => Ok(rerun::sink::GrpcSink::new(p)),
         _ => Err(anyhow!("rerun URL `{url}` is not a proxy endpoint (…/proxy)")),
@@ -189,12 +171,8 @@ pub async fn run_ga_dashboard(
         .with(biomim_runtime::zenoh::handlers::RingChannel::new(256))
         .await
         .zctx("subscribe sonar readings")?;
-    let applied = ctx
-        .session
-        .declare_subscriber(biomim_protocol::som::APPLIED_ALL)
-        .with(biomim_runtime::zenoh::handlers::RingChannel::new(256))
-        .await
-        .zctx("subscribe applied headings")?;
+    let applied =
+        ctx.session.declare_subscriber(biomim_protocol::som::APPLIED_ALL).with(biomim_runtime::zenoh::handlers::RingChannel::new(256)).await.zctx("subscribe applied headings")?;
     let mut nav = crate::navigation::NavigationView::default();
     // What the layout shows; sent again when it grows.
     let mut layout = crate::layout::Contents::default();

@@ -114,11 +114,14 @@ fn gait_figure(path: &Path, g: &GaitTrace, label: &str, from_s: f64, window_s: f
     let (yaw_area, contacts) = rest.split_vertically(230);
     let panels = joints.split_evenly((3, 1));
     for (j, area) in panels.iter().enumerate() {
-        let series = |leg: usize, what: &Vec<[f64; 6]>| -> Vec<(f64, f64)> { idx.iter().filter(|&&i| what[i][3 * leg + j].is_finite()).map(|&i| (g.t[i], what[i][3 * leg + j].to_degrees())).collect() };
+        let series = |leg: usize, what: &Vec<[f64; 6]>| -> Vec<(f64, f64)> {
+            idx.iter().filter(|&&i| what[i][3 * leg + j].is_finite()).map(|&i| (g.t[i], what[i][3 * leg + j].to_degrees())).collect()
+        };
         let all: Vec<f64> = (0..2).flat_map(|leg| series(leg, &g.angles).into_iter().chain(series(leg, &g.targets)).map(|p| p.1)).collect();
         let (lo, hi) = all.iter().fold((f64::MAX, f64::MIN), |(a, b), &y| (a.min(y), b.max(y)));
         let (lo, hi) = if lo < hi { (lo - 3.0, hi + 3.0) } else { (-10.0, 10.0) };
-        let mut chart = ChartBuilder::on(area).margin(8).x_label_area_size(25).y_label_area_size(55).caption(JOINT_NAMES[j], ("sans-serif", 16)).build_cartesian_2d(t0..t1, lo..hi)?;
+        let mut chart =
+            ChartBuilder::on(area).margin(8).x_label_area_size(25).y_label_area_size(55).caption(JOINT_NAMES[j], ("sans-serif", 16)).build_cartesian_2d(t0..t1, lo..hi)?;
         chart.configure_mesh().light_line_style(RGBColor(238, 238, 238)).y_desc("deg").draw()?;
         for (leg, c) in [(0usize, RIGHT), (1, LEFT)] {
             chart.draw_series(LineSeries::new(series(leg, &g.targets), c.mix(0.55).stroke_width(1)))?;
@@ -131,7 +134,12 @@ fn gait_figure(path: &Path, g: &GaitTrace, label: &str, from_s: f64, window_s: f
         let all: Vec<f64> = (0..3).flat_map(|k| series(k).into_iter().map(|p| p.1)).collect();
         let (lo, hi) = all.iter().fold((f64::MAX, f64::MIN), |(a, b), &y| (a.min(y), b.max(y)));
         let (lo, hi) = if lo < hi { (lo - 3.0, hi + 3.0) } else { (-10.0, 10.0) };
-        let mut chart = ChartBuilder::on(&yaw_area).margin(8).x_label_area_size(25).y_label_area_size(55).caption("heading (yaw) of the pelvis (black) and the feet", ("sans-serif", 16)).build_cartesian_2d(t0..t1, lo..hi)?;
+        let mut chart = ChartBuilder::on(&yaw_area)
+            .margin(8)
+            .x_label_area_size(25)
+            .y_label_area_size(55)
+            .caption("heading (yaw) of the pelvis (black) and the feet", ("sans-serif", 16))
+            .build_cartesian_2d(t0..t1, lo..hi)?;
         chart.configure_mesh().light_line_style(RGBColor(238, 238, 238)).y_desc("deg").draw()?;
         for (k, c, w) in [(1usize, RIGHT, 1), (2, LEFT, 1), (0, BLACK, 2)] {
             chart.draw_series(LineSeries::new(series(k), c.stroke_width(w)))?;
@@ -139,7 +147,12 @@ fn gait_figure(path: &Path, g: &GaitTrace, label: &str, from_s: f64, window_s: f
     }
     // The gait diagram: a bar for each tick a heel or toe is on the ground.
     let lanes = ["right heel", "right toe", "left heel", "left toe"];
-    let mut chart = ChartBuilder::on(&contacts).margin(8).x_label_area_size(30).y_label_area_size(80).caption("contacts (touch sensors)", ("sans-serif", 16)).build_cartesian_2d(t0..t1, -0.5f64..3.5f64)?;
+    let mut chart = ChartBuilder::on(&contacts)
+        .margin(8)
+        .x_label_area_size(30)
+        .y_label_area_size(80)
+        .caption("contacts (touch sensors)", ("sans-serif", 16))
+        .build_cartesian_2d(t0..t1, -0.5f64..3.5f64)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
@@ -229,7 +242,15 @@ mod tests {
             ankles: [[0.0; 3]; 2],
             pelvis_height_m: 0.9,
             weight_n: 686.0,
-            bodies: ["foot_r", "foot_l"].iter().map(|n| biomim_protocol::physics::Body { name: n.to_string(), pos: [0.0; 3], rot: [0.0, (0.1 * x as f32).sin(), 0.0, (0.1 * x as f32).cos()], half_size: [0.1; 3] }).collect(),
+            bodies: ["foot_r", "foot_l"]
+                .iter()
+                .map(|n| biomim_protocol::physics::Body {
+                    name: n.to_string(),
+                    pos: [0.0; 3],
+                    rot: [0.0, (0.1 * x as f32).sin(), 0.0, (0.1 * x as f32).cos()],
+                    half_size: [0.1; 3],
+                })
+                .collect(),
             applied_targets: Vec::new(),
             abduction: Vec::new(),
             rotation: Vec::new(),
@@ -255,7 +276,10 @@ mod tests {
         assert!((p.x[59] - 0.013 * 590.0).abs() < 1e-9);
         let dir = std::env::temp_dir().join(format!("biomim-walk-figures-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let ends = [(p.clone(), TrialEnd { label: "flat, feedback", fell: false, off_edge: false, time_s: 6.0, distance_m: 7.7 }), (p, TrialEnd { label: "slope +3° from 2 m on, feedback", fell: true, off_edge: true, time_s: 5.99, distance_m: 7.7 })];
+        let ends = [
+            (p.clone(), TrialEnd { label: "flat, feedback", fell: false, off_edge: false, time_s: 6.0, distance_m: 7.7 }),
+            (p, TrialEnd { label: "slope +3° from 2 m on, feedback", fell: true, off_edge: true, time_s: 5.99, distance_m: 7.7 }),
+        ];
         let files = write_walk_figures(&dir, &g, "flat, feedback", 1.0, 4.0, &ends).unwrap();
         assert_eq!(files.len(), 2);
         for f in files {

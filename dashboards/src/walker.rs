@@ -16,10 +16,7 @@ pub struct WalkRecorder {
 impl WalkRecorder {
     /// Logs under `walk/<trial>/…` into `rrd`; every `every`-th tick.
     pub fn new(run_id: &str, rrd: &std::path::Path, trial: &str, every: u64) -> Result<Self> {
-        let rec = rerun::RecordingStreamBuilder::new(crate::rerun_bridge::APP_ID)
-            .recording_id(run_id)
-            .save(rrd)
-            .map_err(|e| anyhow!("rerun file {}: {e}", rrd.display()))?;
+        let rec = rerun::RecordingStreamBuilder::new(crate::rerun_bridge::APP_ID).recording_id(run_id).save(rrd).map_err(|e| anyhow!("rerun file {}: {e}", rrd.display()))?;
         Self::with_stream(rec, trial, every)
     }
 
@@ -55,13 +52,9 @@ impl WalkRecorder {
         rec.set_duration_secs("sim_time", s.time_s);
         let centers: Vec<[f32; 3]> = bodies.iter().map(|b| b.pos).collect();
         let halves: Vec<[f32; 3]> = bodies.iter().map(|b| b.half_size).collect();
-        let quats: Vec<rerun::components::RotationQuat> =
-            bodies.iter().map(|b| rerun::components::RotationQuat(rerun::datatypes::Quaternion::from_xyzw(b.rot))).collect();
+        let quats: Vec<rerun::components::RotationQuat> = bodies.iter().map(|b| rerun::components::RotationQuat(rerun::datatypes::Quaternion::from_xyzw(b.rot))).collect();
         let labels: Vec<String> = bodies.iter().map(|b| b.name.clone()).collect();
-        rec.log(
-            format!("{p}/body"),
-            &rerun::Boxes3D::from_centers_and_half_sizes(centers, halves).with_quaternions(quats).with_labels(labels),
-        )?;
+        rec.log(format!("{p}/body"), &rerun::Boxes3D::from_centers_and_half_sizes(centers, halves).with_quaternions(quats).with_labels(labels))?;
         for (i, j) in JOINTS.iter().enumerate() {
             rec.log(format!("{p}/joints/{j}/angle"), &rerun::Scalars::new([s.angles[i].to_degrees()]))?;
             if let Some(x) = targets.get(i) {

@@ -7,14 +7,8 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 /// A fresh directory per test, so parallel tests and reruns never see each other's files.
 fn temp_dir(name: &str) -> PathBuf {
-    let nanos = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let dir = std::env::temp_dir().join(format!(
-        "biomim-report-{name}-{}-{nanos}",
-        std::process::id()
-    ));
+    let nanos = SystemTime::now().duration_since(UNIX_EPOCH).map(|d| d.as_nanos()).unwrap_or(0);
+    let dir = std::env::temp_dir().join(format!("biomim-report-{name}-{}-{nanos}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("create temp dir");
     dir
 }
@@ -23,37 +17,17 @@ const N: usize = 20;
 
 /// A joint whose CPG output is the target shifted by `offset_deg`, so its RMS is `offset_deg`.
 fn joint(name: &str, amplitude: f64, sd: f64, offset_deg: f64) -> JointFit {
-    let target: Vec<f64> = (0..N)
-        .map(|k| amplitude * (2.0 * std::f64::consts::PI * k as f64 / N as f64).sin())
-        .collect();
-    JointFit {
-        joint: name.into(),
-        output_deg: target.iter().map(|t| t + offset_deg).collect(),
-        target_deg: target,
-        sd_deg: vec![sd; N],
-        rms_deg: offset_deg,
-        mean_sd_deg: sd,
-    }
+    let target: Vec<f64> = (0..N).map(|k| amplitude * (2.0 * std::f64::consts::PI * k as f64 / N as f64).sin()).collect();
+    JointFit { joint: name.into(), output_deg: target.iter().map(|t| t + offset_deg).collect(), target_deg: target, sd_deg: vec![sd; N], rms_deg: offset_deg, mean_sd_deg: sd }
 }
 
-fn step(
-    index: u32,
-    label: &str,
-    leg_links: LegLinks,
-    best_error: f64,
-    fit: Vec<JointFit>,
-) -> StepSummary {
+fn step(index: u32, label: &str, leg_links: LegLinks, best_error: f64, fit: Vec<JointFit>) -> StepSummary {
     let logbook: Vec<Stats> = (0..5)
         .map(|g| {
             let min = best_error * (1.0 + 1.0 / (g as f64 + 1.0));
             // The first generation's mean is above the worst score, to exercise the clamp.
             let mean = if g == 0 { 5000.0 } else { 3.0 * min };
-            Stats {
-                min,
-                mean,
-                max: 1000.0,
-                std: 1.0,
-            }
+            Stats { min, mean, max: 1000.0, std: 1.0 }
         })
         .collect();
     StepSummary {
@@ -61,10 +35,7 @@ fn step(
         step_index: index,
         step: StepId::OneLeg,
         label: label.into(),
-        structure: Structure {
-            self_recurrent: false,
-            leg_links,
-        },
+        structure: Structure { self_recurrent: false, leg_links },
         generations: 5,
         best_error,
         best_genome: "abc0".into(),
@@ -88,11 +59,7 @@ fn summary(steps: &[StepSummary]) -> RunSummary {
     }
 }
 
-fn input<'a>(
-    steps: &'a [StepSummary],
-    summary: &'a RunSummary,
-    workers: &'a [String],
-) -> ReportInput<'a> {
+fn input<'a>(steps: &'a [StepSummary], summary: &'a RunSummary, workers: &'a [String]) -> ReportInput<'a> {
     ReportInput {
         title: "biomim run test-run",
         run_id: "test-run",
@@ -107,69 +74,32 @@ fn input<'a>(
 /// Width and height from the IHDR chunk, which the PNG format requires to come first.
 fn png_size(path: &Path) -> (u32, u32) {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
-    assert!(
-        bytes.len() > 24,
-        "{} is too short for a PNG",
-        path.display()
-    );
-    assert_eq!(
-        &bytes[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "{} lacks the PNG signature",
-        path.display()
-    );
-    assert_eq!(
-        &bytes[12..16],
-        b"IHDR",
-        "{}: first chunk is not IHDR",
-        path.display()
-    );
+    assert!(bytes.len() > 24, "{} is too short for a PNG", path.display());
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{} lacks the PNG signature", path.display());
+    assert_eq!(&bytes[12..16], b"IHDR", "{}: first chunk is not IHDR", path.display());
     let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
     (be(&bytes[16..20]), be(&bytes[20..24]))
 }
 
 #[test]
 fn writes_figures_and_markdown() {
-    let joints = || {
-        vec![
-            joint("hip_r", 25.0, 5.0, 3.0),
-            joint("knee_r", 30.0, 6.0, 4.5),
-            joint("ankle_r", 10.0, 4.0, 6.0),
-        ]
-    };
-    let steps = vec![
-        step(0, "ii-bi", LegLinks::Bidirectional, 1.25, joints()),
-        step(1, "ii", LegLinks::Unidirectional, 0.75, joints()),
-    ];
+    let joints = || vec![joint("hip_r", 25.0, 5.0, 3.0), joint("knee_r", 30.0, 6.0, 4.5), joint("ankle_r", 10.0, 4.0, 6.0)];
+    let steps = vec![step(0, "ii-bi", LegLinks::Bidirectional, 1.25, joints()), step(1, "ii", LegLinks::Unidirectional, 0.75, joints())];
     let summary = summary(&steps);
     let workers = vec!["worker-a".to_owned(), "worker-b".to_owned()];
     let dir = temp_dir("full");
 
     let files = write_report(&dir, &input(&steps, &summary, &workers)).expect("write_report");
 
-    let expected = [
-        "convergence.png",
-        "fit_ii-bi.png",
-        "fit_ii.png",
-        "report.md",
-    ]
-    .map(|f| dir.join(f));
+    let expected = ["convergence.png", "fit_ii-bi.png", "fit_ii.png", "report.md"].map(|f| dir.join(f));
     for f in &expected {
         assert!(f.is_file(), "{} was not written", f.display());
-        assert!(
-            files.contains(f),
-            "{} missing from the returned list {files:?}",
-            f.display()
-        );
+        assert!(files.contains(f), "{} missing from the returned list {files:?}", f.display());
     }
     assert_eq!(files.len(), expected.len(), "{files:?}");
 
     assert_eq!(png_size(&dir.join("convergence.png")), CONVERGENCE_SIZE);
-    assert_eq!(
-        fit_figure_size(3),
-        (1200, 340),
-        "three joints: one row of three panels"
-    );
+    assert_eq!(fit_figure_size(3), (1200, 340), "three joints: one row of three panels");
     for f in ["fit_ii-bi.png", "fit_ii.png"] {
         assert_eq!(png_size(&dir.join(f)), fit_figure_size(3), "{f}");
     }
@@ -220,10 +150,7 @@ fn empty_inputs_write_what_they_can() {
     let files = write_report(&dir, &input(&steps, &summary, &[])).expect("write_report, bare step");
     assert_eq!(files, vec![dir.join("report.md")]);
     let md = std::fs::read_to_string(dir.join("report.md")).expect("read report.md");
-    assert!(
-        md.contains("The final step reported no per-joint fit."),
-        "{md}"
-    );
+    assert!(md.contains("The final step reported no per-joint fit."), "{md}");
     assert!(md.contains("no convergence plot"), "{md}");
 
     std::fs::remove_dir_all(&dir).ok();

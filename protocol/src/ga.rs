@@ -29,8 +29,7 @@ pub enum StepId {
 }
 
 impl StepId {
-    pub const ALL: [StepId; 5] =
-        [StepId::Hips, StepId::OneLeg, StepId::LowerBody, StepId::UpperBody, StepId::Whole];
+    pub const ALL: [StepId; 5] = [StepId::Hips, StepId::OneLeg, StepId::LowerBody, StepId::UpperBody, StepId::Whole];
     /// The paper's numbering, `i` to `v`.
     pub fn roman(self) -> &'static str {
         match self {
@@ -159,12 +158,7 @@ impl EvalProblem {
         }
         for j in &self.targets.joints {
             if j.mean_deg.len() < 4 || j.mean_deg.len() != j.sd_deg.len() {
-                return Err(format!(
-                    "target `{}`: {} means and {} SDs (need equal, >= 4)",
-                    j.joint,
-                    j.mean_deg.len(),
-                    j.sd_deg.len()
-                ));
+                return Err(format!("target `{}`: {} means and {} SDs (need equal, >= 4)", j.joint, j.mean_deg.len(), j.sd_deg.len()));
             }
             check_finite(&format!("target `{}` mean_deg", j.joint), &j.mean_deg)?;
             check_finite(&format!("target `{}` sd_deg", j.joint), &j.sd_deg)?;
@@ -517,12 +511,17 @@ mod walk_problem_tests {
         assert_eq!(p.heading_m_per_rad, 0.0, "no heading term");
         p.check().unwrap();
         let json = serde_json::to_string(&p).unwrap();
-        assert!(!json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations") && !json.contains("heading_m_per_rad"), "the defaults stay out of the message: {json}");
+        assert!(
+            !json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations") && !json.contains("heading_m_per_rad"),
+            "the defaults stay out of the message: {json}"
+        );
     }
 
     #[test]
     fn solver_settings_out_of_range_are_named() {
-        let p: WalkProblem = serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": true, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "solver_iterations": 2, "pgs_iterations": 0}"#).unwrap();
+        let p: WalkProblem =
+            serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": true, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "solver_iterations": 2, "pgs_iterations": 0}"#)
+                .unwrap();
         let e = p.check().unwrap_err();
         assert!(e.contains("walk.pgs_iterations = 0"), "{e}");
         let p = WalkProblem { pgs_iterations: 4, solver_iterations: 51, ..p };

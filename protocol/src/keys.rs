@@ -26,9 +26,7 @@ pub fn alive_all(service: &str) -> String {
 pub fn parse_alive(key: &str) -> Option<(&str, &str)> {
     let mut parts = key.split('/');
     match (parts.next(), parts.next(), parts.next(), parts.next(), parts.next()) {
-        (Some(ROOT), Some("alive"), Some(s), Some(i), None) if !s.is_empty() && !i.is_empty() => {
-            Some((s, i))
-        }
+        (Some(ROOT), Some("alive"), Some(s), Some(i), None) if !s.is_empty() && !i.is_empty() => Some((s, i)),
         _ => None,
     }
 }
@@ -72,9 +70,7 @@ pub const GA_RUN_DONE_ALL: &str = "biomim/ga-coordinator/*/done/*";
 pub fn parse_run_key<'a>(key: &'a str, service: &str, topic: &str) -> Option<(&'a str, &'a str)> {
     let mut parts = key.split('/');
     match (parts.next(), parts.next(), parts.next(), parts.next(), parts.next(), parts.next()) {
-        (Some(ROOT), Some(s), Some(i), Some(t), Some(r), None) if s == service && t == topic => {
-            Some((i, r))
-        }
+        (Some(ROOT), Some(s), Some(i), Some(t), Some(r), None) if s == service && t == topic => Some((i, r)),
         _ => None,
     }
 }

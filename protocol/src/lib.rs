@@ -73,8 +73,7 @@ pub fn encode<T: Message>(msg: &T) -> Vec<u8> {
     }
     // Serialising plain data structs into a Vec cannot fail (no maps with non-string keys, no
     // custom serialisers); a failure here is a programming error in this crate.
-    serde_json::to_vec(&Out { schema: SCHEMA_VERSION, kind: T::KIND, body: msg })
-        .expect("protocol messages always serialise")
+    serde_json::to_vec(&Out { schema: SCHEMA_VERSION, kind: T::KIND, body: msg }).expect("protocol messages always serialise")
 }
 
 /// Parses and checks an enveloped payload.
@@ -84,19 +83,15 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, ProtocolError> {
         schema: u32,
         kind: String,
     }
-    let head: Head = serde_json::from_slice(bytes)
-        .map_err(|e| ProtocolError::Json { kind: T::KIND, detail: e.to_string() })?;
+    let head: Head = serde_json::from_slice(bytes).map_err(|e| ProtocolError::Json { kind: T::KIND, detail: e.to_string() })?;
     if head.schema != SCHEMA_VERSION {
         return Err(ProtocolError::Schema { found: head.schema, expected: SCHEMA_VERSION });
     }
     if head.kind != T::KIND {
         return Err(ProtocolError::Kind { found: head.kind, expected: T::KIND });
     }
-    let env: Envelope<T> = serde_json::from_slice(bytes)
-        .map_err(|e| ProtocolError::Json { kind: T::KIND, detail: e.to_string() })?;
-    env.body
-        .validate()
-        .map_err(|detail| ProtocolError::Invalid { kind: T::KIND, detail })?;
+    let env: Envelope<T> = serde_json::from_slice(bytes).map_err(|e| ProtocolError::Json { kind: T::KIND, detail: e.to_string() })?;
+    env.body.validate().map_err(|detail| ProtocolError::Invalid { kind: T::KIND, detail })?;
     Ok(env.body)
 }
 
@@ -152,10 +147,7 @@ mod tests {
     fn rejects_garbage_schema_and_kind() {
         assert!(matches!(decode::<Status>(b"not json"), Err(ProtocolError::Json { .. })));
         let wrong = br#"{"schema":99,"kind":"status","body":{}}"#;
-        assert_eq!(
-            decode::<Status>(wrong),
-            Err(ProtocolError::Schema { found: 99, expected: SCHEMA_VERSION })
-        );
+        assert_eq!(decode::<Status>(wrong), Err(ProtocolError::Schema { found: 99, expected: SCHEMA_VERSION }));
         let kind = br#"{"schema":1,"kind":"ga.eval_batch","body":{}}"#;
         assert!(matches!(decode::<Status>(kind), Err(ProtocolError::Kind { .. })));
     }

@@ -343,7 +343,14 @@ mod tests {
     }
 
     fn targets() -> JointTargets {
-        JointTargets { run_id: "r-1".into(), tick: 1234, targets: vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.0, 0.0, 0.0], neurons: (0..18).map(|i| i as f64 / 7.0).collect(), abduction: vec![], rotation: vec![] }
+        JointTargets {
+            run_id: "r-1".into(),
+            tick: 1234,
+            targets: vec![0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.0, 0.0, 0.0],
+            neurons: (0..18).map(|i| i as f64 / 7.0).collect(),
+            abduction: vec![],
+            rotation: vec![],
+        }
     }
 
     /// Without hip rotation a frame is version 1, the frame of before the joint existed; with

@@ -25,17 +25,7 @@ pub const PHYSICS: &str = "physics";
 
 /// The joints of the biped and of the CPG network, in the order every joint vector on the bus
 /// uses (neuron 2k is joint k's extensor, 2k + 1 its flexor).
-pub const JOINTS: [&str; 9] = [
-    "hip_r",
-    "knee_r",
-    "ankle_r",
-    "hip_l",
-    "knee_l",
-    "ankle_l",
-    "waist_tilt",
-    "waist_obliquity",
-    "waist_rotation",
-];
+pub const JOINTS: [&str; 9] = ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l", "waist_tilt", "waist_obliquity", "waist_rotation"];
 pub const CPG_CONTROLLER: &str = "cpg-controller";
 
 /// Where the simulator puts each [`WalkerState`] of run `run_id` for CPG controller

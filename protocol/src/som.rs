@@ -274,13 +274,7 @@ mod tests {
     use crate::{decode, encode, ProtocolError};
 
     fn reading() -> SonarReading {
-        SonarReading {
-            run_id: "run-1".into(),
-            tick: 7,
-            ranges_m: vec![1.0, 0.5, 0.7, 2.0, 3.0, 0.4],
-            target: None,
-            pose: Some(PoseMsg { x_m: 1.0, y_m: 2.0, theta: 0.1 }),
-        }
+        SonarReading { run_id: "run-1".into(), tick: 7, ranges_m: vec![1.0, 0.5, 0.7, 2.0, 3.0, 0.4], target: None, pose: Some(PoseMsg { x_m: 1.0, y_m: 2.0, theta: 0.1 }) }
     }
 
     #[test]
@@ -326,7 +320,8 @@ mod tests {
         bad.walls_rle.push(1);
         assert!(bad.validate().unwrap_err().contains("covers 10 pixels"));
         assert_eq!(WorldMapView::encode_walls(&[false, false]), vec![2]);
-        let v = SomView { cols: 2, rows: 1, lattice: "rectangular".into(), positions: vec![[0.0, 0.0], [1.0, 0.0]], headings: vec![[1.0, 0.0], [0.0, 1.0]], u_matrix: vec![0.1, 0.2] };
+        let v =
+            SomView { cols: 2, rows: 1, lattice: "rectangular".into(), positions: vec![[0.0, 0.0], [1.0, 0.0]], headings: vec![[1.0, 0.0], [0.0, 1.0]], u_matrix: vec![0.1, 0.2] };
         assert_eq!(decode::<SomView>(&encode(&v)).unwrap(), v);
         let mut bad = v.clone();
         bad.u_matrix.pop();

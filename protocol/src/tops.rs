@@ -137,12 +137,7 @@ impl TaskSpec {
     pub fn paper() -> Self {
         TaskSpec {
             start_m: [-0.15, 0.35],
-            target: TargetMotion {
-                offset_m: [0.3, 0.0],
-                velocity_mps: [0.0, 0.8],
-                acceleration_mps2: [0.0, -3.2],
-                diameter_m: 0.05,
-            },
+            target: TargetMotion { offset_m: [0.3, 0.0], velocity_mps: [0.0, 0.8], acceleration_mps2: [0.0, -3.2], diameter_m: 0.05 },
             timing: Timing { t_f_s: 0.5, t_e_s: 1.0, dt_s: 0.01 },
             noise: NoiseSpec { k: None, calibration_sd_m: 0.0075 },
             command_limit_nm: None,
@@ -157,20 +152,14 @@ impl TaskSpec {
         finite2("task.target.velocity_mps", t.velocity_mps)?;
         finite2("task.target.acceleration_mps2", t.acceleration_mps2)?;
         if !(t.diameter_m.is_finite() && t.diameter_m > 0.0 && t.diameter_m <= 1.0) {
-            return Err(field(
-                "task.target.diameter_m",
-                format!("{} must be finite, > 0 and <= 1 m", t.diameter_m),
-            ));
+            return Err(field("task.target.diameter_m", format!("{} must be finite, > 0 and <= 1 m", t.diameter_m)));
         }
         let tm = &self.timing;
         if !(tm.t_f_s.is_finite() && tm.t_f_s > 0.0) {
             return Err(field("task.timing.t_f_s", format!("{} must be finite and > 0", tm.t_f_s)));
         }
         if !tm.t_e_s.is_finite() || tm.t_e_s <= tm.t_f_s || tm.t_e_s > 10.0 {
-            return Err(field(
-                "task.timing.t_e_s",
-                format!("{} must be finite, > t_f_s = {} and <= 10 s", tm.t_e_s, tm.t_f_s),
-            ));
+            return Err(field("task.timing.t_e_s", format!("{} must be finite, > t_f_s = {} and <= 10 s", tm.t_e_s, tm.t_f_s)));
         }
         if !(tm.dt_s.is_finite() && tm.dt_s >= 1e-4 && tm.dt_s <= 0.05) {
             return Err(field("task.timing.dt_s", format!("{} must be in [0.0001, 0.05] s", tm.dt_s)));
@@ -182,10 +171,7 @@ impl TaskSpec {
             }
         }
         if tm.t_e_s / tm.dt_s > 5000.5 {
-            return Err(field(
-                "task.timing.dt_s",
-                format!("t_e_s / dt_s = {:.0} steps exceeds 5000", tm.t_e_s / tm.dt_s),
-            ));
+            return Err(field("task.timing.dt_s", format!("t_e_s / dt_s = {:.0} steps exceeds 5000", tm.t_e_s / tm.dt_s)));
         }
         if let Some(k) = self.noise.k {
             if !(k.is_finite() && (0.0..=10.0).contains(&k)) {
@@ -194,10 +180,7 @@ impl TaskSpec {
         }
         let sd = self.noise.calibration_sd_m;
         if !(sd.is_finite() && sd > 0.0 && sd <= 0.1) {
-            return Err(field(
-                "task.noise.calibration_sd_m",
-                format!("{sd} must be finite, > 0 and <= 0.1 m"),
-            ));
+            return Err(field("task.noise.calibration_sd_m", format!("{sd} must be finite, > 0 and <= 0.1 m")));
         }
         if let Some(l) = self.command_limit_nm {
             if !(l.is_finite() && l > 0.0) {
@@ -238,10 +221,7 @@ impl PlanRequest {
             return Err(field("alpha", format!("{} must be finite and in [0, {MAX_ALPHA}]", self.alpha)));
         }
         if self.monte_carlo_rollouts > MAX_ROLLOUTS {
-            return Err(field(
-                "monte_carlo_rollouts",
-                format!("{} exceeds {MAX_ROLLOUTS}", self.monte_carlo_rollouts),
-            ));
+            return Err(field("monte_carlo_rollouts", format!("{} exceeds {MAX_ROLLOUTS}", self.monte_carlo_rollouts)));
         }
         Ok(())
     }
@@ -367,11 +347,7 @@ impl Message for PlanReply {
             return Err("path_dt_s and energy_ref_n2m2 must be > 0".into());
         }
         if self.hand_m.is_empty() || self.hand_m.len() != self.speed_mps.len() {
-            return Err(format!(
-                "{} hand samples and {} speeds (need equal, >= 1)",
-                self.hand_m.len(),
-                self.speed_mps.len()
-            ));
+            return Err(format!("{} hand samples and {} speeds (need equal, >= 1)", self.hand_m.len(), self.speed_mps.len()));
         }
         if self.hand_m.len() > 100_000 || self.commands_nm.len() > 100_000 {
             return Err("more than 100000 samples".into());
@@ -383,10 +359,7 @@ impl Message for PlanReply {
         check_finite("commands_nm", &flat)?;
         self.row.check()?;
         if let Some(mc) = &self.monte_carlo {
-            check_finite(
-                "monte_carlo",
-                &[mc.share_in_target, mc.standard_error, mc.planner_task_achievement],
-            )?;
+            check_finite("monte_carlo", &[mc.share_in_target, mc.standard_error, mc.planner_task_achievement])?;
         }
         check_finite("solver", &[self.solver.residual, self.solver.constraint_violation])?;
         Ok(())
@@ -421,14 +394,7 @@ mod tests {
     use crate::{decode, encode, ProtocolError};
 
     fn request() -> PlanRequest {
-        PlanRequest {
-            request_id: "r1".into(),
-            task: TaskSpec::paper(),
-            model: TrajectoryModel::Tops,
-            alpha: 5.0,
-            monte_carlo_rollouts: 10_000,
-            seed: 7,
-        }
+        PlanRequest { request_id: "r1".into(), task: TaskSpec::paper(), model: TrajectoryModel::Tops, alpha: 5.0, monte_carlo_rollouts: 10_000, seed: 7 }
     }
 
     #[test]
@@ -503,13 +469,7 @@ mod tests {
             commands_nm: vec![[0.0, 0.0]; 2],
             row,
             monte_carlo: None,
-            solver: SolverInfo {
-                method: "closed form".into(),
-                status: "solved".into(),
-                iterations: 0,
-                residual: 0.0,
-                constraint_violation: 0.0,
-            },
+            solver: SolverInfo { method: "closed form".into(), status: "solved".into(), iterations: 0, residual: 0.0, constraint_violation: 0.0 },
         };
         assert!(reply.validate().is_ok());
         let back: PlanReply = decode(&encode(&reply)).unwrap();

@@ -102,13 +102,7 @@ impl Proc {
     }
 
     pub fn logs(&self) -> String {
-        format!(
-            "--- {} ($ {}) stdout ---\n{}\n--- stderr ---\n{}",
-            self.name,
-            self.cmdline,
-            tail(&self.stdout(), 4000),
-            tail(&self.stderr(), 8000)
-        )
+        format!("--- {} ($ {}) stdout ---\n{}\n--- stderr ---\n{}", self.name, self.cmdline, tail(&self.stdout(), 4000), tail(&self.stderr(), 8000))
     }
 }
 
@@ -186,13 +180,7 @@ pub fn best_genomes(results: &serde_json::Value) -> Vec<(String, String, f64)> {
         .as_array()
         .expect("steps")
         .iter()
-        .map(|s| {
-            (
-                s["label"].as_str().unwrap_or_default().to_string(),
-                s["best_genome"].as_str().unwrap_or_default().to_string(),
-                s["best_error"].as_f64().unwrap_or(f64::NAN),
-            )
-        })
+        .map(|s| (s["label"].as_str().unwrap_or_default().to_string(), s["best_genome"].as_str().unwrap_or_default().to_string(), s["best_error"].as_f64().unwrap_or(f64::NAN)))
         .collect()
 }
 
@@ -200,10 +188,7 @@ pub fn best_genomes(results: &serde_json::Value) -> Vec<(String, String, f64)> {
 pub fn rrd_entities(dir: &Path, rrd: &str) -> Vec<String> {
     let mut p = Proc::spawn(dir, "rrd-stats", &venv_bin("rerun"), &["rrd", "stats", rrd]);
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
-    p.stdout()
-        .lines()
-        .filter_map(|l| l.strip_prefix('/').and_then(|l| l.split(':').next()).map(|e| e.to_string()))
-        .collect()
+    p.stdout().lines().filter_map(|l| l.strip_prefix('/').and_then(|l| l.split(':').next()).map(|e| e.to_string())).collect()
 }
 
 /// A `biomim router` listening on a free loopback port, once it listens (clients that connect

@@ -48,8 +48,7 @@ pub fn is_left(joint: usize) -> bool {
 }
 
 /// Per-oscillator slots.
-pub const OSC_FIELDS: [&str; 9] =
-    ["tau_u", "tau_v", "beta", "w_ef", "w_fe", "w_ee", "w_ff", "gain", "offset"];
+pub const OSC_FIELDS: [&str; 9] = ["tau_u", "tau_v", "beta", "w_ef", "w_fe", "w_ee", "w_ff", "gain", "offset"];
 pub const TAU_U: usize = 0;
 pub const TAU_V: usize = 1;
 pub const BETA: usize = 2;
@@ -202,12 +201,7 @@ pub fn time_constant(x: f64, s: &EvalSettings) -> f64 {
 
 impl BipedCpg {
     /// Builds the network of `joints` from a full parameter vector.
-    pub fn new(
-        params: &[f64],
-        joints: &[usize],
-        structure: &Structure,
-        settings: &EvalSettings,
-    ) -> Result<Self, BipedError> {
+    pub fn new(params: &[f64], joints: &[usize], structure: &Structure, settings: &EvalSettings) -> Result<Self, BipedError> {
         if params.len() != SLOT_COUNT {
             return Err(BipedError::Length(params.len()));
         }
@@ -219,11 +213,7 @@ impl BipedCpg {
         let mut w = Vec::new();
         for (a, &k) in joints.iter().enumerate() {
             let p = |f| params[osc_slot(k, f)];
-            let nr = Neuron {
-                tau_u: time_constant(p(TAU_U), settings),
-                tau_v: time_constant(p(TAU_V), settings),
-                beta: p(BETA).abs(),
-            };
+            let nr = Neuron { tau_u: time_constant(p(TAU_U), settings), tau_v: time_constant(p(TAU_V), settings), beta: p(BETA).abs() };
             neurons.push(nr);
             neurons.push(nr);
             let (e, f) = (2 * a, 2 * a + 1);

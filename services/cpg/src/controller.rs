@@ -156,7 +156,28 @@ fn is_zero(x: &f64) -> bool {
 
 impl Default for Feedback {
     fn default() -> Self {
-        Self { enabled: true, hip: 0.6, knee: 0.3, ankle: 0.3, trunk: 1.0, posture: 0.0, amplitude: 1.0, posture_rate: 0.0, place_d: 0.0, place_v: 0.0, torso: 0.0, lean: 0.0, roll: 0.0, place_lat_d: 0.0, place_lat_v: 0.0, waist: 1.0, heading_frame: false, yaw: 0.0, yaw_rate: 0.0, steer: 0.0 }
+        Self {
+            enabled: true,
+            hip: 0.6,
+            knee: 0.3,
+            ankle: 0.3,
+            trunk: 1.0,
+            posture: 0.0,
+            amplitude: 1.0,
+            posture_rate: 0.0,
+            place_d: 0.0,
+            place_v: 0.0,
+            torso: 0.0,
+            lean: 0.0,
+            roll: 0.0,
+            place_lat_d: 0.0,
+            place_lat_v: 0.0,
+            waist: 1.0,
+            heading_frame: false,
+            yaw: 0.0,
+            yaw_rate: 0.0,
+            steer: 0.0,
+        }
     }
 }
 
@@ -232,7 +253,22 @@ impl CpgController {
             offset[k] = params[crate::biped::osc_slot(k, crate::biped::OFFSET)];
         }
         let waist_center = crate::biped::WAIST.map(|k| offset[k]);
-        Ok(Self { cpg, feedback, dt: settings.dt_s, gain_sign, offset, waist_center, out: [0.0; 9], last_pitch: None, last_roll: None, lateral0: None, abduction: [0.0; 2], last_heading: None, rotation: [0.0; 2], planted: [None; 2] })
+        Ok(Self {
+            cpg,
+            feedback,
+            dt: settings.dt_s,
+            gain_sign,
+            offset,
+            waist_center,
+            out: [0.0; 9],
+            last_pitch: None,
+            last_roll: None,
+            lateral0: None,
+            abduction: [0.0; 2],
+            last_heading: None,
+            rotation: [0.0; 2],
+            planted: [None; 2],
+        })
     }
 
     /// Sets feed from the sensors, steps the network by dt, returns the joint targets (rad, the
@@ -345,7 +381,9 @@ impl CpgController {
             // The foot's heading is latched when it takes over the load, and forgotten when it
             // gives it up.
             let foot = s.heading + side * s.rotation[leg];
-            let planted = if w > 0.5 { *self.planted[leg].get_or_insert(foot) } else {
+            let planted = if w > 0.5 {
+                *self.planted[leg].get_or_insert(foot)
+            } else {
                 self.planted[leg] = None;
                 foot
             };

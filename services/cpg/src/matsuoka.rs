@@ -62,11 +62,7 @@ pub enum NetworkError {
 
 impl MatsuokaNetwork {
     /// Builds a network. `weights` holds `(i, j, w_ij)` triples: j's output inhibits i.
-    pub fn new(
-        neurons: &[Neuron],
-        weights: &[(usize, usize, f64)],
-        u0: f64,
-    ) -> Result<Self, NetworkError> {
+    pub fn new(neurons: &[Neuron], weights: &[(usize, usize, f64)], u0: f64) -> Result<Self, NetworkError> {
         let n = neurons.len();
         for (i, nr) in neurons.iter().enumerate() {
             if !(nr.tau_u.is_finite() && nr.tau_u > 0.0 && nr.tau_v.is_finite() && nr.tau_v > 0.0) {
@@ -199,8 +195,7 @@ impl MatsuokaNetwork {
     /// One RK4 step of length `dt` with the current `feed`.
     pub fn step(&mut self, dt: f64) {
         let n = self.n;
-        let Self { inv_tau_u, inv_tau_v, beta, wcol, n_pad, u0, feed, u, v, ku, kv, tu, tv, y, .. } =
-            self;
+        let Self { inv_tau_u, inv_tau_v, beta, wcol, n_pad, u0, feed, u, v, ku, kv, tu, tv, y, .. } = self;
         let n_pad = *n_pad;
         let u0 = *u0;
         let [k1u, k2u, k3u, k4u] = ku;
@@ -235,8 +230,7 @@ pub fn two_neuron(tau_u: f64, tau_v: f64, beta: f64, a: f64, u0: f64) -> Matsuok
     let nr = Neuron { tau_u, tau_v, beta };
     // The arguments of this helper are test and bench constants; `new` only fails on
     // non-finite or non-positive ones.
-    MatsuokaNetwork::new(&[nr, nr], &[(0, 1, a), (1, 0, a)], u0)
-        .expect("two_neuron: time constants must be > 0 and finite")
+    MatsuokaNetwork::new(&[nr, nr], &[(0, 1, a), (1, 0, a)], u0).expect("two_neuron: time constants must be > 0 and finite")
 }
 
 /// Matsuoka's (1985, 2011) estimates for the symmetric two-neuron oscillator, with τ = T_u,

@@ -123,9 +123,7 @@ fn step_implements_equation_1() {
     let (tau, t, b, a, u0) = (0.05, 0.6, 2.5, 2.0, 1.0);
     let h = 1e-8;
     // Case 1: both neurons active. Case 2: neuron 1 silent (u1 < 0 ⇒ y1 = 0).
-    for (u, v, feed) in
-        [([0.3, 0.15], [0.4, 0.1], [0.05, -0.1]), ([0.3, -0.2], [0.1, 0.4], [-0.2, 0.3])]
-    {
+    for (u, v, feed) in [([0.3, 0.15], [0.4, 0.1], [0.05, -0.1]), ([0.3, -0.2], [0.1, 0.4], [-0.2, 0.3])] {
         let mut net = two_neuron(tau, t, b, a, u0);
         net.set_state(&u, &v);
         net.feed.copy_from_slice(&feed);
@@ -159,17 +157,13 @@ fn integrator_is_fourth_order() {
         net.set_state(&start.0, &start.1);
         for _ in 0..steps(span, dt) {
             net.step(dt);
-            assert!(
-                net.u().iter().all(|&u| u > 0.0),
-                "a neuron went silent: not the linear region"
-            );
+            assert!(net.u().iter().all(|&u| u > 0.0), "a neuron went silent: not the linear region");
         }
         [net.u()[0], net.u()[1], net.v()[0], net.v()[1]]
     };
     let dt = 0.01;
     let reference = run(dt / 32.0);
-    let err =
-        |x: [f64; 4]| x.iter().zip(&reference).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+    let err = |x: [f64; 4]| x.iter().zip(&reference).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
     let (e1, e2) = (err(run(dt)), err(run(dt / 2.0)));
     println!("RK4 error at dt={dt}: {e1:.3e}, at dt/2: {e2:.3e}, ratio {:.2}", e1 / e2);
     assert!(e1 > 0.0 && e2 > 0.0);
@@ -283,10 +277,7 @@ fn period_matches_matsuoka_2011_estimate() {
         let measured = measured_period(tau, t, b, a, dt);
         let ratio = measured / predicted;
         println!("τ={tau} T={t} b={b} a={a}: measured {measured:.4} s, predicted {predicted:.4} s, ratio {ratio:.3}");
-        assert!(
-            (ratio - 1.0).abs() < 0.20,
-            "τ={tau} T={t} b={b} a={a}: measured {measured}, predicted {predicted}"
-        );
+        assert!((ratio - 1.0).abs() < 0.20, "τ={tau} T={t} b={b} a={a}: measured {measured}, predicted {predicted}");
     }
 }
 
@@ -325,8 +316,7 @@ fn time_constant_scaling_scales_time_exactly() {
             }
         }
         assert!(err < 1e-12, "k = {k}: max state difference {err}");
-        let (p1, pk) =
-            (measured_period(tau, t, b, a, dt), measured_period(k * tau, k * t, b, a, k * dt));
+        let (p1, pk) = (measured_period(tau, t, b, a, dt), measured_period(k * tau, k * t, b, a, k * dt));
         assert!((pk / p1 - k).abs() < 1e-9, "k = {k}: period ratio {}", pk / p1);
     }
 }
@@ -393,21 +383,10 @@ fn swap_symmetry_and_half_period_shift() {
     }
     let window = steps(2.0 * period, dt);
     let shift_err = |sh: usize| (0..window).map(|k| (y0[k] - y1[k + sh]).abs()).fold(0.0, f64::max);
-    let (best, best_err) = (0..steps(period, dt))
-        .map(|sh| (sh, shift_err(sh)))
-        .min_by(|x, y| x.1.total_cmp(&y.1))
-        .unwrap();
+    let (best, best_err) = (0..steps(period, dt)).map(|sh| (sh, shift_err(sh))).min_by(|x, y| x.1.total_cmp(&y.1)).unwrap();
     let amp = y0.iter().copied().fold(0.0, f64::max);
-    println!(
-        "period {period:.4} s, best shift {:.4} s (P/2 = {:.4} s), residual {best_err:.2e}, amplitude {amp:.3}",
-        best as f64 * dt,
-        period / 2.0
-    );
-    assert!(
-        (best as f64 * dt - period / 2.0).abs() <= 3.0 * dt,
-        "best shift {best} steps, P/2 = {}",
-        period / 2.0 / dt
-    );
+    println!("period {period:.4} s, best shift {:.4} s (P/2 = {:.4} s), residual {best_err:.2e}, amplitude {amp:.3}", best as f64 * dt, period / 2.0);
+    assert!((best as f64 * dt - period / 2.0).abs() <= 3.0 * dt, "best shift {best} steps, P/2 = {}", period / 2.0 / dt);
     assert!(best_err < 1e-2 * amp, "y0(t) ≠ y1(t + P/2): residual {best_err}");
     assert!(shift_err(0) > 0.5 * amp, "neurons are in phase");
 }
@@ -456,10 +435,7 @@ fn entrainment_locks_and_releases() {
 
     for ratio in [0.85, 1.15] {
         let (pd, pf) = drive(ratio, 0.2);
-        println!(
-            "drive period {:.4} s (P0 = {p0:.4} s): driven {pd:.4} s, after release {pf:.4} s",
-            ratio * p0
-        );
+        println!("drive period {:.4} s (P0 = {p0:.4} s): driven {pd:.4} s, after release {pf:.4} s", ratio * p0);
         assert!((pd / (ratio * p0) - 1.0).abs() < 0.02, "not locked: {pd} vs drive {}", ratio * p0);
         assert!((pf / p0 - 1.0).abs() < 0.02, "did not return to P0: {pf} vs {p0}");
     }
@@ -472,18 +448,10 @@ fn entrainment_locks_and_releases() {
 // The biped network: input validation, allocation-free and deterministic stepping.
 
 fn settings() -> EvalSettings {
-    EvalSettings {
-        dt_s: 0.01,
-        transient_s: 3.0,
-        cycles: 2,
-        u0: 1.0,
-        tau_min_s: 0.02,
-        tau_scale_s: 0.2,
-    }
+    EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02, tau_scale_s: 0.2 }
 }
 
-const STRUCTURE: Structure =
-    Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+const STRUCTURE: Structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
 
 /// Non-finite parameters and wrong-length vectors are errors, not panics.
 #[test]
@@ -507,10 +475,7 @@ fn biped_rejects_non_finite_and_wrong_length() {
     }
     for len in [0, SLOT_COUNT - 1, SLOT_COUNT + 1] {
         let p = vec![0.5; len];
-        assert_eq!(
-            BipedCpg::new(&p, &joints, &STRUCTURE, &s).unwrap_err(),
-            BipedError::Length(len)
-        );
+        assert_eq!(BipedCpg::new(&p, &joints, &STRUCTURE, &s).unwrap_err(), BipedError::Length(len));
     }
 }
 
@@ -542,9 +507,7 @@ fn step_is_allocation_free_and_deterministic() {
     }
     let allocs = allocations() - before;
     assert_eq!(allocs, 0, "step allocated {allocs} times");
-    let bits = |n: &MatsuokaNetwork| -> Vec<u64> {
-        n.u().iter().chain(n.v()).map(|x| x.to_bits()).collect()
-    };
+    let bits = |n: &MatsuokaNetwork| -> Vec<u64> { n.u().iter().chain(n.v()).map(|x| x.to_bits()).collect() };
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(bits(&c.net), bits(&d.net));
     assert!(!c.net.diverged(1e6), "biped test network diverged");

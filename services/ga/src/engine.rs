@@ -17,9 +17,7 @@ use crate::genome::{Coding, Genome};
 use crate::operators::{BitMutation, RouletteSelection, TwoPointCrossover};
 use crate::rng::Rng;
 use crate::staged::StepPlan;
-use biomim_protocol::ga::{
-    EvalProblem, EvalSettings, JointFit, LegLinks, Stats, StepId, Structure, TargetSet,
-};
+use biomim_protocol::ga::{EvalProblem, EvalSettings, JointFit, LegLinks, Stats, StepId, Structure, TargetSet};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
@@ -98,11 +96,8 @@ impl GaConfig {
         if self.generations == 0 {
             return Err("ga.generations must be at least 1".into());
         }
-        for (n, p) in [
-            ("ga.elite_fraction", self.elite_fraction),
-            ("ga.crossover_probability", self.crossover_probability),
-            ("ga.mutation_probability", self.mutation_probability),
-        ] {
+        for (n, p) in [("ga.elite_fraction", self.elite_fraction), ("ga.crossover_probability", self.crossover_probability), ("ga.mutation_probability", self.mutation_probability)]
+        {
             if !(0.0..=1.0).contains(&p) {
                 return Err(format!("{n} = {p} must be in [0, 1]"));
             }
@@ -210,14 +205,7 @@ pub fn schedule(c: &FitConfig) -> Vec<ScheduledStep> {
     let iv = push("iv".into(), StepId::UpperBody, main, Some(iii));
     let vv = push("v".into(), StepId::Whole, main, Some(iv));
     if let Some(w) = &c.walk {
-        v.push(ScheduledStep {
-            label: "vi".into(),
-            step: StepId::Walk,
-            structure: main,
-            inherits: Some(vv),
-            population: Some(w.population),
-            generations: Some(w.generations),
-        });
+        v.push(ScheduledStep { label: "vi".into(), step: StepId::Walk, structure: main, inherits: Some(vv), population: Some(w.population), generations: Some(w.generations) });
     }
     v
 }
@@ -420,11 +408,7 @@ impl StagedFit {
 
     /// Best genome of the current generation so far: (index, error).
     pub fn best(&self) -> Option<(usize, f64)> {
-        self.errors
-            .iter()
-            .enumerate()
-            .filter_map(|(i, e)| e.map(|e| (i, e)))
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+        self.errors.iter().enumerate().filter_map(|(i, e)| e.map(|e| (i, e))).min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
     }
 
     /// Per-joint fit of a genome of the current step.
@@ -494,12 +478,7 @@ impl StagedFit {
 
     fn parent_params(&self, pos: usize) -> Vec<f64> {
         match self.schedule[pos].inherits {
-            Some(p) => self
-                .results
-                .iter()
-                .find(|r| r.label == self.schedule[p].label)
-                .map(|r| r.best_params.clone())
-                .unwrap_or_else(|| vec![0.0; biomim_cpg::biped::SLOT_COUNT]),
+            Some(p) => self.results.iter().find(|r| r.label == self.schedule[p].label).map(|r| r.best_params.clone()).unwrap_or_else(|| vec![0.0; biomim_cpg::biped::SLOT_COUNT]),
             None => vec![0.0; biomim_cpg::biped::SLOT_COUNT],
         }
     }
@@ -703,10 +682,5 @@ pub fn stats(errs: &[f64]) -> Stats {
     let n = errs.len() as f64;
     let mean = errs.iter().sum::<f64>() / n;
     let var = errs.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n;
-    Stats {
-        min: errs.iter().cloned().fold(f64::INFINITY, f64::min),
-        mean,
-        max: errs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
-        std: var.sqrt(),
-    }
+    Stats { min: errs.iter().cloned().fold(f64::INFINITY, f64::min), mean, max: errs.iter().cloned().fold(f64::NEG_INFINITY, f64::max), std: var.sqrt() }
 }

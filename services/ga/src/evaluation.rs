@@ -76,12 +76,7 @@ impl Evaluator {
         let mut mean_sd = Vec::new();
         for &k in &plan.joints {
             let name = biomim_cpg::biped::JOINTS[k];
-            let t = problem
-                .targets
-                .joints
-                .iter()
-                .find(|t| t.joint == name)
-                .ok_or_else(|| EvalError::MissingTarget(name.into()))?;
+            let t = problem.targets.joints.iter().find(|t| t.joint == name).ok_or_else(|| EvalError::MissingTarget(name.into()))?;
             // Resample the target to SAMPLES points per cycle (linear, periodic) so that any
             // sampling of the data can be used.
             let n = t.mean_deg.len();
@@ -166,11 +161,7 @@ impl Evaluator {
     /// Simulates and scores; returns (E, best shift).
     fn score(&mut self, values: &[f64]) -> Result<(f64, usize), EvalError> {
         if values.len() != self.plan.genes.len() {
-            return Err(EvalError::Genes {
-                found: values.len(),
-                expected: self.plan.genes.len(),
-                step: self.plan.step.roman(),
-            });
+            return Err(EvalError::Genes { found: values.len(), expected: self.plan.genes.len(), step: self.plan.step.roman() });
         }
         if let Some(w) = &self.problem.walk {
             let e = crate::walking::score(&self.problem, w, values).map_err(|e| EvalError::Problem(e.to_string()))?;
@@ -232,9 +223,7 @@ impl Evaluator {
             return Ok((WORST_ERROR, 0));
         }
         for a in 0..nj {
-            let (lo, hi) = self.samples[a]
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
+            let (lo, hi) = self.samples[a].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
             if !(hi - lo >= FLAT_DEG) {
                 return Ok((WORST_ERROR, 0));
             }
@@ -286,8 +275,7 @@ pub fn evaluate_batch_while(problem: &EvalProblem, genomes: &[String], go: impl 
         if !go() {
             return Ok(None);
         }
-        let g = crate::genome::Genome::from_hex(h, bits)
-            .map_err(|e| format!("genome {i} for step ({}): {e}", problem.step.roman()))?;
+        let g = crate::genome::Genome::from_hex(h, bits).map_err(|e| format!("genome {i} for step ({}): {e}", problem.step.roman()))?;
         out.push(ev.error(&g.values(&coding)).map_err(|e| e.to_string())?);
     }
     Ok(Some(out))

@@ -17,17 +17,8 @@ pub const EMBEDDED_CSV: &str = include_str!("../../../data/gait/schwartz2008_joi
 pub const SPEEDS: [&str; 5] = ["VerySlow", "Slow", "Free", "Fast", "VeryFast"];
 
 /// The data signal behind each network joint (same order as `JOINTS`).
-pub const SIGNALS: [&str; 9] = [
-    "hip_flexion",
-    "knee_flexion",
-    "ankle_dorsiflexion",
-    "hip_flexion",
-    "knee_flexion",
-    "ankle_dorsiflexion",
-    "pelvis_tilt",
-    "pelvis_obliquity",
-    "pelvis_rotation",
-];
+pub const SIGNALS: [&str; 9] =
+    ["hip_flexion", "knee_flexion", "ankle_dorsiflexion", "hip_flexion", "knee_flexion", "ankle_dorsiflexion", "pelvis_tilt", "pelvis_obliquity", "pelvis_rotation"];
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum GaitError {
@@ -42,20 +33,11 @@ pub enum GaitError {
 }
 
 /// Reads the targets of every network joint at one speed. `source_name` names the file in errors.
-pub fn load_targets(
-    csv: &str,
-    source_name: &str,
-    speed: &str,
-    period_s: f64,
-) -> Result<TargetSet, GaitError> {
+pub fn load_targets(csv: &str, source_name: &str, speed: &str, period_s: f64) -> Result<TargetSet, GaitError> {
     if !(period_s.is_finite() && period_s > 0.05 && period_s < 100.0) {
         return Err(GaitError::Period(period_s));
     }
-    let perr = |line: usize, what: String| GaitError::Parse {
-        source_name: source_name.to_string(),
-        line,
-        what,
-    };
+    let perr = |line: usize, what: String| GaitError::Parse { source_name: source_name.to_string(), line, what };
     let mut lines = csv.lines().enumerate();
     let header = lines.next().map(|(_, h)| h.trim()).unwrap_or("");
     if header != "speed,percent_cycle,signal,mean_deg,sd_deg" {
@@ -98,12 +80,7 @@ pub fn load_targets(
         let s = by_signal.get(signal);
         let found = s.map_or(0, |m| m.len());
         if found != 50 {
-            return Err(GaitError::Incomplete {
-                source_name: source_name.into(),
-                speed: speed.into(),
-                signal: signal.into(),
-                found,
-            });
+            return Err(GaitError::Incomplete { source_name: source_name.into(), speed: speed.into(), signal: signal.into(), found });
         }
         let s = s.expect("checked above");
         // Left leg: the right leg's curve half a cycle (25 samples) later.

@@ -61,13 +61,7 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             use biomim_runtime::zenoh::Wait;
             while let Ok((problem, batch, query)) = job_rx.recv() {
                 counters.set_run_id(Some(batch.run_id.clone()));
-                counters.set_work(format!(
-                    "batch {} ({} genomes, step {} gen {})",
-                    batch.batch_id,
-                    batch.genomes.len(),
-                    problem.step.roman(),
-                    batch.generation
-                ));
+                counters.set_work(format!("batch {} ({} genomes, step {} gen {})", batch.batch_id, batch.genomes.len(), problem.step.roman(), batch.generation));
                 let t = Instant::now();
                 if let Some(d) = opts.delay_per_genome {
                     std::thread::sleep(d * batch.genomes.len() as u32);
@@ -367,38 +361,34 @@ pub fn write_json_atomic<T: serde::Serialize>(path: &Path, value: &T) -> Result<
 
 /// Drives `fit` to the end over the bus. Checkpoints into `run_dir/checkpoint.json` after every
 /// generation; on shutdown returns an error after the last complete checkpoint.
-pub async fn run_coordinator(
-    ctx: &ServiceCtx,
-    mut fit: StagedFit,
-    opts: &CoordinatorOptions,
-    shutdown: Shutdown,
-) -> Result<FitOutcome> {
+pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &CoordinatorOptions, shutdown: Shutdown) -> Result<FitOutcome> {
     let session = &ctx.session;
     let c = &ctx.counters;
     c.set_run_id(Some(opts.run_id.clone()));
     let progress_key = keys::ga_progress(&ctx.instance, &opts.run_id);
     let step_key = keys::ga_step_done(&ctx.instance, &opts.run_id);
     let done_key = keys::ga_run_done(&ctx.instance, &opts.run_id);
-    let alive_sub = session
-        .liveliness()
-        .declare_subscriber(keys::alive_all(keys::service::GA_WORKER))
-        .history(true)
-        .await
-        .zctx("liveliness subscriber")?;
+    let alive_sub = session.liveliness().declare_subscriber(keys::alive_all(keys::service::GA_WORKER)).history(true).await.zctx("liveliness subscriber")?;
     let (tx, mut rx) = mpsc::unbounded_channel::<Event>();
     let mut workers: BTreeSet<String> = BTreeSet::new();
-    let mut d = Dispatcher { session, opts, tx, busy: BTreeMap::new(), in_flight: BTreeMap::new(), timed_out: BTreeMap::new(), next_batch: 0, has_problem: BTreeMap::new(), watchdog: Watchdog::default() };
+    let mut d = Dispatcher {
+        session,
+        opts,
+        tx,
+        busy: BTreeMap::new(),
+        in_flight: BTreeMap::new(),
+        timed_out: BTreeMap::new(),
+        next_batch: 0,
+        has_problem: BTreeMap::new(),
+        watchdog: Watchdog::default(),
+    };
     // Genome indices waiting for a batch; re-queued ones go to the front.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut answered: BTreeMap<String, u64> = BTreeMap::new();
     // Time the coordinator spends between generations (report, breeding, checkpoint): the serial
     // part of a distributed run.
     let mut between_generations = Duration::ZERO;
-    let mut steps: Vec<StepSummary> = fit
-        .results()
-        .iter()
-        .map(|r| step_summary(&fit, r, &opts.run_id))
-        .collect();
+    let mut steps: Vec<StepSummary> = fit.results().iter().map(|r| step_summary(&fit, r, &opts.run_id)).collect();
     let t_run = Instant::now();
     let mut t_gen = Instant::now();
     let mut waiting_since = Instant::now();
@@ -452,12 +442,7 @@ pub async fn run_coordinator(
                 c.set_work(format!("step {label} generation {generation}: best error {:.4}", stats.min));
                 if let Advance::StepDone { result, .. } = adv {
                     let s = step_summary(&fit, &result, &opts.run_id);
-                    tracing::info!(
-                        "step {} done: best error {:.4} after {} evaluations",
-                        s.label,
-                        s.best_error,
-                        result.evaluations
-                    );
+                    tracing::info!("step {} done: best error {:.4} after {} evaluations", s.label, s.best_error, result.evaluations);
                     put_reliable(session, &step_key, &s).await?;
                     steps.push(s);
                 }
@@ -472,10 +457,7 @@ pub async fn run_coordinator(
         }
         d.dispatch(&fit, &workers, &mut queue);
         if workers.is_empty() && waiting_since.elapsed() > opts.worker_wait {
-            return Err(anyhow!(
-                "no GA worker alive for {:.0} s: start one with `biomim service ga-worker --connect <endpoint>`",
-                opts.worker_wait.as_secs_f64()
-            ));
+            return Err(anyhow!("no GA worker alive for {:.0} s: start one with `biomim service ga-worker --connect <endpoint>`", opts.worker_wait.as_secs_f64()));
         }
         tokio::select! {
             ev = rx.recv() => {
@@ -576,21 +558,11 @@ pub async fn run_coordinator(
         }
     }
     if !fit.is_finished() {
-        return Err(anyhow!(
-            "interrupted at step {} generation {}; resume with --resume {}",
-            fit.current().label,
-            fit.generation(),
-            opts.run_dir.display()
-        ));
+        return Err(anyhow!("interrupted at step {} generation {}; resume with --resume {}", fit.current().label, fit.generation(), opts.run_dir.display()));
     }
     // The fit's result is the last step that fitted joint angles; step (vi) tunes the walk on
     // top of it and its best parameters are the same network.
-    let last = fit
-        .results()
-        .iter()
-        .rev()
-        .find(|r| r.step != biomim_protocol::ga::StepId::Walk)
-        .ok_or_else(|| anyhow!("no fitting step ran"))?;
+    let last = fit.results().iter().rev().find(|r| r.step != biomim_protocol::ga::StepId::Walk).ok_or_else(|| anyhow!("no fitting step ran"))?;
     let summary = RunSummary {
         run_id: opts.run_id.clone(),
         seed: fit.config().seed,
@@ -601,11 +573,7 @@ pub async fn run_coordinator(
         elapsed_s: t_run.elapsed().as_secs_f64(),
     };
     put_reliable(session, &done_key, &summary).await?;
-    tracing::info!(
-        "coordinator: {:.2} s of {:.2} s between generations (report, breeding, checkpoint)",
-        between_generations.as_secs_f64(),
-        summary.elapsed_s
-    );
+    tracing::info!("coordinator: {:.2} s of {:.2} s between generations (report, breeding, checkpoint)", between_generations.as_secs_f64(), summary.elapsed_s);
     c.set_work(format!("done: final error {:.4}", summary.final_error));
     Ok(FitOutcome { steps, summary, workers: answered })
 }
@@ -632,14 +600,7 @@ fn send_to_worker(
     timeout: Duration,
 ) -> Result<biomim_runtime::zenoh::handlers::FifoChannelHandler<biomim_runtime::zenoh::query::Reply>, String> {
     use biomim_runtime::zenoh::Wait;
-    session
-        .get(key)
-        .payload(payload)
-        .encoding(ENCODING_JSON)
-        .timeout(timeout)
-        .express(true)
-        .wait()
-        .map_err(|e| format!("get {key}: {e}"))
+    session.get(key).payload(payload).encoding(ENCODING_JSON).timeout(timeout).express(true).wait().map_err(|e| format!("get {key}: {e}"))
 }
 
 async fn await_worker(

@@ -14,10 +14,7 @@
 //! value plus a uniform random value in [−0.045, 0.045]; every other gene starts uniform over
 //! the coded range.
 
-use biomim_cpg::biped::{
-    active_slots, link_index, link_slot, osc_slot, ANKLE_L, ANKLE_R, HIP_L, HIP_R, JOINTS, KNEE_L,
-    KNEE_R, LINKS,
-};
+use biomim_cpg::biped::{active_slots, link_index, link_slot, osc_slot, ANKLE_L, ANKLE_R, HIP_L, HIP_R, JOINTS, KNEE_L, KNEE_R, LINKS};
 use biomim_protocol::ga::{StepId, Structure};
 
 /// The plan of one staged step.
@@ -89,11 +86,7 @@ impl StepPlan {
             }
             StepId::UpperBody => {
                 let lower_slots = active_slots(&lower, &structure);
-                let g = active_slots(&all, &structure)
-                    .into_iter()
-                    .filter(|s| !lower_slots.contains(s))
-                    .map(|s| vec![s])
-                    .collect();
+                let g = active_slots(&all, &structure).into_iter().filter(|s| !lower_slots.contains(s)).map(|s| vec![s]).collect();
                 (all, g)
             }
             StepId::Whole => {
@@ -179,4 +172,3 @@ mod tests {
         assert_eq!(mirror_slot(hr + 1), hl + 1);
     }
 }
-

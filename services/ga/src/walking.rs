@@ -105,7 +105,10 @@ pub struct WalkTuning {
 impl WalkTuning {
     pub fn decode(x: &[f64]) -> Result<Self, String> {
         if ![GENES, GENES_FREE_V1, GENES_FREE, GENES_ROTATION].contains(&x.len()) {
-            return Err(format!("{} walk genes, need {GENES} (sagittal), {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene) or {GENES_ROTATION} (free with hip rotation)", x.len()));
+            return Err(format!(
+                "{} walk genes, need {GENES} (sagittal), {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene) or {GENES_ROTATION} (free with hip rotation)",
+                x.len()
+            ));
         }
         let coronal = |i: usize, scale: f64| x.get(i).map_or(0.0, |v| v.abs() / scale);
         Ok(Self {

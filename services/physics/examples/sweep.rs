@@ -69,9 +69,24 @@ fn main() {
             if trace > 0.0 && st.tick % (trace as u64) == 0 {
                 let s = biomim_physics::walk::sensors(st, false);
                 let d = |v: &[f64]| v.iter().map(|x| format!("{:5.2}", x)).collect::<Vec<_>>().join(" ");
-                println!("t={:5.2} x={:5.2} y={:4.2} tilt={:5.2} pitch={:5.2} load={:4.2},{:4.2} ang[{}] tgt[{}]", st.time_s, st.pelvis_pos[0], st.pelvis_pos[1], st.trunk_tilt, s.trunk_pitch, s.load[0], s.load[1], d(&st.angles[..7]), d(&t.targets[..7]));
+                println!(
+                    "t={:5.2} x={:5.2} y={:4.2} tilt={:5.2} pitch={:5.2} load={:4.2},{:4.2} ang[{}] tgt[{}]",
+                    st.time_s,
+                    st.pelvis_pos[0],
+                    st.pelvis_pos[1],
+                    st.trunk_tilt,
+                    s.trunk_pitch,
+                    s.load[0],
+                    s.load[1],
+                    d(&st.angles[..7]),
+                    d(&t.targets[..7])
+                );
             }
-        }).unwrap();
-        println!("{spec:<60} fell={} t={:5.2} d={:5.2} v={:4.2} strides={:2} T={:.2} L={:.2}", m.fell as u8, m.time_s, m.distance_m, m.mean_speed_m_s, m.strides, m.stride_period_s, m.stride_length_m);
+        })
+        .unwrap();
+        println!(
+            "{spec:<60} fell={} t={:5.2} d={:5.2} v={:4.2} strides={:2} T={:.2} L={:.2}",
+            m.fell as u8, m.time_s, m.distance_m, m.mean_speed_m_s, m.strides, m.stride_period_s, m.stride_length_m
+        );
     }
 }

@@ -29,13 +29,13 @@ use crate::walk::{PhysicsSession, TrialConfig, TrialMetrics, WalkController, Wal
 use anyhow::{anyhow, Result};
 use biomim_cpg::controller::Feedback;
 use biomim_protocol::ga::{EvalSettings, Structure};
-use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, WalkerState, CPG_CONTROLLER};
 use biomim_protocol::lockstep::{self, LockstepCodec};
+use biomim_protocol::physics::{controller_targets, controller_tick, controller_ticks, walker_state, JointTargets, TickRejected, WalkerState, CPG_CONTROLLER};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
 use biomim_runtime::zenoh::sample::SampleKind;
+use biomim_runtime::zenoh::Wait;
 use biomim_runtime::{ServiceCtx, Shutdown, ZResultExt};
 use serde::Serialize;
-use biomim_runtime::zenoh::Wait;
 use std::time::Duration;
 
 /// What the controller needs: the network and its tuning.
@@ -126,7 +126,13 @@ impl ControllerState {
     /// The targets for one state of run `run_id` (encoded), with the publisher to put them on,
     /// or why there are none (with the tick, when the state could be read).
     /// The answer is in the tick's codec: a simulator that ticks in JSON gets JSON back.
-    fn answer(&mut self, c: &biomim_runtime::Counters, session: &biomim_runtime::zenoh::Session, run_id: &str, bytes: &[u8]) -> Result<(Vec<u8>, LockstepCodec, &biomim_runtime::zenoh::pubsub::Publisher<'static>), (Option<u64>, String)> {
+    fn answer(
+        &mut self,
+        c: &biomim_runtime::Counters,
+        session: &biomim_runtime::zenoh::Session,
+        run_id: &str,
+        bytes: &[u8],
+    ) -> Result<(Vec<u8>, LockstepCodec, &biomim_runtime::zenoh::pubsub::Publisher<'static>), (Option<u64>, String)> {
         let (state, codec) = lockstep::decode_state_any(bytes).map_err(|e| (None, e.to_string()))?;
         let tick = Some(state.tick);
         if state.run_id != run_id {
@@ -386,12 +392,7 @@ impl Walker {
         // so a subscriber that comes mid-walk gets the state from then on.
         let watched = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let w = watched.clone();
-        publisher
-            .matching_listener()
-            .callback(move |m| w.store(m.matching(), std::sync::atomic::Ordering::Relaxed))
-            .background()
-            .await
-            .zctx("state matching listener")?;
+        publisher.matching_listener().callback(move |m| w.store(m.matching(), std::sync::atomic::Ordering::Relaxed)).background().await.zctx("state matching listener")?;
         if publisher.matching_status().await.zctx("state matching status")?.matching() {
             watched.store(true, std::sync::atomic::Ordering::Relaxed);
         }

@@ -159,11 +159,7 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
         applied_targets: Vec::new(),
         abduction: if s.mode == Mode::Free { s.abduction.to_vec() } else { Vec::new() },
         rotation: s.rotation.map_or(Vec::new(), |r| r.to_vec()),
-        bodies: s
-            .bodies
-            .iter()
-            .map(|b| biomim_protocol::physics::Body { name: b.name.clone(), pos: b.pos, rot: b.rot, half_size: b.half_size })
-            .collect(),
+        bodies: s.bodies.iter().map(|b| biomim_protocol::physics::Body { name: b.name.clone(), pos: b.pos, rot: b.rot, half_size: b.half_size }).collect(),
     }
 }
 
@@ -439,10 +435,7 @@ pub fn run_trial(
 ) -> Result<TrialMetrics, WalkError> {
     let tick = cfg.biped.tick_s();
     if (tick - settings.dt_s).abs() > 1e-9 {
-        return Err(WalkError::Config(format!(
-            "the control tick {tick} s (dt_s × substeps) must equal the CPG step {} s",
-            settings.dt_s
-        )));
+        return Err(WalkError::Config(format!("the control tick {tick} s (dt_s × substeps) must equal the CPG step {} s", settings.dt_s)));
     }
     let mut phys = PhysicsSession::new(cfg, run_id)?;
     let mut ctl = WalkController::new(params, structure, settings, cfg.feedback, cfg.warm_up_s, cfg.ramp_s)?;

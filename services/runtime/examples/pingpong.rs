@@ -90,7 +90,15 @@ async fn main() -> anyhow::Result<()> {
             }
         }
         v.sort_by(f64::total_cmp);
-        println!("pub/sub round trip µs: median {:.0}, p10 {:.0}, p90 {:.0} ({} pings, {} B, spin {:?})", v[v.len() / 2], v[v.len() / 10], v[v.len() * 9 / 10], v.len(), size, spin);
+        println!(
+            "pub/sub round trip µs: median {:.0}, p10 {:.0}, p90 {:.0} ({} pings, {} B, spin {:?})",
+            v[v.len() / 2],
+            v[v.len() / 10],
+            v[v.len() * 9 / 10],
+            v.len(),
+            size,
+            spin
+        );
         return Ok(());
     }
     let q = biomim_runtime::lockstep_querier(&s, "pp/tick", Duration::from_secs(5)).await?;

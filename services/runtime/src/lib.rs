@@ -69,9 +69,7 @@ impl Default for SessionOptions {
 /// The Zenoh configuration for these options.
 pub fn zenoh_config(o: &SessionOptions) -> Result<zenoh::Config> {
     let mut c = zenoh::Config::default();
-    let set = |c: &mut zenoh::Config, k: &str, v: String| {
-        c.insert_json5(k, &v).map_err(|e| anyhow!("zenoh config {k} = {v}: {e}"))
-    };
+    let set = |c: &mut zenoh::Config, k: &str, v: String| c.insert_json5(k, &v).map_err(|e| anyhow!("zenoh config {k} = {v}: {e}"));
     set(&mut c, "mode", format!("\"{}\"", o.mode.as_str()))?;
     for e in o.listen.iter().chain(&o.connect) {
         // Endpoints are `<proto>/<address>`; catch a plain `host:port` early with a clear error.
@@ -92,14 +90,7 @@ pub fn zenoh_config(o: &SessionOptions) -> Result<zenoh::Config> {
 /// Opens a session; the error names the endpoints.
 pub async fn open(o: &SessionOptions) -> Result<Session> {
     let config = zenoh_config(o)?;
-    zenoh::open(config).await.map_err(|e| {
-        anyhow!(
-            "cannot open a zenoh {} session (listen {:?}, connect {:?}): {e}",
-            o.mode.as_str(),
-            o.listen,
-            o.connect
-        )
-    })
+    zenoh::open(config).await.map_err(|e| anyhow!("cannot open a zenoh {} session (listen {:?}, connect {:?}): {e}", o.mode.as_str(), o.listen, o.connect))
 }
 
 /// Counters and state a service reports in its status.
@@ -200,10 +191,7 @@ impl ServiceCtx {
             run_id: Mutex::new(None),
         });
         let status_key = keys::status(service, instance);
-        let queryable = session
-            .declare_queryable(&status_key)
-            .await
-            .map_err(|e| anyhow!("declare status queryable {status_key}: {e}"))?;
+        let queryable = session.declare_queryable(&status_key).await.map_err(|e| anyhow!("declare status queryable {status_key}: {e}"))?;
         let c = counters.clone();
         let reply_key = status_key.clone();
         let status_task = tokio::spawn(async move {
@@ -233,12 +221,7 @@ impl ServiceCtx {
             return Ok(());
         }
         let alive = keys::alive(&self.service, &self.instance);
-        let token = self
-            .session
-            .liveliness()
-            .declare_token(&alive)
-            .await
-            .map_err(|e| anyhow!("declare liveliness token {alive}: {e}"))?;
+        let token = self.session.liveliness().declare_token(&alive).await.map_err(|e| anyhow!("declare liveliness token {alive}: {e}"))?;
         if let Ok(mut t) = self.token.lock() {
             *t = Some(token);
         }
@@ -314,12 +297,7 @@ pub fn decode_counted<T: Message>(counters: &Counters, key: &str, bytes: &[u8]) 
 
 /// Puts a message that must not be lost (congestion control Block).
 pub async fn put_reliable<T: Message>(session: &Session, key: &str, msg: &T) -> Result<()> {
-    session
-        .put(key, encode(msg))
-        .encoding(ENCODING_JSON)
-        .congestion_control(CongestionControl::Block)
-        .await
-        .map_err(|e| anyhow!("put {key}: {e}"))
+    session.put(key, encode(msg)).encoding(ENCODING_JSON).congestion_control(CongestionControl::Block).await.map_err(|e| anyhow!("put {key}: {e}"))
 }
 
 /// A shutdown signal shared by the services of one process.
@@ -383,12 +361,7 @@ impl Shutdown {
 
 /// Lists live instances `(service, instance)` from their liveliness tokens.
 pub async fn live_instances(session: &Session, timeout: std::time::Duration) -> Result<Vec<(String, String)>> {
-    let replies = session
-        .liveliness()
-        .get(keys::alive_all("*"))
-        .timeout(timeout)
-        .await
-        .map_err(|e| anyhow!("liveliness get: {e}"))?;
+    let replies = session.liveliness().get(keys::alive_all("*")).timeout(timeout).await.map_err(|e| anyhow!("liveliness get: {e}"))?;
     let mut out = Vec::new();
     while let Ok(r) = replies.recv_async().await {
         if let Ok(s) = r.result() {
@@ -404,11 +377,7 @@ pub async fn live_instances(session: &Session, timeout: std::time::Duration) -> 
 
 /// Queries the status of every live instance.
 pub async fn statuses(session: &Session, timeout: std::time::Duration) -> Result<Vec<Status>> {
-    let replies = session
-        .get(keys::STATUS_ALL)
-        .timeout(timeout)
-        .await
-        .map_err(|e| anyhow!("get {}: {e}", keys::STATUS_ALL))?;
+    let replies = session.get(keys::STATUS_ALL).timeout(timeout).await.map_err(|e| anyhow!("get {}: {e}", keys::STATUS_ALL))?;
     let mut out = Vec::new();
     while let Ok(r) = replies.recv_async().await {
         if let Ok(s) = r.result() {
@@ -470,12 +439,7 @@ pub async fn next_sample_spinning(
 /// waits for no others); no consolidation, so the reply is handed over as it arrives rather than
 /// when the query's final message comes.
 pub async fn lockstep_querier(session: &Session, key: &str, deadline: std::time::Duration) -> Result<zenoh::query::Querier<'static>> {
-    session
-        .declare_querier(key.to_string())
-        .timeout(deadline)
-        .express(true)
-        .await
-        .map_err(|e| anyhow!("declare querier {key}: {e}"))
+    session.declare_querier(key.to_string()).timeout(deadline).express(true).await.map_err(|e| anyhow!("declare querier {key}: {e}"))
 }
 
 /// Why a query got no usable answer.

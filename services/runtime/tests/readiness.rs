@@ -2,7 +2,7 @@
 //! its work queryable exists, so a peer that queries the moment it sees the token is answered
 //! (the race behind a CI failure: the simulator's first tick found no controller queryable).
 
-use biomim_runtime::{open, live_instances, Mode, ServiceCtx, SessionOptions};
+use biomim_runtime::{live_instances, open, Mode, ServiceCtx, SessionOptions};
 use std::time::Duration;
 
 fn local() -> SessionOptions {

@@ -22,9 +22,7 @@ fn main() -> ExitCode {
         cfg.steps = 1000;
         cfg.trials_per_map = 2;
     }
-    let parse = |name: &str| -> Result<Option<u64>, String> {
-        get(name).map(|v| v.parse::<u64>().map_err(|e| format!("{name} {v}: {e}"))).transpose()
-    };
+    let parse = |name: &str| -> Result<Option<u64>, String> { get(name).map(|v| v.parse::<u64>().map_err(|e| format!("{name} {v}: {e}"))).transpose() };
     match (parse("--steps"), parse("--trials"), parse("--seed")) {
         (Ok(s), Ok(t), Ok(seed)) => {
             if let Some(s) = s {

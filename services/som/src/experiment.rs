@@ -83,11 +83,7 @@ impl Default for ExperimentConfig {
                 lattice: Lattice::Rectangular,
                 neighbourhood: Neighbourhood::Gaussian,
                 init: Init::Pca,
-                training: SorTraining::Batch(BatchConfig {
-                    epochs,
-                    radius: Schedule::exponential(10.0, 0.3),
-                    learning_rate: Schedule::constant(1.0),
-                }),
+                training: SorTraining::Batch(BatchConfig { epochs, radius: Schedule::exponential(10.0, 0.3), learning_rate: Schedule::constant(1.0) }),
                 // Chosen among variants by SOR/rule coverage on the *training* maps (see
                 // services/som/README.md): the rules read nothing beyond 0.8 m, so clipping there
                 // spends no nodes on irrelevant far ranges; output weight 2 separates nodes that
@@ -180,12 +176,7 @@ fn angle_between(a: [f64; 2], b: [f64; 2]) -> f64 {
 }
 
 fn quality(map: &SorMap, pairs: &[TeachingPair], heldout: &[TeachingSample], t: f64, bad: usize) -> Result<MapQuality, ExperimentError> {
-    let good: Vec<f64> = pairs
-        .iter()
-        .filter(|p| p.evaluation > 0.0)
-        .map(|p| map.encode_pair(&p.input, &p.output))
-        .collect::<Result<Vec<_>, _>>()?
-        .concat();
+    let good: Vec<f64> = pairs.iter().filter(|p| p.evaluation > 0.0).map(|p| map.encode_pair(&p.input, &p.output)).collect::<Result<Vec<_>, _>>()?.concat();
     let data = Data::new(map.som.dim(), good)?;
     let mut err = 0.0;
     let mut within = 0usize;
@@ -334,8 +325,7 @@ pub fn run_experiment(cfg: &ExperimentConfig, out_dir: Option<&Path>) -> Result<
                         .map(|i| {
                             let j = &jobs[i];
                             let (_, map, wcfg) = &all_maps[j.map];
-                            run_trial(map, wcfg, &controllers[j.controller], j.start, cfg.steps, j.seed, Some(&grids[j.map]))
-                                .map(|t| (i, t))
+                            run_trial(map, wcfg, &controllers[j.controller], j.start, cfg.steps, j.seed, Some(&grids[j.map])).map(|t| (i, t))
                         })
                         .collect::<Vec<_>>()
                 })
@@ -413,15 +403,7 @@ pub fn run_experiment(cfg: &ExperimentConfig, out_dir: Option<&Path>) -> Result<
         }
     }
     let goals = Goals { sor_zero_collisions_test_and_pool: zero, sor_coverage_at_least_rule: cover, notes };
-    let result = ExperimentResult {
-        config: cfg.clone(),
-        quality: q,
-        quality_bad_examples: q_bad,
-        summaries,
-        trials: metrics,
-        goals,
-        elapsed_s: t0.elapsed().as_secs_f64(),
-    };
+    let result = ExperimentResult { config: cfg.clone(), quality: q, quality_bad_examples: q_bad, summaries, trials: metrics, goals, elapsed_s: t0.elapsed().as_secs_f64() };
 
     if let Some(d) = out_dir {
         let p = d.join("results.json");
@@ -447,7 +429,10 @@ pub fn run_experiment(cfg: &ExperimentConfig, out_dir: Option<&Path>) -> Result<
 pub fn report_md(r: &ExperimentResult) -> String {
     let mut s = String::new();
     let q = &r.quality;
-    s.push_str(&format!("# {}\n\nSeed {}, {} steps per trial, {} trials per map and controller. Elapsed {:.1} s.\n\n", r.config.name, r.config.seed, r.config.steps, r.config.trials_per_map, r.elapsed_s));
+    s.push_str(&format!(
+        "# {}\n\nSeed {}, {} steps per trial, {} trials per map and controller. Elapsed {:.1} s.\n\n",
+        r.config.name, r.config.seed, r.config.steps, r.config.trials_per_map, r.elapsed_s
+    ));
     s.push_str(&format!(
         "## SOR map ({}×{})\n\n{} teaching samples; trained in {:.2} s; QE {:.4}, TE {:.4}; on held-out samples from the test maps the SOR heading is within 30° of the rule's for {:.1} % (mean angle error {:.1}°).\n\n",
         r.config.sor.cols, r.config.sor.rows, q.teaching_samples, q.train_time_s, q.quantization_error, q.topographic_error, 100.0 * q.heldout_within_30deg, q.heldout_mean_angle_error_deg
@@ -460,9 +445,19 @@ pub fn report_md(r: &ExperimentResult) -> String {
     for m in &r.summaries {
         s.push_str(&format!(
             "| {} | {} | {} | {} | {:.3} | {}/{} | {} | {:.3} ± {:.3} | {:.3} | {:.3} | {:.0} |\n",
-            m.set, m.map, m.controller, m.total_collisions, m.collisions_per_1000_steps, m.collision_free_trials, m.trials,
+            m.set,
+            m.map,
+            m.controller,
+            m.total_collisions,
+            m.collisions_per_1000_steps,
+            m.collision_free_trials,
+            m.trials,
             m.min_steps_to_first_collision.map_or("—".to_string(), |v| v.to_string()),
-            m.mean_coverage, m.sd_coverage, m.mean_clearance_m, m.mean_turn_per_m, m.mean_distance_m
+            m.mean_coverage,
+            m.sd_coverage,
+            m.mean_clearance_m,
+            m.mean_turn_per_m,
+            m.mean_distance_m
         ));
     }
     s.push_str(&format!(

@@ -169,9 +169,7 @@ pub fn winner_figure(sor: &SorMap, ranges_m: &[f64], cell: usize) -> Result<Canv
     let som = &sor.som;
     let x = sor.encode_input(ranges_m)?;
     let (winner, _) = sor.winner(ranges_m)?;
-    let d: Vec<f64> = (0..som.nodes())
-        .map(|k| (0..sor.inputs).map(|i| (x[i] - som.weight(k)[i]).powi(2)).sum::<f64>().sqrt())
-        .collect();
+    let d: Vec<f64> = (0..som.nodes()).map(|k| (0..sor.inputs).map(|i| (x[i] - som.weight(k)[i]).powi(2)).sum::<f64>().sqrt()).collect();
     let dmax = d.iter().cloned().fold(1e-12, f64::max);
     let panel = som.cols() * cell + cell / 2;
     let arrow_w = som.rows() * cell / 2;

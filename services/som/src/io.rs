@@ -84,12 +84,7 @@ pub fn som_to_json(som: &Som, meta: serde_json::Value) -> String {
 
 /// Serialises a SOR map.
 pub fn sor_to_json(map: &SorMap, meta: serde_json::Value) -> String {
-    let sor = SorPart {
-        inputs: map.inputs,
-        input_clip: map.input_clip,
-        output_weight: map.output_weight,
-        recall: map.recall,
-    };
+    let sor = SorPart { inputs: map.inputs, input_clip: map.input_clip, output_weight: map.output_weight, recall: map.recall };
     serde_json::to_string(&to_file(&map.som, Some(sor), meta)).unwrap_or_default()
 }
 

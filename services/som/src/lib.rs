@@ -22,7 +22,7 @@ pub mod rules;
 pub mod som;
 pub mod sor;
 
-pub use navigation::{BraitenbergVehicle, Controller, Navigator, NavError, TrialMetrics};
+pub use navigation::{BraitenbergVehicle, Controller, NavError, Navigator, TrialMetrics};
 pub use rules::BasicRules;
 pub use som::{BatchConfig, Data, Decay, Init, Lattice, Neighbourhood, OnlineConfig, Schedule, Som, SomError};
 pub use sor::{Recall, SorConfig, SorMap, SorTraining, TeachingPair};

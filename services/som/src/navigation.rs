@@ -77,8 +77,7 @@ impl BraitenbergVehicle {
         let p = |k: usize| (1.0 - r[k] / self.range_m).max(0.0);
         let front = p(idx::FWD);
         let v_left = self.base + self.w_diagonal * p(idx::LEFT_FWD) + self.w_side * p(idx::LEFT) - self.w_forward * front;
-        let v_right = self.base + self.w_diagonal * p(idx::RIGHT_FWD) + self.w_side * p(idx::RIGHT) - self.w_forward * front
-            + self.w_bias * front;
+        let v_right = self.base + self.w_diagonal * p(idx::RIGHT_FWD) + self.w_side * p(idx::RIGHT) - self.w_forward * front + self.w_bias * front;
         [(v_left + v_right) / 2.0, (v_right - v_left) / 2.0]
     }
 }
@@ -259,15 +258,7 @@ impl CoverageGrid {
 }
 
 /// Runs one trial: `steps` control periods from `start`, sonar noise seeded by `seed`.
-pub fn run_trial(
-    map: &PixelMap,
-    world_cfg: &WorldConfig,
-    navigator: &Navigator,
-    start: Pose,
-    steps: u64,
-    seed: u64,
-    grid: Option<&CoverageGrid>,
-) -> Result<Trial, NavError> {
+pub fn run_trial(map: &PixelMap, world_cfg: &WorldConfig, navigator: &Navigator, start: Pose, steps: u64, seed: u64, grid: Option<&CoverageGrid>) -> Result<Trial, NavError> {
     let owned;
     let grid = match grid {
         Some(g) => g,
@@ -336,12 +327,7 @@ pub fn run_trial(
 /// [`SonarReading`], encoded and decoded as on the wire, handed to [`Navigator::step`], whose
 /// [`HeadingCommand`] is encoded, decoded, checked against the tick, and stepped. Returns the
 /// outcomes; equals [`run_trial`]'s motion for the same inputs.
-pub fn lockstep(
-    world: &mut SonarWorld,
-    navigator: &mut Navigator,
-    run_id: &str,
-    steps: u64,
-) -> Result<Vec<StepOutcome>, NavError> {
+pub fn lockstep(world: &mut SonarWorld, navigator: &mut Navigator, run_id: &str, steps: u64) -> Result<Vec<StepOutcome>, NavError> {
     lockstep_observed(world, navigator, run_id, steps, |_, _, _| Ok(()))
 }
 
@@ -359,13 +345,8 @@ pub fn lockstep_observed(
     for _ in 0..steps {
         let tick = world.tick();
         let p = world.pose();
-        let msg = SonarReading {
-            run_id: run_id.to_string(),
-            tick,
-            ranges_m: reading.ranges_m.to_vec(),
-            target: None,
-            pose: Some(PoseMsg { x_m: p.x_m, y_m: p.y_m, theta: p.theta }),
-        };
+        let msg =
+            SonarReading { run_id: run_id.to_string(), tick, ranges_m: reading.ranges_m.to_vec(), target: None, pose: Some(PoseMsg { x_m: p.x_m, y_m: p.y_m, theta: p.theta }) };
         let received: SonarReading = decode(&encode(&msg))?;
         let cmd = navigator.step(&received)?;
         let back: HeadingCommand = decode(&encode(&cmd))?;
@@ -402,10 +383,7 @@ pub fn world_from(spec: &str, conv: biomim_sim_sonar::map::PixelConvention, seed
         "png" => PixelMap::load_png(path, conv),
         "pgm" => PixelMap::load_pgm(path, conv),
         _ => {
-            return Err(NavError::Invalid(format!(
-                "world `{spec}` is neither a built-in ({}) nor a .yaml/.png/.pgm map file",
-                biomim_sim_sonar::builtin::NAMES.join(", ")
-            )));
+            return Err(NavError::Invalid(format!("world `{spec}` is neither a built-in ({}) nor a .yaml/.png/.pgm map file", biomim_sim_sonar::builtin::NAMES.join(", "))));
         }
     }
     .map_err(|e| NavError::Invalid(format!("{spec}: {e}")))?;

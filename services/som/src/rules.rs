@@ -42,16 +42,7 @@ pub struct BasicRules {
 
 impl Default for BasicRules {
     fn default() -> Self {
-        BasicRules {
-            front_m: 0.8,
-            diagonal_m: 0.55,
-            stop_m: 0.45,
-            boxed_m: 0.4,
-            back_m: 0.4,
-            side_m: 0.8,
-            steer_gain: 0.8,
-            left_bias: 1.1,
-        }
+        BasicRules { front_m: 0.8, diagonal_m: 0.55, stop_m: 0.45, boxed_m: 0.4, back_m: 0.4, side_m: 0.8, steer_gain: 0.8, left_bias: 1.1 }
     }
 }
 
@@ -79,8 +70,7 @@ impl BasicRules {
 
     /// The target direction for six ranges (metres, paper order).
     pub fn heading(&self, r: &[f64; 6]) -> [f64; 2] {
-        let (back, right, rfwd, left, lfwd, fwd) =
-            (r[idx::BACK], r[idx::RIGHT], r[idx::RIGHT_FWD], r[idx::LEFT], r[idx::LEFT_FWD], r[idx::FWD]);
+        let (back, right, rfwd, left, lfwd, fwd) = (r[idx::BACK], r[idx::RIGHT], r[idx::RIGHT_FWD], r[idx::LEFT], r[idx::LEFT_FWD], r[idx::FWD]);
         let left_room = left + lfwd;
         let right_room = right + rfwd;
         let turn = if right_room > self.left_bias * left_room { -1.0 } else { 1.0 };
@@ -137,14 +127,7 @@ pub struct TeachingConfig {
 
 impl Default for TeachingConfig {
     fn default() -> Self {
-        TeachingConfig {
-            samples_per_map: 8000,
-            open_share: 0.35,
-            bad_examples: false,
-            bad_horizon_steps: 8,
-            bad_evaluation: -0.5,
-            seed: 1,
-        }
+        TeachingConfig { samples_per_map: 8000, open_share: 0.35, bad_examples: false, bad_horizon_steps: 8, bad_evaluation: -0.5, seed: 1 }
     }
 }
 
@@ -167,12 +150,7 @@ impl TeachingSample {
 }
 
 /// Samples teaching data from the rules at free poses of the maps (exact readings).
-pub fn teaching_data(
-    maps: &[PixelMap],
-    world: &WorldConfig,
-    rules: &BasicRules,
-    cfg: &TeachingConfig,
-) -> Result<Vec<TeachingSample>, WorldError> {
+pub fn teaching_data(maps: &[PixelMap], world: &WorldConfig, rules: &BasicRules, cfg: &TeachingConfig) -> Result<Vec<TeachingSample>, WorldError> {
     let mut out = Vec::new();
     for (m, map) in maps.iter().enumerate() {
         let mut rng = Rng::stream(cfg.seed, 100 + m as u64);
@@ -199,15 +177,8 @@ pub fn teaching_data(
                 other_made += 1;
             }
             let target = rules.heading(&r);
-            let sample = |target: [f64; 2], evaluation: f64| TeachingSample {
-                map: map.name.clone(),
-                x_m: pose.x_m,
-                y_m: pose.y_m,
-                theta: pose.theta,
-                ranges_m: r,
-                target,
-                evaluation,
-            };
+            let sample =
+                |target: [f64; 2], evaluation: f64| TeachingSample { map: map.name.clone(), x_m: pose.x_m, y_m: pose.y_m, theta: pose.theta, ranges_m: r, target, evaluation };
             out.push(sample(target, 1.0));
             if cfg.bad_examples {
                 let a = rng.range(-std::f64::consts::PI, std::f64::consts::PI);

@@ -92,13 +92,8 @@ pub async fn run_sonar_world(ctx: &ServiceCtx, world: &mut SonarWorld, opts: &Wo
         }
         let tick = world.tick();
         let p = world.pose();
-        let msg = SonarReading {
-            run_id: opts.run_id.clone(),
-            tick,
-            ranges_m: reading.ranges_m.to_vec(),
-            target: None,
-            pose: Some(PoseMsg { x_m: p.x_m, y_m: p.y_m, theta: p.theta }),
-        };
+        let msg =
+            SonarReading { run_id: opts.run_id.clone(), tick, ranges_m: reading.ranges_m.to_vec(), target: None, pose: Some(PoseMsg { x_m: p.x_m, y_m: p.y_m, theta: p.theta }) };
         let payload = encode(&msg);
         let _ = telemetry.put(payload.clone()).await;
         let (mut heading, mut winner) = ([0.0, 0.0], None);

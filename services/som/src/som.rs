@@ -109,10 +109,7 @@ impl Schedule {
 
     fn check(&self, what: &str) -> Result<(), SomError> {
         if !(self.start.is_finite() && self.end.is_finite() && self.start > 0.0 && self.end > 0.0) {
-            return Err(SomError::Config(format!(
-                "{what} schedule {} → {} must be finite and > 0",
-                self.start, self.end
-            )));
+            return Err(SomError::Config(format!("{what} schedule {} → {} must be finite and > 0", self.start, self.end)));
         }
         Ok(())
     }
@@ -228,21 +225,10 @@ impl Som {
     }
 
     /// A map with given weights (node-major, node k = x·rows + y).
-    pub fn from_weights(
-        cols: usize,
-        rows: usize,
-        dim: usize,
-        lattice: Lattice,
-        neighbourhood: Neighbourhood,
-        weights: Vec<f64>,
-    ) -> Result<Som, SomError> {
+    pub fn from_weights(cols: usize, rows: usize, dim: usize, lattice: Lattice, neighbourhood: Neighbourhood, weights: Vec<f64>) -> Result<Som, SomError> {
         let mut som = Som::new(cols, rows, dim, lattice, neighbourhood)?;
         if weights.len() != cols * rows * dim {
-            return Err(SomError::Config(format!(
-                "{} weights for {cols}×{rows} nodes of dimension {dim} (need {})",
-                weights.len(),
-                cols * rows * dim
-            )));
+            return Err(SomError::Config(format!("{} weights for {cols}×{rows} nodes of dimension {dim} (need {})", weights.len(), cols * rows * dim)));
         }
         if let Some(i) = weights.iter().position(|w| !w.is_finite()) {
             return Err(SomError::Config(format!("weight {i} is not finite")));
@@ -648,11 +634,7 @@ impl Som {
                     .iter()
                     .map(|&j| {
                         let (a, b) = (self.weight(k), self.weight(j));
-                        (0..self.dim)
-                            .filter(|&d| mask.is_none_or(|m| m[d]))
-                            .map(|d| (a[d] - b[d]).powi(2))
-                            .sum::<f64>()
-                            .sqrt()
+                        (0..self.dim).filter(|&d| mask.is_none_or(|m| m[d])).map(|d| (a[d] - b[d]).powi(2)).sum::<f64>().sqrt()
                     })
                     .sum();
                 s / nb.len() as f64
@@ -825,9 +807,7 @@ fn bmu_lanes(wt: &[f32], n_pad: usize, n: usize, x: &[f32]) -> usize {
     for c in 0..n_pad / LANES {
         let mut acc = [0f32; LANES];
         for (d, &xd) in x.iter().enumerate() {
-            let w: &[f32; LANES] = wt[d * n_pad + c * LANES..d * n_pad + c * LANES + LANES]
-                .try_into()
-                .unwrap_or(&[f32::INFINITY; LANES]);
+            let w: &[f32; LANES] = wt[d * n_pad + c * LANES..d * n_pad + c * LANES + LANES].try_into().unwrap_or(&[f32::INFINITY; LANES]);
             for l in 0..LANES {
                 let t = w[l] - xd;
                 acc[l] += t * t;

@@ -190,9 +190,7 @@ impl SorMap {
         let mut values = Vec::with_capacity(pairs.len() * (n_in + n_out));
         let mut eval = Vec::with_capacity(pairs.len());
         for (i, p) in pairs.iter().enumerate() {
-            let v = map
-                .encode_pair(&p.input, &p.output)
-                .map_err(|e| SomError::Data(format!("teaching pair {i}: {e}")))?;
+            let v = map.encode_pair(&p.input, &p.output).map_err(|e| SomError::Data(format!("teaching pair {i}: {e}")))?;
             values.extend(v);
             eval.push(p.evaluation);
         }

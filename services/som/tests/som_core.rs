@@ -42,11 +42,7 @@ fn batch_qe_agrees_with_minisom_and_somoclu_within_1_percent() {
     let mut som = Som::from_weights(cols, rows, dim, Lattice::Rectangular, Neighbourhood::Gaussian, init).unwrap();
     let qe0 = som.quantization_error(&data).unwrap();
     assert!((qe0 / num("qe_initial") - 1.0).abs() < 1e-9, "initial QE {qe0}");
-    let cfg = BatchConfig {
-        epochs,
-        radius: Schedule::linear(num("sigma_start"), num("sigma_end")),
-        learning_rate: Schedule::constant(1.0),
-    };
+    let cfg = BatchConfig { epochs, radius: Schedule::linear(num("sigma_start"), num("sigma_end")), learning_rate: Schedule::constant(1.0) };
     som.train_batch(&data, &cfg, None).unwrap();
     let qe = som.quantization_error(&data).unwrap();
     for reference in ["qe_minisom", "qe_somoclu"] {

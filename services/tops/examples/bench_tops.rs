@@ -52,9 +52,10 @@ fn main() {
             std::process::exit(1);
         }
     };
-    println!("Moving-target task (paper III.B): start {:?} m, target at +{:?} m at t_f = {} s, v = {:?} m/s, a = {:?} m/s^2, D_T = {} m, t_e = {} s, dt = {} s",
-        spec.start_m, spec.target.offset_m, spec.timing.t_f_s, spec.target.velocity_mps, spec.target.acceleration_mps2,
-        spec.target.diameter_m, spec.timing.t_e_s, spec.timing.dt_s);
+    println!(
+        "Moving-target task (paper III.B): start {:?} m, target at +{:?} m at t_f = {} s, v = {:?} m/s, a = {:?} m/s^2, D_T = {} m, t_e = {} s, dt = {} s",
+        spec.start_m, spec.target.offset_m, spec.timing.t_f_s, spec.target.velocity_mps, spec.target.acceleration_mps2, spec.target.diameter_m, spec.timing.t_e_s, spec.timing.dt_s
+    );
     println!("noise k = {:.5} (calibrated: {:?})", task.k, task.calibration.map(|c| c.target_sd_m));
     println!("E_ref = {:.3} N^2 m^2 (= 100 x E_MJ)", task.energy_ref);
     println!("task set-up (validation, calibration of k, E_ref): median {}", fmt(t_task).trim());
@@ -65,11 +66,7 @@ fn main() {
     println!("  {:<34} {}  (min {})  x20000", "MJ quintic (closed form)", fmt(mj_q), fmt(mj_qmin).trim());
     let (mj_p, _) = time(2000, || MinimumJerk::plan(&task).map(|p| p.commands.len()));
     println!("  {:<34} {}  x2000", "MJ + feed-forward command", fmt(mj_p));
-    for (m, reps) in [
-        (TrajectoryModel::MinimumTorqueChange, 30),
-        (TrajectoryModel::MinimumCommandedTorqueChange, 30),
-        (TrajectoryModel::MinimumVariance, 30),
-    ] {
+    for (m, reps) in [(TrajectoryModel::MinimumTorqueChange, 30), (TrajectoryModel::MinimumCommandedTorqueChange, 30), (TrajectoryModel::MinimumVariance, 30)] {
         let (t, tmin) = time(reps, || plan_model(&task, m, 0.0, &settings, TopsSeeds::All).map(|p| p.commands.len()));
         println!("  {:<34} {}  (min {})  x{reps}", m.label(), fmt(t), fmt(tmin).trim());
     }
@@ -83,13 +80,7 @@ fn main() {
                 }
                 p.map(|p| p.commands.len())
             });
-            println!(
-                "  {:<34} {}  (min {})  x3; per start: median {}",
-                format!("TOPS({alpha}) {name}"),
-                fmt(t),
-                fmt(tmin).trim(),
-                fmt(median(per_start)).trim()
-            );
+            println!("  {:<34} {}  (min {})  x3; per start: median {}", format!("TOPS({alpha}) {name}"), fmt(t), fmt(tmin).trim(), fmt(median(per_start)).trim());
         }
     }
     println!();
@@ -122,8 +113,16 @@ fn main() {
         for s in &m.tops_starts {
             println!(
                 "  {:<18} C_T {:.5} -> {:.6}, T_A {:.4}, dev {:+.2} mm, {} it, |grad| {:.1e}, {:?}, {:.2} s{}",
-                s.seed, s.initial_cost, s.cost, s.task_achievement, 1000.0 * s.signed_deviation_m, s.iterations,
-                s.gradient_norm, s.status, s.time_s, if s.chosen { "  <- chosen" } else { "" }
+                s.seed,
+                s.initial_cost,
+                s.cost,
+                s.task_achievement,
+                1000.0 * s.signed_deviation_m,
+                s.iterations,
+                s.gradient_norm,
+                s.status,
+                s.time_s,
+                if s.chosen { "  <- chosen" } else { "" }
             );
         }
     }

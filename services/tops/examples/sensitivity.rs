@@ -24,13 +24,7 @@ fn main() {
     let base = TaskSpec::paper();
     let arm = Arm::uno1989();
     let ts = TopsSettings::default();
-    let v = |name: &str, spec: TaskSpec, arm: Arm, tops: TopsSettings| Variant {
-        name: name.into(),
-        spec,
-        arm,
-        tops,
-        alphas: vec![0.0, 5.0],
-    };
+    let v = |name: &str, spec: TaskSpec, arm: Arm, tops: TopsSettings| Variant { name: name.into(), spec, arm, tops, alphas: vec![0.0, 5.0] };
     let mut variants = vec![v("baseline", base, arm, ts)];
     for (name, sd) in [("noise SD 0.5 cm", 0.005), ("noise SD 1 cm", 0.01), ("noise SD 2 cm", 0.02)] {
         let mut s = base;
@@ -51,10 +45,7 @@ fn main() {
     variants.push(v("dt = 5 ms", s, arm, ts));
     variants.push(Variant { alphas: vec![50.0, 500.0], ..v("alpha 50, 500", base, arm, ts) });
 
-    println!(
-        "{:<22} {:>8} {:>9} | {:>22} {:>22}",
-        "variant", "k", "MJ dev", "TOPS(a0) dev / T_A", "TOPS(a1) dev / T_A"
-    );
+    println!("{:<22} {:>8} {:>9} | {:>22} {:>22}", "variant", "k", "MJ dev", "TOPS(a0) dev / T_A", "TOPS(a1) dev / T_A");
     for var in variants {
         let task = match Task::with_arm(&var.spec, var.arm) {
             Ok(t) => t,
@@ -76,27 +67,12 @@ fn main() {
             match plan_model(&task, TrajectoryModel::Tops, a, &var.tops, TopsSeeds::Quick) {
                 Ok(p) => {
                     let (row, _) = table_row(&task, &p, a);
-                    let starts: Vec<String> = p
-                        .tops_starts
-                        .iter()
-                        .map(|s| format!("{:+.1}", 1000.0 * s.signed_deviation_m))
-                        .collect();
-                    cols.push(format!(
-                        "a={a}: {:+6.1} mm / {:.4} (starts {})",
-                        1000.0 * row.signed_deviation_m,
-                        row.task_achievement,
-                        starts.join(", ")
-                    ));
+                    let starts: Vec<String> = p.tops_starts.iter().map(|s| format!("{:+.1}", 1000.0 * s.signed_deviation_m)).collect();
+                    cols.push(format!("a={a}: {:+6.1} mm / {:.4} (starts {})", 1000.0 * row.signed_deviation_m, row.task_achievement, starts.join(", ")));
                 }
                 Err(e) => cols.push(format!("a={a}: error {e}")),
             }
         }
-        println!(
-            "{:<22} {:>8.4} {:>+7.1}mm | {}",
-            var.name,
-            task.k,
-            1000.0 * mj_row.signed_deviation_m,
-            cols.join(" | ")
-        );
+        println!("{:<22} {:>8.4} {:>+7.1}mm | {}", var.name, task.k, 1000.0 * mj_row.signed_deviation_m, cols.join(" | "));
     }
 }

@@ -78,18 +78,11 @@ pub fn evaluate_commands(task: &Task, commands: &[[f64; 2]], alpha: f64) -> Eval
 
 /// Executes `commands` `rollouts` times on the noisy nonlinear arm (seeded) and measures the
 /// trapezoid-weighted share of the tracking window with the hand inside the target circle.
-pub fn monte_carlo_share(
-    task: &Task,
-    commands: &[[f64; 2]],
-    rollouts: u32,
-    seed: u64,
-    planner_task_achievement: f64,
-) -> MonteCarloShare {
+pub fn monte_carlo_share(task: &Task, commands: &[[f64; 2]], rollouts: u32, seed: u64, planner_task_achievement: f64) -> MonteCarloShare {
     let mut rng = Rng::seed_from(seed);
     let noise = SignalDependentNoise { k: task.k };
     let r2 = task.radius * task.radius;
-    let centres: Vec<[f64; 2]> =
-        (task.n_f..=task.n_e).map(|j| task.target_centre(task.time(j))).collect();
+    let centres: Vec<[f64; 2]> = (task.n_f..=task.n_e).map(|j| task.target_centre(task.time(j))).collect();
     let (mut s1, mut s2) = (0.0, 0.0);
     for _ in 0..rollouts {
         let mut share = 0.0;
@@ -108,10 +101,5 @@ pub fn monte_carlo_share(
     let n = rollouts.max(1) as f64;
     let mean = s1 / n;
     let var = if rollouts > 1 { ((s2 - n * mean * mean) / (n - 1.0)).max(0.0) } else { 0.0 };
-    MonteCarloShare {
-        rollouts,
-        share_in_target: mean,
-        standard_error: (var / n).sqrt(),
-        planner_task_achievement,
-    }
+    MonteCarloShare { rollouts, share_in_target: mean, standard_error: (var / n).sqrt(), planner_task_achievement }
 }

@@ -42,10 +42,7 @@ pub struct HandPath {
 }
 
 /// The planned path of a kinematic plan from its joint jet.
-pub fn path_from_joint_jet(
-    task: &Task,
-    jet: impl Fn(f64) -> Result<[Jet<5>; 2], PlanError>,
-) -> Result<HandPath, PlanError> {
+pub fn path_from_joint_jet(task: &Task, jet: impl Fn(f64) -> Result<[Jet<5>; 2], PlanError>) -> Result<HandPath, PlanError> {
     let n = task.n_e * PATH_SUBSTEPS;
     let dt = task.dt / PATH_SUBSTEPS as f64;
     let mut hand = Vec::with_capacity(n + 1);
@@ -78,11 +75,7 @@ pub fn mean_path(task: &Task, commands: &[[f64; 2]]) -> HandPath {
 
 /// Largest distance between two paths sampled alike.
 pub fn path_distance(a: &HandPath, b: &HandPath) -> f64 {
-    a.hand_m
-        .iter()
-        .zip(&b.hand_m)
-        .map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt())
-        .fold(0.0, f64::max)
+    a.hand_m.iter().zip(&b.hand_m).map(|(p, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()).fold(0.0, f64::max)
 }
 
 /// One plan, model-agnostic: what the table and the figures need.
@@ -126,19 +119,8 @@ pub enum TopsSeeds {
 }
 
 /// Plans one model on a task.
-pub fn plan_model(
-    task: &Task,
-    model: TrajectoryModel,
-    alpha: f64,
-    tops_settings: &TopsSettings,
-    seeds: TopsSeeds,
-) -> Result<PlanOutput, PlanError> {
-    let conventional = |label: &str,
-                        commands: Vec<[f64; 2]>,
-                        path: HandPath,
-                        solver: SolverInfo,
-                        t: f64|
-     -> Result<PlanOutput, PlanError> {
+pub fn plan_model(task: &Task, model: TrajectoryModel, alpha: f64, tops_settings: &TopsSettings, seeds: TopsSeeds) -> Result<PlanOutput, PlanError> {
+    let conventional = |label: &str, commands: Vec<[f64; 2]>, path: HandPath, solver: SolverInfo, t: f64| -> Result<PlanOutput, PlanError> {
         task.check_command_limit(label, &commands)?;
         let exec = mean_path(task, &commands);
         Ok(PlanOutput {
@@ -157,18 +139,12 @@ pub fn plan_model(
         TrajectoryModel::MinimumJerk => {
             let mj = MinimumJerk::plan(task)?;
             let path = path_from_joint_jet(task, |t| {
-                task.arm
-                    .inverse_kinematics_jet(&MinimumJerk::hand_jet(task, &mj.x, &mj.y, t))
-                    .map_err(|e| PlanError::Infeasible(format!("MJ path: {e}")))
+                task.arm.inverse_kinematics_jet(&MinimumJerk::hand_jet(task, &mj.x, &mj.y, t)).map_err(|e| PlanError::Infeasible(format!("MJ path: {e}")))
             })?;
             conventional("MJ", mj.commands, path, mj.solver, mj.solve_time_s)
         }
         TrajectoryModel::MinimumTorqueChange | TrajectoryModel::MinimumCommandedTorqueChange => {
-            let crit = if model == TrajectoryModel::MinimumTorqueChange {
-                Criterion::TorqueChange
-            } else {
-                Criterion::CommandedTorqueChange(MctcParams::nakano_like())
-            };
+            let crit = if model == TrajectoryModel::MinimumTorqueChange { Criterion::TorqueChange } else { Criterion::CommandedTorqueChange(MctcParams::nakano_like()) };
             let p = TorqueChangePlan::plan(task, crit, &MtcSettings::default())?;
             let path = path_from_joint_jet(task, |t| p.joint_jet(task, t))?;
             conventional(crit.label(), p.commands.clone(), path, p.solver.clone(), p.solve_time_s)
@@ -194,11 +170,7 @@ pub fn plan_model(
             if task.n_e > MAX_OPTIMISED_STEPS {
                 return Err(PlanError::InvalidTask {
                     field: "task.timing.dt_s".into(),
-                    reason: format!(
-                        "TOPS optimises at most {MAX_OPTIMISED_STEPS} steps; t_e / dt_s = {} (use dt_s >= {:.4} s)",
-                        task.n_e,
-                        task.t_e / MAX_OPTIMISED_STEPS as f64
-                    ),
+                    reason: format!("TOPS optimises at most {MAX_OPTIMISED_STEPS} steps; t_e / dt_s = {} (use dt_s >= {:.4} s)", task.n_e, task.t_e / MAX_OPTIMISED_STEPS as f64),
                 });
             }
             let t0 = std::time::Instant::now();
@@ -254,13 +226,7 @@ pub fn plan_model(
 
 /// The table row of a plan, scored at `alpha`.
 pub fn table_row(task: &Task, out: &PlanOutput, alpha: f64) -> (TableRow, PathMetrics) {
-    let m = ballistic_metrics(
-        &out.path.hand_m,
-        &out.path.speed_mps,
-        out.path.dt_s,
-        task.n_f * PATH_SUBSTEPS,
-        task.motion_direction(),
-    );
+    let m = ballistic_metrics(&out.path.hand_m, &out.path.speed_mps, out.path.dt_s, task.n_f * PATH_SUBSTEPS, task.motion_direction());
     let ev = evaluate_commands(task, &out.commands, alpha);
     (
         TableRow {
@@ -350,12 +316,7 @@ pub struct ExperimentResult {
 pub fn run_experiment(spec: &TaskSpec, settings: &ExperimentSettings) -> Result<ExperimentResult, PlanError> {
     let task = Task::new(spec)?;
     let mut outputs = Vec::new();
-    for m in [
-        TrajectoryModel::MinimumJerk,
-        TrajectoryModel::MinimumTorqueChange,
-        TrajectoryModel::MinimumCommandedTorqueChange,
-        TrajectoryModel::MinimumVariance,
-    ] {
+    for m in [TrajectoryModel::MinimumJerk, TrajectoryModel::MinimumTorqueChange, TrajectoryModel::MinimumCommandedTorqueChange, TrajectoryModel::MinimumVariance] {
         outputs.push(plan_model(&task, m, 0.0, &settings.tops, TopsSeeds::All)?);
     }
     for a in settings.alphas {
@@ -366,9 +327,8 @@ pub fn run_experiment(spec: &TaskSpec, settings: &ExperimentSettings) -> Result<
         let (row, _) = table_row(&task, out, out.alpha);
         let ev0 = evaluate_commands(&task, &out.commands, 0.0);
         let ev5 = evaluate_commands(&task, &out.commands, 5.0);
-        let mc = (settings.monte_carlo_rollouts > 0).then(|| {
-            monte_carlo_share(&task, &out.commands, settings.monte_carlo_rollouts, settings.seed + i as u64, row.task_achievement)
-        });
+        let mc =
+            (settings.monte_carlo_rollouts > 0).then(|| monte_carlo_share(&task, &out.commands, settings.monte_carlo_rollouts, settings.seed + i as u64, row.task_achievement));
         let z = mc.map(|m| (m.share_in_target - m.planner_task_achievement) / m.standard_error.max(1e-12));
         models.push(ModelResult {
             label: out.label.clone(),
@@ -396,20 +356,11 @@ pub fn run_experiment(spec: &TaskSpec, settings: &ExperimentSettings) -> Result<
                 _ => "other side",
             };
             let s = side(m.row.signed_deviation_m);
-            BulgeSign {
-                model: m.label.clone(),
-                signed_deviation_m: m.row.signed_deviation_m,
-                agrees: (paper != "-").then(|| paper == s),
-                side: s,
-                paper: paper.into(),
-            }
+            BulgeSign { model: m.label.clone(), signed_deviation_m: m.row.signed_deviation_m, agrees: (paper != "-").then(|| paper == s), side: s, paper: paper.into() }
         })
         .collect();
     let reproduces = bulge_signs.iter().all(|b| b.agrees != Some(false));
-    let describe: Vec<String> = bulge_signs
-        .iter()
-        .map(|b| format!("{} {:+.1} mm ({})", b.model, 1000.0 * b.signed_deviation_m, b.side))
-        .collect();
+    let describe: Vec<String> = bulge_signs.iter().map(|b| format!("{} {:+.1} mm ({})", b.model, 1000.0 * b.signed_deviation_m, b.side)).collect();
     let verdict = if reproduces {
         format!(
             "REPRODUCES: TOPS(0) and TOPS(5) bulge to the side of the target's motion and MJ, MTC, MCTC \
@@ -417,8 +368,7 @@ pub fn run_experiment(spec: &TaskSpec, settings: &ExperimentSettings) -> Result<
             describe.join(", ")
         )
     } else {
-        let wrong: Vec<&str> =
-            bulge_signs.iter().filter(|b| b.agrees == Some(false)).map(|b| b.model.as_str()).collect();
+        let wrong: Vec<&str> = bulge_signs.iter().filter(|b| b.agrees == Some(false)).map(|b| b.model.as_str()).collect();
         format!(
             "DOES NOT REPRODUCE: {} bulge to the side opposite to what the paper reports. Signed largest \
              deviations from the chord (+ = target's side): {}.",
@@ -427,9 +377,7 @@ pub fn run_experiment(spec: &TaskSpec, settings: &ExperimentSettings) -> Result<
         )
     };
     let n = ((task.t_e - task.t_f) / task.dt * PATH_SUBSTEPS as f64).round() as usize;
-    let target_path_m = (0..=n)
-        .map(|i| task.target_centre(task.t_f + (task.t_e - task.t_f) * i as f64 / n as f64))
-        .collect();
+    let target_path_m = (0..=n).map(|i| task.target_centre(task.t_f + (task.t_e - task.t_f) * i as f64 / n as f64)).collect();
     Ok(ExperimentResult {
         task: *spec,
         arm: task.arm,

@@ -23,13 +23,7 @@ pub struct PathMetrics {
 
 /// Metrics of the ballistic part `path[0..=n_ballistic]` sampled every `dt_path`;
 /// `direction` is the target's direction of motion.
-pub fn ballistic_metrics(
-    path: &[[f64; 2]],
-    speed: &[f64],
-    dt_path: f64,
-    n_ballistic: usize,
-    direction: [f64; 2],
-) -> PathMetrics {
+pub fn ballistic_metrics(path: &[[f64; 2]], speed: &[f64], dt_path: f64, n_ballistic: usize, direction: [f64; 2]) -> PathMetrics {
     let n = n_ballistic.min(path.len().saturating_sub(1)).min(speed.len().saturating_sub(1));
     let p0 = path[0];
     let p1 = path[n];

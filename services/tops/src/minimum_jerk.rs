@@ -96,20 +96,14 @@ impl MinimumJerk {
         let (p, v, a) = (task.target_f, task.target_v, task.target_a);
         let s = task.start;
         let t = task.t_f;
-        (
-            Quintic::from_boundary(s[0], 0.0, 0.0, p[0], v[0], a[0], t),
-            Quintic::from_boundary(s[1], 0.0, 0.0, p[1], v[1], a[1], t),
-        )
+        (Quintic::from_boundary(s[0], 0.0, 0.0, p[0], v[0], a[0], t), Quintic::from_boundary(s[1], 0.0, 0.0, p[1], v[1], a[1], t))
     }
 
     /// Hand jet at time t: the quintic before t_f, the target centre after.
     pub fn hand_jet(task: &Task, x: &Quintic, y: &Quintic, t: f64) -> [Jet<5>; 2] {
         if t < task.t_f {
             let (dx, dy) = (x.derivatives(t), y.derivatives(t));
-            [
-                Jet::from_derivatives([dx[0], dx[1], dx[2], dx[3], dx[4]]),
-                Jet::from_derivatives([dy[0], dy[1], dy[2], dy[3], dy[4]]),
-            ]
+            [Jet::from_derivatives([dx[0], dx[1], dx[2], dx[3], dx[4]]), Jet::from_derivatives([dy[0], dy[1], dy[2], dy[3], dy[4]])]
         } else {
             task.target_jet(t)
         }
@@ -123,29 +117,16 @@ impl MinimumJerk {
         let mut viol = 0.0f64;
         let (dx0, dy0) = (x.derivatives(0.0), y.derivatives(0.0));
         let (dx1, dy1) = (x.derivatives(task.t_f), y.derivatives(task.t_f));
-        let want_end = [
-            (task.target_f[0], task.target_f[1]),
-            (task.target_v[0], task.target_v[1]),
-            (task.target_a[0], task.target_a[1]),
-        ];
+        let want_end = [(task.target_f[0], task.target_f[1]), (task.target_v[0], task.target_v[1]), (task.target_a[0], task.target_a[1])];
         let want_start = [(task.start[0], task.start[1]), (0.0, 0.0), (0.0, 0.0)];
         for k in 0..3 {
-            viol = viol
-                .max((dx0[k] - want_start[k].0).abs())
-                .max((dy0[k] - want_start[k].1).abs())
-                .max((dx1[k] - want_end[k].0).abs())
-                .max((dy1[k] - want_end[k].1).abs());
+            viol = viol.max((dx0[k] - want_start[k].0).abs()).max((dy0[k] - want_start[k].1).abs()).max((dx1[k] - want_end[k].0).abs()).max((dy1[k] - want_end[k].1).abs());
         }
         if !(viol < 1e-9) {
-            return Err(PlanError::SolverFailed {
-                model: "MJ",
-                reason: format!("end conditions violated by {viol:e}"),
-            });
+            return Err(PlanError::SolverFailed { model: "MJ", reason: format!("end conditions violated by {viol:e}") });
         }
         let commands = task.arm.commands_for_joint_path(task.n_e, task.dt, |t| {
-            task.arm
-                .inverse_kinematics_jet(&Self::hand_jet(task, &x, &y, t))
-                .map_err(|e| PlanError::Infeasible(format!("MJ path at t = {t:.3} s: {e}")))
+            task.arm.inverse_kinematics_jet(&Self::hand_jet(task, &x, &y, t)).map_err(|e| PlanError::Infeasible(format!("MJ path at t = {t:.3} s: {e}")))
         })?;
         let solve_time_s = t0.elapsed().as_secs_f64();
         Ok(MinimumJerk {

@@ -153,21 +153,11 @@ pub struct JointBoundary {
 
 impl JointBoundary {
     /// From hand-space conditions through the inverse-kinematics jet.
-    pub fn from_hand(
-        arm: &Arm,
-        start: [[f64; 3]; 2],
-        end: [[f64; 3]; 2],
-    ) -> Result<JointBoundary, biomim_sim_arm::ArmError> {
+    pub fn from_hand(arm: &Arm, start: [[f64; 3]; 2], end: [[f64; 3]; 2]) -> Result<JointBoundary, biomim_sim_arm::ArmError> {
         let conv = |h: [[f64; 3]; 2]| -> Result<[[f64; 3]; 2], biomim_sim_arm::ArmError> {
-            let pj = [
-                Jet::<3>::from_derivatives(h[0]),
-                Jet::<3>::from_derivatives(h[1]),
-            ];
+            let pj = [Jet::<3>::from_derivatives(h[0]), Jet::<3>::from_derivatives(h[1])];
             let q = arm.inverse_kinematics_jet(&pj)?;
-            Ok([
-                [q[0].derivative(0), q[0].derivative(1), q[0].derivative(2)],
-                [q[1].derivative(0), q[1].derivative(1), q[1].derivative(2)],
-            ])
+            Ok([[q[0].derivative(0), q[0].derivative(1), q[0].derivative(2)], [q[1].derivative(0), q[1].derivative(1), q[1].derivative(2)]])
         };
         Ok(JointBoundary { start: conv(start)?, end: conv(end)? })
     }
@@ -218,15 +208,7 @@ impl Discretisation {
         let nb = settings.degree + 1;
         let (x, w) = gauss_legendre(settings.nodes);
         let sc = 2.0 / t;
-        let psi = x
-            .iter()
-            .map(|&s| {
-                legendre_derivatives(settings.degree, s)
-                    .iter()
-                    .map(|p| [p[0], p[1] * sc, p[2] * sc * sc, p[3] * sc * sc * sc])
-                    .collect()
-            })
-            .collect();
+        let psi = x.iter().map(|&s| legendre_derivatives(settings.degree, s).iter().map(|p| [p[0], p[1] * sc, p[2] * sc * sc, p[3] * sc * sc * sc]).collect()).collect();
         let sw = w.iter().map(|w| (0.5 * t * w).sqrt()).collect();
         let mut c = DMatrix::<f64>::zeros(12, 2 * nb);
         let mut d = DVector::<f64>::zeros(12);
@@ -312,13 +294,7 @@ impl Discretisation {
 }
 
 /// Solves MTC/MCTC on [0, T] with the given boundary conditions (module docs).
-pub fn solve(
-    arm: &Arm,
-    crit: &Criterion,
-    bc: &JointBoundary,
-    duration: f64,
-    settings: &MtcSettings,
-) -> Result<MtcSolution, PlanError> {
+pub fn solve(arm: &Arm, crit: &Criterion, bc: &JointBoundary, duration: f64, settings: &MtcSettings) -> Result<MtcSolution, PlanError> {
     let model = crit.label();
     let fail = |reason: String| PlanError::SolverFailed { model, reason };
     if settings.degree < 5 || settings.nodes < settings.degree + 2 {
@@ -332,9 +308,7 @@ pub fn solve(
     {
         let (x, w) = gauss_legendre(settings.nodes);
         for j in 0..2 {
-            let qn = crate::minimum_jerk::Quintic::from_boundary(
-                bc.start[j][0], bc.start[j][1], bc.start[j][2], bc.end[j][0], bc.end[j][1], bc.end[j][2], duration,
-            );
+            let qn = crate::minimum_jerk::Quintic::from_boundary(bc.start[j][0], bc.start[j][1], bc.start[j][2], bc.end[j][0], bc.end[j][1], bc.end[j][2], duration);
             for (s, wi) in x.iter().zip(&w) {
                 let v = qn.derivatives(0.5 * duration * (s + 1.0))[0];
                 let p = legendre_derivatives(settings.degree, *s);
@@ -393,10 +367,7 @@ pub fn solve(
     let (r, jac) = disc.linearise(arm, crit, &coeffs);
     let grad = jac.transpose() * &r;
     let cct = &disc.c * disc.c.transpose();
-    let lam = cct
-        .lu()
-        .solve(&(-(&disc.c * &grad)))
-        .ok_or_else(|| fail("boundary-condition matrix is rank deficient".into()))?;
+    let lam = cct.lu().solve(&(-(&disc.c * &grad))).ok_or_else(|| fail("boundary-condition matrix is rank deficient".into()))?;
     let stat = (&grad + disc.c.transpose() * lam).amax() / g0;
     if !converged {
         return Err(fail(format!("no convergence in {iterations} Gauss–Newton iterations (stationarity {stat:e})")));
@@ -419,13 +390,7 @@ pub fn solve(
 
 /// ½∫‖ρ‖² dt of any joint path (given as a jet function) with `nodes` Gauss–Legendre nodes: the
 /// same cost the solver minimises, for comparing other models' paths (e.g. minimum jerk).
-pub fn cost_of_path(
-    arm: &Arm,
-    crit: &Criterion,
-    duration: f64,
-    nodes: usize,
-    joint_jet: impl Fn(f64) -> [Jet<5>; 2],
-) -> f64 {
+pub fn cost_of_path(arm: &Arm, crit: &Criterion, duration: f64, nodes: usize, joint_jet: impl Fn(f64) -> [Jet<5>; 2]) -> f64 {
     let (x, w) = gauss_legendre(nodes);
     x.iter()
         .zip(&w)
@@ -466,24 +431,14 @@ impl TorqueChangePlan {
         let t0 = Instant::now();
         let (p, v, a) = (task.target_f, task.target_v, task.target_a);
         let s = task.start;
-        let bc = JointBoundary::from_hand(
-            &task.arm,
-            [[s[0], 0.0, 0.0], [s[1], 0.0, 0.0]],
-            [[p[0], v[0], a[0]], [p[1], v[1], a[1]]],
-        )
-        .map_err(|e| PlanError::Infeasible(format!("{} boundary conditions: {e}", crit.label())))?;
+        let bc = JointBoundary::from_hand(&task.arm, [[s[0], 0.0, 0.0], [s[1], 0.0, 0.0]], [[p[0], v[0], a[0]], [p[1], v[1], a[1]]])
+            .map_err(|e| PlanError::Infeasible(format!("{} boundary conditions: {e}", crit.label())))?;
         let solution = solve(&task.arm, &crit, &bc, task.t_f, settings)?;
         let mut plan = TorqueChangePlan {
             criterion: crit,
             solution,
             commands: Vec::new(),
-            solver: SolverInfo {
-                method: String::new(),
-                status: "solved".into(),
-                iterations: 0,
-                residual: 0.0,
-                constraint_violation: 0.0,
-            },
+            solver: SolverInfo { method: String::new(), status: "solved".into(), iterations: 0, residual: 0.0, constraint_violation: 0.0 },
             solve_time_s: 0.0,
         };
         // The ballistic path must stay in the workspace (it is a joint path: check the elbow).
@@ -491,20 +446,14 @@ impl TorqueChangePlan {
             let t = task.t_f * i as f64 / 200.0;
             let q = plan.solution.path.derivatives(t);
             if !(q[1][0] > 0.0 && q[1][0] < std::f64::consts::PI) {
-                return Err(PlanError::Infeasible(format!(
-                    "{} path leaves the elbow-flexed workspace at t = {t:.3} s",
-                    crit.label()
-                )));
+                return Err(PlanError::Infeasible(format!("{} path leaves the elbow-flexed workspace at t = {t:.3} s", crit.label())));
             }
         }
         let commands = task.arm.commands_for_joint_path(task.n_e, task.dt, |t| plan.joint_jet(task, t))?;
         plan.commands = commands;
         plan.solve_time_s = t0.elapsed().as_secs_f64();
         plan.solver = SolverInfo {
-            method: format!(
-                "Gauss-Newton/LM, dense KKT steps; Legendre degree {}, {} Gauss-Legendre nodes; residual = relative stationarity",
-                settings.degree, settings.nodes
-            ),
+            method: format!("Gauss-Newton/LM, dense KKT steps; Legendre degree {}, {} Gauss-Legendre nodes; residual = relative stationarity", settings.degree, settings.nodes),
             status: "solved".into(),
             iterations: plan.solution.iterations as u32,
             residual: plan.solution.stationarity,
@@ -523,12 +472,7 @@ mod tests {
     const START: [f64; 2] = [-0.15, 0.35];
 
     fn rest_to_rest(arm: &Arm) -> JointBoundary {
-        JointBoundary::from_hand(
-            arm,
-            [[START[0], 0.0, 0.0], [START[1], 0.0, 0.0]],
-            [[START[0] + 0.3, 0.0, 0.0], [START[1], 0.0, 0.0]],
-        )
-        .unwrap()
+        JointBoundary::from_hand(arm, [[START[0], 0.0, 0.0], [START[1], 0.0, 0.0]], [[START[0] + 0.3, 0.0, 0.0], [START[1], 0.0, 0.0]]).unwrap()
     }
 
     #[test]
@@ -580,22 +524,13 @@ mod tests {
             .collect();
         assert_eq!(speed_peaks(&speed, 0.02), 1, "MTC speed profile is not single-peaked");
         // MJ's path under the MTC criterion costs at least as much.
-        let mj = cost_of_path(&arm, &Criterion::TorqueChange, 0.5, 48, |t| {
-            arm.inverse_kinematics_jet(&min_jerk_rest_to_rest(START, [0.3, 0.0], 0.5, t)).unwrap()
-        });
+        let mj = cost_of_path(&arm, &Criterion::TorqueChange, 0.5, 48, |t| arm.inverse_kinematics_jet(&min_jerk_rest_to_rest(START, [0.3, 0.0], 0.5, t)).unwrap());
         assert!(sol.cost <= mj, "MTC {} > MJ {}", sol.cost, mj);
         // The cost of the MTC path recomputed through the public evaluator agrees.
         let again = cost_of_path(&arm, &Criterion::TorqueChange, 0.5, 48, |t| sol.path.joint_jet(t));
         assert!((again - sol.cost).abs() < 1e-9 * sol.cost);
         // Finer discretisation: same path and cost.
-        let fine = solve(
-            &arm,
-            &Criterion::TorqueChange,
-            &bc,
-            0.5,
-            &MtcSettings { degree: 23, nodes: 64, max_iterations: 200 },
-        )
-        .unwrap();
+        let fine = solve(&arm, &Criterion::TorqueChange, &bc, 0.5, &MtcSettings { degree: 23, nodes: 64, max_iterations: 200 }).unwrap();
         assert!((fine.cost - sol.cost).abs() < 1e-6 * sol.cost, "{} vs {}", fine.cost, sol.cost);
         for i in 0..=50 {
             let t = 0.5 * i as f64 / 50.0;

@@ -207,11 +207,7 @@ pub fn plan(task: &Task, weight: VarianceWeight, seed_ballistic: &[[f64; 2]]) ->
                     }
                 }
                 let sm = &hd * hm.transpose();
-                let lam = sm
-                    .clone()
-                    .cholesky()
-                    .ok_or_else(|| fail("the boundary condition at t_f is not controllable (singular Schur complement)".into()))?
-                    .solve(&r);
+                let lam = sm.clone().cholesky().ok_or_else(|| fail("the boundary condition at t_f is not controllable (singular Schur complement)".into()))?.solve(&r);
                 let x = hd.transpose() * &lam;
                 // Self-check: feasibility and stationarity (2Du = Hᵀ(2λ)).
                 let feas = (&hm * &x - &r).amax() / (1.0 + r.amax());

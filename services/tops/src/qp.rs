@@ -15,9 +15,7 @@
 //! stall, so never trust the status alone).
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT, ZeroConeT,
-};
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT, ZeroConeT};
 use nalgebra::{DMatrix, DVector};
 
 /// Solution of an equality-constrained QP.
@@ -30,12 +28,7 @@ pub struct EqQpSolution {
 }
 
 /// Dense KKT solve of `min ½xᵀHx + gᵀx s.t. Cx = d` (module docs).
-pub fn solve_equality_qp(
-    h: &DMatrix<f64>,
-    g: &DVector<f64>,
-    c: &DMatrix<f64>,
-    d: &DVector<f64>,
-) -> Result<EqQpSolution, String> {
+pub fn solve_equality_qp(h: &DMatrix<f64>, g: &DVector<f64>, c: &DMatrix<f64>, d: &DVector<f64>) -> Result<EqQpSolution, String> {
     let n = h.nrows();
     let m = c.nrows();
     if h.ncols() != n || g.len() != n || c.ncols() != n || d.len() != m {
@@ -141,15 +134,12 @@ pub fn solve_qp_clarabel(
     let settings = DefaultSettings::<f64> { verbose: false, ..DefaultSettings::default() };
     let qv: Vec<f64> = q.iter().copied().collect();
     let bv: Vec<f64> = b.iter().copied().collect();
-    let mut solver = DefaultSolver::new(&pc, &qv, &ac, &bv, &cones, settings)
-        .map_err(|e| QpFailure::Failed(format!("Clarabel setup: {e}")))?;
+    let mut solver = DefaultSolver::new(&pc, &qv, &ac, &bv, &cones, settings).map_err(|e| QpFailure::Failed(format!("Clarabel setup: {e}")))?;
     solver.solve();
     let sol = &solver.solution;
     match sol.status {
         SolverStatus::Solved => {}
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            return Err(QpFailure::Infeasible(format!("Clarabel status {:?}", sol.status)))
-        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => return Err(QpFailure::Infeasible(format!("Clarabel status {:?}", sol.status))),
         s => return Err(QpFailure::Failed(format!("Clarabel status {s:?}"))),
     }
     let x = DVector::from_column_slice(&sol.x);
@@ -169,18 +159,9 @@ pub fn solve_qp_clarabel(
     let pscale = 1.0 + b.amax() + (&a * &x).amax();
     let dscale = 1.0 + q.amax() + (p * &x).amax();
     if !(primal <= tol * pscale && dual <= tol * dscale && cone_viol <= tol * pscale && compl.abs() <= tol * pscale * dscale) {
-        return Err(QpFailure::Failed(format!(
-            "Clarabel said Solved but our check failed: primal {primal:e}, dual {dual:e}, cone {cone_viol:e}, sᵀz {compl:e}"
-        )));
+        return Err(QpFailure::Failed(format!("Clarabel said Solved but our check failed: primal {primal:e}, dual {dual:e}, cone {cone_viol:e}, sᵀz {compl:e}")));
     }
-    Ok(QpSolution {
-        x: sol.x.clone(),
-        z: sol.z.clone(),
-        iterations: sol.iterations,
-        primal_residual: primal,
-        dual_residual: dual,
-        complementarity: compl,
-    })
+    Ok(QpSolution { x: sol.x.clone(), z: sol.z.clone(), iterations: sol.iterations, primal_residual: primal, dual_residual: dual, complementarity: compl })
 }
 
 #[cfg(test)]

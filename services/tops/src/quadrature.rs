@@ -53,7 +53,13 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
                 p0 = p1;
                 p1 = p2;
             }
-            let pn = if n == 0 { 1.0 } else if n == 1 { z } else { p1 };
+            let pn = if n == 0 {
+                1.0
+            } else if n == 1 {
+                z
+            } else {
+                p1
+            };
             let pn1 = if n == 1 { 1.0 } else { p0 };
             dp = n as f64 * (z * pn - pn1) / (z * z - 1.0);
             let dz = pn / dp;
@@ -95,10 +101,7 @@ impl DiscQuadrature {
     /// `n_ring` trapezoid angles, `n_window` Gauss–Legendre nodes; the check rule has
     /// `n_r` × `n_theta` nodes.
     pub fn new(radius: f64, n_ring: usize, n_window: usize, n_r: usize, n_theta: usize) -> Self {
-        let ring = (0..n_ring)
-            .map(|i| (2.0 * std::f64::consts::PI * (i as f64 + 0.5) / n_ring as f64).sin_cos())
-            .map(|(s, c)| (c, s))
-            .collect();
+        let ring = (0..n_ring).map(|i| (2.0 * std::f64::consts::PI * (i as f64 + 0.5) / n_ring as f64).sin_cos()).map(|(s, c)| (c, s)).collect();
         let (xg, wg) = gauss_legendre(n_window);
         let h = 0.5 * std::f64::consts::PI;
         let window = xg.iter().zip(&wg).map(|(x, w)| (h * x, h * w)).collect();
@@ -136,12 +139,7 @@ impl DiscQuadrature {
     }
 
     /// p with its gradients (module docs).
-    pub fn probability_with_gradient(
-        &self,
-        centre: [f64; 2],
-        mean: [f64; 2],
-        cov: &Matrix2<f64>,
-    ) -> DiscProbability {
+    pub fn probability_with_gradient(&self, centre: [f64; 2], mean: [f64; 2], cov: &Matrix2<f64>) -> DiscProbability {
         self.evaluate(centre, mean, cov, true)
     }
 
@@ -174,11 +172,7 @@ impl DiscQuadrature {
                 let dg_ds = sv * e;
                 let dg_dq = (0.5 * sv * sv * e * q - (1.0 - e)) / (q * q);
                 // ∂S/∂b = −d + (bd·d − b)/sq
-                let dsb = if sq > 0.0 {
-                    [-dx + (bd * dx - b[0]) / sq, -dy + (bd * dy - b[1]) / sq]
-                } else {
-                    [-dx, -dy]
-                };
+                let dsb = if sq > 0.0 { [-dx + (bd * dx - b[0]) / sq, -dy + (bd * dy - b[1]) / sq] } else { [-dx, -dy] };
                 (g, dg_dq, [dg_ds * dsb[0], dg_ds * dsb[1]])
             } else {
                 let (s1, s2) = (-bd - sq, -bd + sq);
@@ -243,14 +237,7 @@ impl DiscQuadrature {
 
 /// Monte Carlo estimate of P(x ∈ disc) for x ~ N(mean, cov + ε²I): the share of `n` samples
 /// inside, and its standard error.
-pub fn monte_carlo_probability(
-    centre: [f64; 2],
-    radius: f64,
-    mean: [f64; 2],
-    cov: &Matrix2<f64>,
-    n: usize,
-    rng: &mut Rng,
-) -> Option<(f64, f64)> {
+pub fn monte_carlo_probability(centre: [f64; 2], radius: f64, mean: [f64; 2], cov: &Matrix2<f64>, n: usize, rng: &mut Rng) -> Option<(f64, f64)> {
     let s = DiscQuadrature::floored(cov);
     let l = s.cholesky()?.l();
     let mut inside = 0usize;
@@ -339,9 +326,7 @@ mod tests {
         for (off, cov) in cases() {
             let p = q.probability([0.1, 0.2], [0.1 + off[0], 0.2 + off[1]], &cov);
             let pa = q.probability_area([0.1, 0.2], [0.1 + off[0], 0.2 + off[1]], &cov);
-            let (mc, se) =
-                monte_carlo_probability([0.1, 0.2], r, [0.1 + off[0], 0.2 + off[1]], &cov, 100_000, &mut rng)
-                    .unwrap();
+            let (mc, se) = monte_carlo_probability([0.1, 0.2], r, [0.1 + off[0], 0.2 + off[1]], &cov, 100_000, &mut rng).unwrap();
             assert!((p - mc).abs() <= 3.0 * se.max(1e-4), "{off:?}: {p} vs {mc} ± {se}");
             assert!((pa - mc).abs() <= 3.0 * se.max(1e-4), "area rule {off:?}: {pa} vs {mc} ± {se}");
         }

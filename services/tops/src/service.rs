@@ -28,16 +28,12 @@ pub fn handle_request(req: &PlanRequest) -> Result<PlanReply, PlanError> {
     if work > MAX_ROLLOUT_STEPS {
         return Err(PlanError::InvalidTask {
             field: "monte_carlo_rollouts".into(),
-            reason: format!(
-                "{} rollouts of {} steps is {work} simulated steps, above {MAX_ROLLOUT_STEPS}",
-                req.monte_carlo_rollouts, task.n_e
-            ),
+            reason: format!("{} rollouts of {} steps is {work} simulated steps, above {MAX_ROLLOUT_STEPS}", req.monte_carlo_rollouts, task.n_e),
         });
     }
     let out = plan_model(&task, req.model, req.alpha, &TopsSettings::default(), TopsSeeds::Quick)?;
     let (row, _) = table_row(&task, &out, req.alpha);
-    let monte_carlo = (req.monte_carlo_rollouts > 0)
-        .then(|| monte_carlo_share(&task, &out.commands, req.monte_carlo_rollouts, req.seed, row.task_achievement));
+    let monte_carlo = (req.monte_carlo_rollouts > 0).then(|| monte_carlo_share(&task, &out.commands, req.monte_carlo_rollouts, req.seed, row.task_achievement));
     let reply = PlanReply {
         request_id: req.request_id.clone(),
         model: req.model,
@@ -52,10 +48,7 @@ pub fn handle_request(req: &PlanRequest) -> Result<PlanReply, PlanError> {
         monte_carlo,
         solver: out.solver,
     };
-    reply.validate().map_err(|e| PlanError::SolverFailed {
-        model: req.model.label(),
-        reason: format!("the reply failed its own validation: {e}"),
-    })?;
+    reply.validate().map_err(|e| PlanError::SolverFailed { model: req.model.label(), reason: format!("the reply failed its own validation: {e}") })?;
     Ok(reply)
 }
 
@@ -76,14 +69,7 @@ mod tests {
     use biomim_protocol::{decode, encode};
 
     fn request(model: TrajectoryModel) -> PlanRequest {
-        PlanRequest {
-            request_id: "t1".into(),
-            task: TaskSpec::paper(),
-            model,
-            alpha: 5.0,
-            monte_carlo_rollouts: 500,
-            seed: 3,
-        }
+        PlanRequest { request_id: "t1".into(), task: TaskSpec::paper(), model, alpha: 5.0, monte_carlo_rollouts: 500, seed: 3 }
     }
 
     #[test]

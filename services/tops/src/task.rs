@@ -82,21 +82,13 @@ impl Task {
         let n_f = whole_steps(tm.t_f_s, tm.dt_s).map_err(|e| invalid("task.timing.t_f_s", e.to_string()))?;
         let n_e = whole_steps(tm.t_e_s, tm.dt_s).map_err(|e| invalid("task.timing.t_e_s", e.to_string()))?;
         if n_f < 5 {
-            return Err(invalid(
-                "task.timing.t_f_s",
-                format!("t_f = {} s is only {n_f} steps of dt = {} s (need >= 5)", tm.t_f_s, tm.dt_s),
-            ));
+            return Err(invalid("task.timing.t_f_s", format!("t_f = {} s is only {n_f} steps of dt = {} s (need >= 5)", tm.t_f_s, tm.dt_s)));
         }
         if n_e < n_f + 2 {
-            return Err(invalid(
-                "task.timing.t_e_s",
-                format!("the tracking window t_f..t_e = {}..{} s has fewer than 2 steps", tm.t_f_s, tm.t_e_s),
-            ));
+            return Err(invalid("task.timing.t_e_s", format!("the tracking window t_f..t_e = {}..{} s has fewer than 2 steps", tm.t_f_s, tm.t_e_s)));
         }
         let start = spec.start_m;
-        let q_start = arm
-            .inverse_kinematics(start)
-            .map_err(|e| invalid("task.start_m", format!("the start is not reachable: {e}")))?;
+        let q_start = arm.inverse_kinematics(start).map_err(|e| invalid("task.start_m", format!("the start is not reachable: {e}")))?;
         let tgt = spec.target;
         let target_f = [start[0] + tgt.offset_m[0], start[1] + tgt.offset_m[1]];
         let mut task = Task {
@@ -128,28 +120,16 @@ impl Task {
             let t = task.t_f + (task.t_e - task.t_f) * i as f64 / m as f64;
             let c = task.target_centre(t);
             if let Err(e) = arm.inverse_kinematics(c) {
-                return Err(invalid(
-                    "task.target",
-                    format!("the target centre leaves the arm's workspace at t = {t:.3} s: {e}"),
-                ));
+                return Err(invalid("task.target", format!("the target centre leaves the arm's workspace at t = {t:.3} s: {e}")));
             }
         }
         let nw = n_e - n_f;
-        task.weights = (0..=nw)
-            .map(|i| if i == 0 || i == nw { 0.5 / nw as f64 } else { 1.0 / nw as f64 })
-            .collect();
+        task.weights = (0..=nw).map(|i| if i == 0 || i == nw { 0.5 / nw as f64 } else { 1.0 / nw as f64 }).collect();
         task.k = match spec.noise.k {
             Some(k) => k,
             None => {
-                let cal = calibrate_noise(
-                    &arm,
-                    start,
-                    tgt.offset_m,
-                    task.t_f,
-                    task.dt,
-                    spec.noise.calibration_sd_m,
-                )
-                .map_err(|e| invalid("task.noise", format!("cannot calibrate k: {e}")))?;
+                let cal = calibrate_noise(&arm, start, tgt.offset_m, task.t_f, task.dt, spec.noise.calibration_sd_m)
+                    .map_err(|e| invalid("task.noise", format!("cannot calibrate k: {e}")))?;
                 task.calibration = Some(cal);
                 cal.k
             }
@@ -158,10 +138,7 @@ impl Task {
         let mj = MinimumJerk::plan(&task)?;
         let ev = evaluate_commands(&task, &mj.commands, 0.0);
         if !(ev.energy.is_finite() && ev.energy > 0.0) {
-            return Err(PlanError::Infeasible(format!(
-                "the minimum-jerk reference plan has energy {}; cannot normalise the energy term",
-                ev.energy
-            )));
+            return Err(PlanError::Infeasible(format!("the minimum-jerk reference plan has energy {}; cannot normalise the energy term", ev.energy)));
         }
         task.energy_ref = ENERGY_REF_FACTOR * ev.energy;
         Ok(task)
@@ -171,10 +148,7 @@ impl Task {
     /// [t_f, t_e]).
     pub fn target_centre(&self, t: f64) -> [f64; 2] {
         let s = t - self.t_f;
-        [
-            self.target_f[0] + self.target_v[0] * s + 0.5 * self.target_a[0] * s * s,
-            self.target_f[1] + self.target_v[1] * s + 0.5 * self.target_a[1] * s * s,
-        ]
+        [self.target_f[0] + self.target_v[0] * s + 0.5 * self.target_a[0] * s * s, self.target_f[1] + self.target_v[1] * s + 0.5 * self.target_a[1] * s * s]
     }
 
     /// Hand-space jet of the target centre at time t.
@@ -195,9 +169,7 @@ impl Task {
 
     /// Joint-space jet of the target centre (for the conventional models' tracking part).
     pub fn target_joint_jet(&self, t: f64) -> Result<[Jet<5>; 2], PlanError> {
-        self.arm
-            .inverse_kinematics_jet(&self.target_jet(t))
-            .map_err(|e| PlanError::Infeasible(format!("target centre at t = {t:.3} s: {e}")))
+        self.arm.inverse_kinematics_jet(&self.target_jet(t)).map_err(|e| PlanError::Infeasible(format!("target centre at t = {t:.3} s: {e}")))
     }
 
     /// Step times t_j = j·dt.
@@ -227,9 +199,7 @@ impl Task {
         if let Some(lim) = self.command_limit {
             let peak = commands.iter().flatten().fold(0.0f64, |m, u| m.max(u.abs()));
             if peak > lim * (1.0 + 1e-9) {
-                return Err(PlanError::Infeasible(format!(
-                    "{model}'s command peaks at {peak:.3} N·m, above task.command_limit_nm = {lim}"
-                )));
+                return Err(PlanError::Infeasible(format!("{model}'s command peaks at {peak:.3} N·m, above task.command_limit_nm = {lim}")));
             }
         }
         Ok(())

@@ -406,11 +406,7 @@ pub fn optimise(task: &Task, basis: &RbfBasis, alpha: f64, seed: &str, w0: Vec<f
         }
         let Some((wn, known)) = accepted else {
             // No decrease along this direction: at the precision limit if the gradient is small.
-            status = if amax(&gw) <= 100.0 * settings.gradient_tol {
-                StartStatus::PrecisionLimit
-            } else {
-                StartStatus::Failed
-            };
+            status = if amax(&gw) <= 100.0 * settings.gradient_tol { StartStatus::PrecisionLimit } else { StartStatus::Failed };
             break;
         };
         let (fnew, gn, gwn) = match known {
@@ -473,43 +469,22 @@ pub struct TopsPlan {
 }
 
 /// Plans TOPS(α) from the given seed command sequences (module docs).
-pub fn plan(
-    task: &Task,
-    alpha: f64,
-    seeds: &[(String, Vec<[f64; 2]>)],
-    settings: &TopsSettings,
-) -> Result<TopsPlan, PlanError> {
+pub fn plan(task: &Task, alpha: f64, seeds: &[(String, Vec<[f64; 2]>)], settings: &TopsSettings) -> Result<TopsPlan, PlanError> {
     let t0 = Instant::now();
     if seeds.is_empty() {
         return Err(PlanError::SolverFailed { model: "TOPS", reason: "no starting point".into() });
     }
     let basis = RbfBasis::new(task, settings.basis);
-    let runs: Vec<TopsRun> = seeds
-        .iter()
-        .map(|(name, cmds)| optimise(task, &basis, alpha, name, basis.fit(cmds), settings))
-        .collect();
-    let best = runs
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| r.status != StartStatus::Failed && r.cost.is_finite())
-        .min_by(|a, b| a.1.cost.total_cmp(&b.1.cost))
-        .map(|(i, _)| i);
+    let runs: Vec<TopsRun> = seeds.iter().map(|(name, cmds)| optimise(task, &basis, alpha, name, basis.fit(cmds), settings)).collect();
+    let best = runs.iter().enumerate().filter(|(_, r)| r.status != StartStatus::Failed && r.cost.is_finite()).min_by(|a, b| a.1.cost.total_cmp(&b.1.cost)).map(|(i, _)| i);
     let Some(best) = best else {
-        let detail: Vec<String> = runs
-            .iter()
-            .map(|r| format!("{}: C_T {:.5}, ‖∇C‖∞ {:.1e} after {} iterations", r.seed, r.cost, r.gradient_norm, r.iterations))
-            .collect();
+        let detail: Vec<String> = runs.iter().map(|r| format!("{}: C_T {:.5}, ‖∇C‖∞ {:.1e} after {} iterations", r.seed, r.cost, r.gradient_norm, r.iterations)).collect();
         return Err(PlanError::SolverFailed { model: "TOPS", reason: format!("no start converged ({})", detail.join("; ")) });
     };
     let b = &runs[best];
     task.check_command_limit("TOPS", &b.commands)?;
     let solver = SolverInfo {
-        method: format!(
-            "BFGS on {} RBF weights, adjoint gradient, {} starts (best: {}); residual = ‖∇C_T‖∞",
-            2 * basis.size(),
-            runs.len(),
-            b.seed
-        ),
+        method: format!("BFGS on {} RBF weights, adjoint gradient, {} starts (best: {}); residual = ‖∇C_T‖∞", 2 * basis.size(), runs.len(), b.seed),
         status: "solved".into(),
         iterations: b.iterations as u32,
         residual: b.gradient_norm,
@@ -524,9 +499,7 @@ pub fn straight_seed(task: &Task) -> Result<Vec<[f64; 2]>, PlanError> {
     let d = [task.target_f[0] - task.start[0], task.target_f[1] - task.start[1]];
     task.arm.commands_for_joint_path(task.n_e, task.dt, |t| {
         if t < task.t_f {
-            task.arm
-                .inverse_kinematics_jet(&biomim_sim_arm::min_jerk_rest_to_rest(task.start, d, task.t_f, t))
-                .map_err(|e| PlanError::Infeasible(format!("straight seed: {e}")))
+            task.arm.inverse_kinematics_jet(&biomim_sim_arm::min_jerk_rest_to_rest(task.start, d, task.t_f, t)).map_err(|e| PlanError::Infeasible(format!("straight seed: {e}")))
         } else {
             task.target_joint_jet(t)
         }

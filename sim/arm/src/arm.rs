@@ -79,17 +79,7 @@ impl ArmParams {
     /// diagonal, b11 = b22 = 0.08, no cross term). M1 and S1 do not enter the dynamics when I1 is
     /// about the shoulder; they are kept for completeness.
     pub fn uno1989() -> Self {
-        ArmParams {
-            l1: 0.25,
-            l2: 0.35,
-            m1: 0.9,
-            m2: 1.1,
-            s1: 0.11,
-            s2: 0.15,
-            i1: 0.065,
-            i2: 0.100,
-            viscosity: [[0.08, 0.0], [0.0, 0.08]],
-        }
+        ArmParams { l1: 0.25, l2: 0.35, m1: 0.9, m2: 1.1, s1: 0.11, s2: 0.15, i1: 0.065, i2: 0.100, viscosity: [[0.08, 0.0], [0.0, 0.08]] }
     }
 
     /// Li & Todorov (2004, iLQR arm; values verified in their code per NOTES.md): I1 = 0.025,
@@ -97,56 +87,24 @@ impl ArmParams {
     /// B = [[0.05, 0.025], [0.025, 0.05]]. M1 and S1 are not given there (unused in the
     /// dynamics); 1.4 kg and 0.11 m are placeholders.
     pub fn li_todorov() -> Self {
-        ArmParams {
-            l1: 0.30,
-            l2: 0.33,
-            m1: 1.4,
-            m2: 1.1,
-            s1: 0.11,
-            s2: 0.16,
-            i1: 0.025,
-            i2: 0.045,
-            viscosity: [[0.05, 0.025], [0.025, 0.05]],
-        }
+        ArmParams { l1: 0.30, l2: 0.33, m1: 1.4, m2: 1.1, s1: 0.11, s2: 0.16, i1: 0.025, i2: 0.045, viscosity: [[0.05, 0.025], [0.025, 0.05]] }
     }
 
     /// Positive, finite lengths, masses and inertias; `I2 ≥ M2 S2²` (the inertia about the
     /// elbow includes the parallel-axis term); a symmetric positive semi-definite viscosity.
     pub fn check(&self) -> Result<(), ArmError> {
-        let pos = [
-            ("l1", self.l1),
-            ("l2", self.l2),
-            ("m1", self.m1),
-            ("m2", self.m2),
-            ("s1", self.s1),
-            ("s2", self.s2),
-            ("i1", self.i1),
-            ("i2", self.i2),
-        ];
+        let pos = [("l1", self.l1), ("l2", self.l2), ("m1", self.m1), ("m2", self.m2), ("s1", self.s1), ("s2", self.s2), ("i1", self.i1), ("i2", self.i2)];
         for (name, v) in pos {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ArmError::Parameter { name, value: v, reason: "must be finite and > 0" });
             }
         }
         if self.i2 < self.m2 * self.s2 * self.s2 {
-            return Err(ArmError::Parameter {
-                name: "i2",
-                value: self.i2,
-                reason: "is less than M2·S2² (inertia about the elbow)",
-            });
+            return Err(ArmError::Parameter { name: "i2", value: self.i2, reason: "is less than M2·S2² (inertia about the elbow)" });
         }
         let b = self.viscosity;
-        if b.iter().flatten().any(|v| !v.is_finite())
-            || (b[0][1] - b[1][0]).abs() > 1e-12
-            || b[0][0] < 0.0
-            || b[1][1] < 0.0
-            || b[0][0] * b[1][1] < b[0][1] * b[1][0]
-        {
-            return Err(ArmError::Parameter {
-                name: "viscosity",
-                value: b[0][1],
-                reason: "must be finite, symmetric and positive semi-definite",
-            });
+        if b.iter().flatten().any(|v| !v.is_finite()) || (b[0][1] - b[1][0]).abs() > 1e-12 || b[0][0] < 0.0 || b[1][1] < 0.0 || b[0][0] * b[1][1] < b[0][1] * b[1][0] {
+            return Err(ArmError::Parameter { name: "viscosity", value: b[0][1], reason: "must be finite, symmetric and positive semi-definite" });
         }
         Ok(())
     }
@@ -199,13 +157,7 @@ impl MuscleFilter {
     /// at the price of a large first command. The continuous inverse
     /// [`MuscleFilter::command_for`] sampled at step midpoints assumes the filter already
     /// carries the plan's state and, from rest, lets the hand drift centimetres off the plan.
-    pub fn commands_for_torques(
-        &self,
-        a0: [f64; 2],
-        tau0: [f64; 2],
-        targets: &[[f64; 2]],
-        h: f64,
-    ) -> Vec<[f64; 2]> {
+    pub fn commands_for_torques(&self, a0: [f64; 2], tau0: [f64; 2], targets: &[[f64; 2]], h: f64) -> Vec<[f64; 2]> {
         let (phi, gam) = self.discrete(h);
         let mut s = [Vector2::new(a0[0], tau0[0]), Vector2::new(a0[1], tau0[1])];
         targets
@@ -303,13 +255,7 @@ impl Arm {
         let r2 = p[0] * p[0] + p[1] * p[1];
         let c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
         if c2.abs() > 0.999 {
-            return Err(ArmError::OutOfReach {
-                x: p[0],
-                y: p[1],
-                distance: r2.sqrt(),
-                min: (l1 - l2).abs(),
-                max: l1 + l2,
-            });
+            return Err(ArmError::OutOfReach { x: p[0], y: p[1], distance: r2.sqrt(), min: (l1 - l2).abs(), max: l1 + l2 });
         }
         let q2 = c2.acos();
         let q1 = p[1].atan2(p[0]) - (l2 * q2.sin()).atan2(l1 + l2 * c2);
@@ -327,10 +273,7 @@ impl Arm {
     /// Inverse kinematics of a hand-path jet: the joint-angle jet with the same time
     /// derivatives. Order by order, `J(q₀)·q_k = p_k − [FK(q with q_k = 0)]_k` (the k-th
     /// coefficient of FK is linear in q_k with the Jacobian as coefficient).
-    pub fn inverse_kinematics_jet<const N: usize>(
-        &self,
-        p: &[Jet<N>; 2],
-    ) -> Result<[Jet<N>; 2], ArmError> {
+    pub fn inverse_kinematics_jet<const N: usize>(&self, p: &[Jet<N>; 2]) -> Result<[Jet<N>; 2], ArmError> {
         let q0 = self.inverse_kinematics([p[0].value(), p[1].value()])?;
         let mut q = [Jet::<N>::constant(q0[0]), Jet::<N>::constant(q0[1])];
         let jinv = self.jacobian(q0).try_inverse().ok_or(ArmError::Singular)?;
@@ -363,9 +306,7 @@ impl Arm {
 
     /// Inverse dynamics τ = M(q) q̈ + h(q, q̇) + B q̇.
     pub fn inverse_dynamics(&self, q: [f64; 2], qd: [f64; 2], qdd: [f64; 2]) -> [f64; 2] {
-        let tau = self.mass_matrix(q[1]) * Vector2::new(qdd[0], qdd[1])
-            + self.bias(q[1], qd)
-            + self.viscosity() * Vector2::new(qd[0], qd[1]);
+        let tau = self.mass_matrix(q[1]) * Vector2::new(qdd[0], qdd[1]) + self.bias(q[1], qd) + self.viscosity() * Vector2::new(qd[0], qd[1]);
         [tau[0], tau[1]]
     }
 
@@ -373,14 +314,9 @@ impl Arm {
     /// `I1 + M2 L1² > M2² L1² S2² / I2`, which holds for any physical link (checked in tests).
     pub fn forward_dynamics(&self, q: [f64; 2], qd: [f64; 2], tau: [f64; 2]) -> [f64; 2] {
         let m = self.mass_matrix(q[1]);
-        let rhs = Vector2::new(tau[0], tau[1])
-            - self.bias(q[1], qd)
-            - self.viscosity() * Vector2::new(qd[0], qd[1]);
+        let rhs = Vector2::new(tau[0], tau[1]) - self.bias(q[1], qd) - self.viscosity() * Vector2::new(qd[0], qd[1]);
         let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-        [
-            (m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det,
-            (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det,
-        ]
+        [(m[(1, 1)] * rhs[0] - m[(0, 1)] * rhs[1]) / det, (m[(0, 0)] * rhs[1] - m[(1, 0)] * rhs[0]) / det]
     }
 
     /// Inverse dynamics along a joint-angle jet: the torque jet (valid to order N−3).
@@ -417,12 +353,7 @@ impl Arm {
     /// Commands that execute a planned joint path from rest: the torque of the path at each
     /// step end t_{k+1} (inverse dynamics on the jet) is met exactly through the sampled
     /// muscle filter ([`MuscleFilter::commands_for_torques`]).
-    pub fn commands_for_joint_path<E>(
-        &self,
-        n: usize,
-        dt: f64,
-        mut joint_jet: impl FnMut(f64) -> Result<[Jet<5>; 2], E>,
-    ) -> Result<Vec<[f64; 2]>, E> {
+    pub fn commands_for_joint_path<E>(&self, n: usize, dt: f64, mut joint_jet: impl FnMut(f64) -> Result<[Jet<5>; 2], E>) -> Result<Vec<[f64; 2]>, E> {
         let mut targets = Vec::with_capacity(n);
         for k in 0..n {
             let q = joint_jet((k + 1) as f64 * dt)?;
@@ -477,22 +408,9 @@ impl Arm {
 
     /// ẋ = f(x, u) with the command u held.
     pub fn derivative(&self, x: &State, u: [f64; 2]) -> State {
-        let qdd = self.forward_dynamics(
-            [x[0], x[1]],
-            [x[2], x[3]],
-            [x[idx::TAU1], x[idx::TAU2]],
-        );
+        let qdd = self.forward_dynamics([x[0], x[1]], [x[2], x[3]], [x[idx::TAU1], x[idx::TAU2]]);
         let (t1, t2) = (self.muscle.t1, self.muscle.t2);
-        State::from_column_slice(&[
-            x[2],
-            x[3],
-            qdd[0],
-            qdd[1],
-            (u[0] - x[4]) / t1,
-            (u[1] - x[5]) / t1,
-            (x[4] - x[6]) / t2,
-            (x[5] - x[7]) / t2,
-        ])
+        State::from_column_slice(&[x[2], x[3], qdd[0], qdd[1], (u[0] - x[4]) / t1, (u[1] - x[5]) / t1, (x[4] - x[6]) / t2, (x[5] - x[7]) / t2])
     }
 
     /// The non-trivial rows of ∂f/∂x: ∂q̈/∂(q2, q̇1, q̇2, τ1, τ2) as a 2×5 array (∂q̈/∂q1 = 0:
@@ -514,12 +432,7 @@ impl Arm {
         let dh_q2 = Vector2::new(-cpl * c * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]), cpl * c * qd[0] * qd[0]);
         let d_q2 = minv * (-(dm * qdd) - dh_q2);
         // ∂h/∂q̇.
-        let dh_qd = Matrix2::new(
-            -cpl * s * 2.0 * qd[1],
-            -cpl * s * (2.0 * qd[0] + 2.0 * qd[1]),
-            2.0 * cpl * s * qd[0],
-            0.0,
-        );
+        let dh_qd = Matrix2::new(-cpl * s * 2.0 * qd[1], -cpl * s * (2.0 * qd[0] + 2.0 * qd[1]), 2.0 * cpl * s * qd[0], 0.0);
         let d_qd = minv * (-dh_qd - b);
         let mut g = [[0.0; 5]; 2];
         for r in 0..2 {
@@ -593,26 +506,13 @@ impl Arm {
                 }
             }
             let (g, qdd) = self.qdd_partials(&xs);
-            let k = State::from_column_slice(&[
-                xs[2],
-                xs[3],
-                qdd[0],
-                qdd[1],
-                (u[0] - xs[4]) / t1,
-                (u[1] - xs[5]) / t1,
-                (xs[4] - xs[6]) / t2,
-                (xs[5] - xs[7]) / t2,
-            ]);
+            let k = State::from_column_slice(&[xs[2], xs[3], qdd[0], qdd[1], (u[0] - xs[4]) / t1, (u[1] - xs[5]) / t1, (xs[4] - xs[6]) / t2, (xs[5] - xs[7]) / t2]);
             let mut dk = [[0.0f64; 10]; 8];
             for c in 0..10 {
                 dk[0][c] = z[2][c];
                 dk[1][c] = z[3][c];
                 for r in 0..2 {
-                    dk[2 + r][c] = g[r][0] * z[1][c]
-                        + g[r][1] * z[2][c]
-                        + g[r][2] * z[3][c]
-                        + g[r][3] * z[6][c]
-                        + g[r][4] * z[7][c];
+                    dk[2 + r][c] = g[r][0] * z[1][c] + g[r][1] * z[2][c] + g[r][2] * z[3][c] + g[r][3] * z[6][c] + g[r][4] * z[7][c];
                 }
                 let eu0 = if c == 8 { 1.0 } else { 0.0 };
                 let eu1 = if c == 9 { 1.0 } else { 0.0 };
@@ -658,13 +558,7 @@ impl Arm {
 
     /// Like [`Arm::simulate`] but each command step is split into `substeps` RK4 steps, for
     /// finely sampled output paths (`n·substeps + 1` states).
-    pub fn simulate_fine(
-        &self,
-        x0: &State,
-        commands: &[[f64; 2]],
-        dt: f64,
-        substeps: usize,
-    ) -> Vec<State> {
+    pub fn simulate_fine(&self, x0: &State, commands: &[[f64; 2]], dt: f64, substeps: usize) -> Vec<State> {
         let m = substeps.max(1);
         let h = dt / m as f64;
         let mut xs = Vec::with_capacity(commands.len() * m + 1);
@@ -763,11 +657,7 @@ mod tests {
     #[test]
     fn inverse_and_forward_dynamics_agree() {
         let a = arm();
-        let cases = [
-            ([0.3, 1.2], [0.0, 0.0], [1.0, -2.0]),
-            ([-0.5, 2.0], [1.5, -2.0], [-3.0, 4.0]),
-            ([1.0, 0.4], [-2.0, 3.0], [0.5, 0.5]),
-        ];
+        let cases = [([0.3, 1.2], [0.0, 0.0], [1.0, -2.0]), ([-0.5, 2.0], [1.5, -2.0], [-3.0, 4.0]), ([1.0, 0.4], [-2.0, 3.0], [0.5, 0.5])];
         for (q, qd, qdd) in cases {
             let tau = a.inverse_dynamics(q, qd, qdd);
             let back = a.forward_dynamics(q, qd, tau);
@@ -789,15 +679,7 @@ mod tests {
         let qdf = |t: f64, i: usize| v[i] + 2.0 * w[i] * t + 3.0 * z[i] * t * t + 4.0 * y[i] * t.powi(3);
         let qddf = |t: f64, i: usize| 2.0 * w[i] + 6.0 * z[i] * t + 12.0 * y[i] * t * t;
         let t0 = 0.1;
-        let jet = |i: usize| {
-            Jet::<5>::from_derivatives([
-                qf(t0, i),
-                qdf(t0, i),
-                qddf(t0, i),
-                6.0 * z[i] + 24.0 * y[i] * t0,
-                24.0 * y[i],
-            ])
-        };
+        let jet = |i: usize| Jet::<5>::from_derivatives([qf(t0, i), qdf(t0, i), qddf(t0, i), 6.0 * z[i] + 24.0 * y[i] * t0, 24.0 * y[i]]);
         let qj = [jet(0), jet(1)];
         let tau_j = a.inverse_dynamics_jet(&qj);
         let tau = |t: f64| a.inverse_dynamics([qf(t, 0), qf(t, 1)], [qdf(t, 0), qdf(t, 1)], [qddf(t, 0), qddf(t, 1)]);
@@ -925,8 +807,7 @@ mod tests {
             let s = phi * Vector2::new(x[4 + j], x[6 + j]) + gam * u[j];
             assert!((s[0] - xn[4 + j]).abs() < 1e-14 && (s[1] - xn[6 + j]).abs() < 1e-14);
         }
-        let targets: Vec<[f64; 2]> =
-            (1..=60).map(|k| [(0.1 * k as f64).sin(), 0.3 * (0.07 * k as f64).cos() - 0.3]).collect();
+        let targets: Vec<[f64; 2]> = (1..=60).map(|k| [(0.1 * k as f64).sin(), 0.3 * (0.07 * k as f64).cos() - 0.3]).collect();
         let cmds = a.muscle.commands_for_torques([0.0; 2], [0.0; 2], &targets, 0.01);
         let xs = a.simulate(&Arm::rest_state([0.5, 1.5]), &cmds, 0.01);
         for (k, t) in targets.iter().enumerate() {

@@ -16,8 +16,7 @@ use std::ops::{Add, Mul, Neg, Sub};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Jet<const N: usize>(pub [f64; N]);
 
-const FACT: [f64; 12] =
-    [1.0, 1.0, 2.0, 6.0, 24.0, 120.0, 720.0, 5040.0, 40320.0, 362880.0, 3628800.0, 39916800.0];
+const FACT: [f64; 12] = [1.0, 1.0, 2.0, 6.0, 24.0, 120.0, 720.0, 5040.0, 40320.0, 362880.0, 3628800.0, 39916800.0];
 
 impl<const N: usize> Jet<N> {
     /// The constant function `v`.
@@ -151,13 +150,7 @@ mod tests {
     fn sin_cos_and_products_match_finite_differences() {
         let theta = |t: f64| 0.3 + 2.0 * t - t * t + 0.5 * t * t * t;
         let t0 = 0.2;
-        let d = [
-            theta(t0),
-            2.0 - 2.0 * t0 + 1.5 * t0 * t0,
-            -2.0 + 3.0 * t0,
-            3.0,
-            0.0,
-        ];
+        let d = [theta(t0), 2.0 - 2.0 * t0 + 1.5 * t0 * t0, -2.0 + 3.0 * t0, 3.0, 0.0];
         let j = Jet::<5>::from_derivatives(d);
         let (s, c) = j.sin_cos();
         let f = |t: f64| theta(t).sin() * theta(t).cos() * theta(t);
@@ -166,8 +159,7 @@ mod tests {
         // Central differences of order 2 for the 1st..3rd derivatives.
         let d1 = (f(t0 + h) - f(t0 - h)) / (2.0 * h);
         let d2 = (f(t0 + h) - 2.0 * f(t0) + f(t0 - h)) / (h * h);
-        let d3 = (f(t0 + 2.0 * h) - 2.0 * f(t0 + h) + 2.0 * f(t0 - h) - f(t0 - 2.0 * h))
-            / (2.0 * h * h * h);
+        let d3 = (f(t0 + 2.0 * h) - 2.0 * f(t0 + h) + 2.0 * f(t0 - h) - f(t0 - 2.0 * h)) / (2.0 * h * h * h);
         assert!((prod.value() - f(t0)).abs() < 1e-14);
         assert!((prod.derivative(1) - d1).abs() < 1e-5, "{} {}", prod.derivative(1), d1);
         assert!((prod.derivative(2) - d2).abs() < 1e-4, "{} {}", prod.derivative(2), d2);

@@ -32,9 +32,8 @@ pub use arm::{idx, Arm, ArmParams, Mat8, Mat82, MuscleFilter, State};
 pub use jet::Jet;
 pub use noise::{Rng, SignalDependentNoise};
 pub use stats::{
-    calibrate_noise, endpoint_sd, endpoint_spread_monte_carlo, hand_covariance,
-    min_jerk_rest_to_rest, plain_reach_commands, propagate_moments, rollout, whole_steps,
-    Calibration, Moments,
+    calibrate_noise, endpoint_sd, endpoint_spread_monte_carlo, hand_covariance, min_jerk_rest_to_rest, plain_reach_commands, propagate_moments, rollout, whole_steps, Calibration,
+    Moments,
 };
 
 /// What can go wrong in the arm model. Every message names the offending value.

@@ -46,20 +46,9 @@ pub struct Moments {
 }
 
 /// Propagates mean and covariance through the linearised noisy plant (module docs).
-pub fn propagate_moments(
-    arm: &Arm,
-    x0: &State,
-    commands: &[[f64; 2]],
-    dt: f64,
-    k: f64,
-) -> Moments {
+pub fn propagate_moments(arm: &Arm, x0: &State, commands: &[[f64; 2]], dt: f64, k: f64) -> Moments {
     let n = commands.len();
-    let mut m = Moments {
-        mean: Vec::with_capacity(n + 1),
-        cov: Vec::with_capacity(n + 1),
-        a: Vec::with_capacity(n),
-        b: Vec::with_capacity(n),
-    };
+    let mut m = Moments { mean: Vec::with_capacity(n + 1), cov: Vec::with_capacity(n + 1), a: Vec::with_capacity(n), b: Vec::with_capacity(n) };
     let mut x = *x0;
     let mut p = Mat8::zeros();
     m.mean.push(x);
@@ -90,15 +79,7 @@ pub fn hand_covariance(arm: &Arm, x: &State, p: &Mat8) -> Matrix2<f64> {
 }
 
 /// One noisy execution of a command sequence; `visit(k, &x_k)` sees every state, k = 0..=n.
-pub fn rollout(
-    arm: &Arm,
-    x0: &State,
-    commands: &[[f64; 2]],
-    dt: f64,
-    noise: SignalDependentNoise,
-    rng: &mut Rng,
-    mut visit: impl FnMut(usize, &State),
-) {
+pub fn rollout(arm: &Arm, x0: &State, commands: &[[f64; 2]], dt: f64, noise: SignalDependentNoise, rng: &mut Rng, mut visit: impl FnMut(usize, &State)) {
     let mut x = *x0;
     visit(0, &x);
     for (i, u) in commands.iter().enumerate() {
@@ -148,17 +129,9 @@ pub fn whole_steps(duration: f64, dt: f64) -> Result<usize, ArmError> {
 
 /// Feed-forward command of the minimum-jerk rest-to-rest reach: its torque met at every step
 /// end through the sampled muscle filter ([`Arm::commands_for_joint_path`]).
-pub fn plain_reach_commands(
-    arm: &Arm,
-    start: [f64; 2],
-    displacement: [f64; 2],
-    duration: f64,
-    dt: f64,
-) -> Result<Vec<[f64; 2]>, ArmError> {
+pub fn plain_reach_commands(arm: &Arm, start: [f64; 2], displacement: [f64; 2], duration: f64, dt: f64) -> Result<Vec<[f64; 2]>, ArmError> {
     let n = whole_steps(duration, dt)?;
-    arm.commands_for_joint_path(n, dt, |t| {
-        arm.inverse_kinematics_jet(&min_jerk_rest_to_rest(start, displacement, duration, t))
-    })
+    arm.commands_for_joint_path(n, dt, |t| arm.inverse_kinematics_jet(&min_jerk_rest_to_rest(start, displacement, duration, t)))
 }
 
 /// Per-axis RMS end-point SD `sqrt(tr Σ / 2)` predicted by the moments at the last step.
@@ -184,20 +157,9 @@ pub struct Calibration {
 }
 
 /// Calibrates k so that the plain reach ends with end-point SD `target_sd` (module docs).
-pub fn calibrate_noise(
-    arm: &Arm,
-    start: [f64; 2],
-    displacement: [f64; 2],
-    duration: f64,
-    dt: f64,
-    target_sd: f64,
-) -> Result<Calibration, ArmError> {
+pub fn calibrate_noise(arm: &Arm, start: [f64; 2], displacement: [f64; 2], duration: f64, dt: f64, target_sd: f64) -> Result<Calibration, ArmError> {
     if !(target_sd.is_finite() && target_sd > 0.0) {
-        return Err(ArmError::Parameter {
-            name: "target_sd",
-            value: target_sd,
-            reason: "must be finite and > 0",
-        });
+        return Err(ArmError::Parameter { name: "target_sd", value: target_sd, reason: "must be finite and > 0" });
     }
     let cmds = plain_reach_commands(arm, start, displacement, duration, dt)?;
     let x0 = Arm::rest_state(arm.inverse_kinematics(start)?);
@@ -205,26 +167,11 @@ pub fn calibrate_noise(
     if !(sd1.is_finite() && sd1 > 0.0) {
         return Err(ArmError::Singular);
     }
-    Ok(Calibration {
-        k: target_sd / sd1,
-        target_sd_m: target_sd,
-        sd_per_unit_k_m: sd1,
-        displacement_m: displacement,
-        duration_s: duration,
-        dt_s: dt,
-    })
+    Ok(Calibration { k: target_sd / sd1, target_sd_m: target_sd, sd_per_unit_k_m: sd1, displacement_m: displacement, duration_s: duration, dt_s: dt })
 }
 
 /// Monte Carlo end-point mean and covariance of a command sequence (`rollouts` noisy runs).
-pub fn endpoint_spread_monte_carlo(
-    arm: &Arm,
-    x0: &State,
-    commands: &[[f64; 2]],
-    dt: f64,
-    noise: SignalDependentNoise,
-    rollouts: usize,
-    seed: u64,
-) -> ([f64; 2], Matrix2<f64>) {
+pub fn endpoint_spread_monte_carlo(arm: &Arm, x0: &State, commands: &[[f64; 2]], dt: f64, noise: SignalDependentNoise, rollouts: usize, seed: u64) -> ([f64; 2], Matrix2<f64>) {
     let mut rng = Rng::seed_from(seed);
     let n = commands.len();
     let (mut sx, mut sy, mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0, 0.0, 0.0);
@@ -244,8 +191,7 @@ pub fn endpoint_spread_monte_carlo(
     }
     let r = rollouts.max(2) as f64;
     let (mx, my) = (sx / r, sy / r);
-    let c = Matrix2::new(sxx / r - mx * mx, sxy / r - mx * my, sxy / r - mx * my, syy / r - my * my)
-        * (r / (r - 1.0));
+    let c = Matrix2::new(sxx / r - mx * mx, sxy / r - mx * my, sxy / r - mx * my, syy / r - my * my) * (r / (r - 1.0));
     ([mx, my], c)
 }
 
@@ -268,15 +214,7 @@ mod tests {
         assert!((sd - 0.0075).abs() < 1e-12);
         // SD is linear in k.
         assert!((endpoint_sd(&arm, &x0, &cmds, 0.01, 2.0 * cal.k) - 0.015).abs() < 1e-12);
-        let (_, c) = endpoint_spread_monte_carlo(
-            &arm,
-            &x0,
-            &cmds,
-            0.01,
-            SignalDependentNoise { k: cal.k },
-            4000,
-            99,
-        );
+        let (_, c) = endpoint_spread_monte_carlo(&arm, &x0, &cmds, 0.01, SignalDependentNoise { k: cal.k }, 4000, 99);
         let mc_sd = (0.5 * c.trace()).sqrt();
         assert!((mc_sd / 0.0075 - 1.0).abs() < 0.05, "Monte Carlo SD {mc_sd}");
     }
@@ -290,8 +228,7 @@ mod tests {
         let k = 0.2;
         let m = propagate_moments(&arm, &x0, &cmds, 0.01, k);
         let s = hand_covariance(&arm, &m.mean[50], &m.cov[50]);
-        let (mean, c) =
-            endpoint_spread_monte_carlo(&arm, &x0, &cmds, 0.01, SignalDependentNoise { k }, 4000, 5);
+        let (mean, c) = endpoint_spread_monte_carlo(&arm, &x0, &cmds, 0.01, SignalDependentNoise { k }, 4000, 5);
         let pm = arm.hand(&m.mean[50]);
         let scale = s.trace();
         for r in 0..2 {

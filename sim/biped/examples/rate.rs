@@ -14,7 +14,8 @@ fn main() {
     let sweeps: u32 = a.get(5).and_then(|x| x.parse().ok()).unwrap_or(1);
     let friction_in_bias_pass = a.get(6).is_some_and(|x| x == "true");
     let stabilization_iterations: u32 = a.get(7).and_then(|x| x.parse().ok()).unwrap_or(1);
-    let cfg = BipedConfig { mode, joint_kind: kind, solver_iterations: iterations, pgs_iterations: sweeps, friction_in_bias_pass, stabilization_iterations, ..BipedConfig::default() };
+    let cfg =
+        BipedConfig { mode, joint_kind: kind, solver_iterations: iterations, pgs_iterations: sweeps, friction_in_bias_pass, stabilization_iterations, ..BipedConfig::default() };
     let mut b = Biped::new(cfg.clone()).expect("the default biped builds");
     let ticks = (seconds / cfg.tick_s()).round() as u32;
     let t0 = Instant::now();

@@ -319,11 +319,7 @@ impl BipedConfig {
         }
         for (i, j) in self.joints.iter().chain([&self.hip_abduction]).chain(self.hip_rotation.as_ref()).enumerate() {
             let name = JOINTS.get(i).copied().unwrap_or(if i == 9 { "hip_abduction" } else { "hip_rotation" });
-            let ok = [j.k, j.c, j.tau_max, j.min, j.max].iter().all(|x| x.is_finite())
-                && j.k >= 0.0
-                && j.c >= 0.0
-                && j.tau_max > 0.0
-                && j.min <= j.max;
+            let ok = [j.k, j.c, j.tau_max, j.min, j.max].iter().all(|x| x.is_finite()) && j.k >= 0.0 && j.c >= 0.0 && j.tau_max > 0.0 && j.min <= j.max;
             if !ok {
                 return bad(format!("joints[{i}] ({name}) = {j:?}: need finite k, c ≥ 0, tau_max > 0, min ≤ max"));
             }
@@ -552,7 +548,9 @@ impl Biped {
 
         let ground_body = world.bodies.insert(RigidBodyBuilder::fixed());
         let mut ground = Vec::new();
-        let ground_box = |half_len: f64, x: f64| ColliderBuilder::cuboid(half_len as f32, 0.5, c.ground_half_width_m as f32).translation(v3(x, -0.5, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build();
+        let ground_box = |half_len: f64, x: f64| {
+            ColliderBuilder::cuboid(half_len as f32, 0.5, c.ground_half_width_m as f32).translation(v3(x, -0.5, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build()
+        };
         if c.slope_deg == 0.0 {
             ground.push(world.colliders.insert_with_parent(ground_box(200.0, 0.0), ground_body, &mut world.bodies));
         } else {
@@ -568,11 +566,7 @@ impl Biped {
             let mut k = 0;
             while x < 60.0 {
                 let hgt = c.bump_height_m * if k % 2 == 0 { 1.0 } else { 0.5 };
-                let b = ColliderBuilder::cuboid(0.05, hgt as f32 / 2.0, 2.0)
-                    .translation(v3(x, hgt / 2.0, 0.0))
-                    .friction(c.friction as f32)
-                    .collision_groups(GROUND)
-                    .build();
+                let b = ColliderBuilder::cuboid(0.05, hgt as f32 / 2.0, 2.0).translation(v3(x, hgt / 2.0, 0.0)).friction(c.friction as f32).collision_groups(GROUND).build();
                 ground.push(world.colliders.insert_with_parent(b, ground_body, &mut world.bodies));
                 x += c.bump_spacing_m;
                 k += 1;
@@ -592,7 +586,11 @@ impl Biped {
             } else {
                 shape.mass(mass as f32)
             };
-            let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).rotation(v3(0.0, 0.0, phi)).can_sleep(false).locked_axes(lock).linvel(v3(c.initial_speed, 0.0, 0.0)));
+            let b = world.bodies.insert(RigidBodyBuilder::dynamic().translation(pos).rotation(v3(0.0, 0.0, phi)).can_sleep(false).locked_axes(lock).linvel(v3(
+                c.initial_speed,
+                0.0,
+                0.0,
+            )));
             world.colliders.insert_with_parent(shape.friction(c.friction as f32).collision_groups(BODY).build(), b, &mut world.bodies);
             bodies_list.push((name.to_string(), b, half));
             b
@@ -604,7 +602,17 @@ impl Biped {
         let hip_link_mass = if c.mode == Mode::Free { 1.0 } else { 0.0 };
         // With hip rotation, a yaw link of 0.5 kg per hip, also from the pelvis.
         let yaw_link_mass = if c.hip_rotation.is_some() { 0.5 } else { 0.0 };
-        let pelvis = add_body(&mut world, "pelvis", v3(0.0, pelvis_y, 0.0), 0.0, ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32), 0.1117 * m - 2.0 * (hip_link_mass + yaw_link_mass), [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32], locked, false);
+        let pelvis = add_body(
+            &mut world,
+            "pelvis",
+            v3(0.0, pelvis_y, 0.0),
+            0.0,
+            ColliderBuilder::cuboid(0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32),
+            0.1117 * m - 2.0 * (hip_link_mass + yaw_link_mass),
+            [0.08, (pelvis_h / 2.0) as f32, (hip_w / 2.0) as f32],
+            locked,
+            false,
+        );
         // Sagittal mode locks the waist's obliquity and rotation, so the two links between the
         // waist hinges are welded to the upper body there: one body and one hinge (tilt) instead
         // of three and three, the links' mass kept where it was (at the waist, on the upper body).
@@ -612,16 +620,50 @@ impl Biped {
         let waist_links = if sagittal {
             None
         } else {
-            let w1 = add_body(&mut world, "waist_1", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty(), true);
-            let w2 = add_body(&mut world, "waist_2", v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0), q[6], ColliderBuilder::cuboid(0.03, 0.03, 0.03), link_mass, [0.03; 3], LockedAxes::empty(), true);
+            let w1 = add_body(
+                &mut world,
+                "waist_1",
+                v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0),
+                q[6],
+                ColliderBuilder::cuboid(0.03, 0.03, 0.03),
+                link_mass,
+                [0.03; 3],
+                LockedAxes::empty(),
+                true,
+            );
+            let w2 = add_body(
+                &mut world,
+                "waist_2",
+                v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0),
+                q[6],
+                ColliderBuilder::cuboid(0.03, 0.03, 0.03),
+                link_mass,
+                [0.03; 3],
+                LockedAxes::empty(),
+                true,
+            );
             Some((w1, w2))
         };
         let (tx, ty) = rot(q[6], 0.0, upper_h / 2.0);
-        let trunk = add_body(&mut world, "upper_body", v3(tx, pelvis_y + pelvis_h / 2.0 + ty, 0.0), q[6], ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15), upper_m, [0.10, (upper_h / 2.0) as f32, 0.15], LockedAxes::empty(), false);
+        let trunk = add_body(
+            &mut world,
+            "upper_body",
+            v3(tx, pelvis_y + pelvis_h / 2.0 + ty, 0.0),
+            q[6],
+            ColliderBuilder::cuboid(0.10, (upper_h / 2.0) as f32, 0.15),
+            upper_m,
+            [0.10, (upper_h / 2.0) as f32, 0.15],
+            LockedAxes::empty(),
+            false,
+        );
         if sagittal {
             // The two links (0.03 m cubes, `link_mass` each, both at the waist) as one mass-only
             // collider of twice the mass (the same inertia); it touches nothing.
-            let links = ColliderBuilder::cuboid(0.03, 0.03, 0.03).translation(v3(0.0, -upper_h / 2.0, 0.0)).mass(2.0 * link_mass as f32).collision_groups(InteractionGroups::none()).build();
+            let links = ColliderBuilder::cuboid(0.03, 0.03, 0.03)
+                .translation(v3(0.0, -upper_h / 2.0, 0.0))
+                .mass(2.0 * link_mass as f32)
+                .collision_groups(InteractionGroups::none())
+                .build();
             world.colliders.insert_with_parent(links, trunk, &mut world.bodies);
         }
 
@@ -639,10 +681,34 @@ impl Biped {
             let (pt, ps, pf, kx, ax) = legs[leg];
             let tc = rot(pt, 0.0, -thigh_l / 2.0);
             let sc = rot(ps, 0.0, -shank_l / 2.0);
-            let thigh = add_body(&mut world, &format!("thigh_{nm}"), v3(tc.0, hip_y + tc.1, z), pt, ColliderBuilder::capsule_y((thigh_l / 2.0 - r_thigh) as f32, r_thigh as f32), 0.1416 * m, [r_thigh as f32, (thigh_l / 2.0) as f32, r_thigh as f32], LockedAxes::empty(), false);
-            let shank = add_body(&mut world, &format!("shank_{nm}"), v3(kx.0 + sc.0, hip_y + kx.1 + sc.1, z), ps, ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32), 0.0433 * m, [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32], LockedAxes::empty(), false);
+            let thigh = add_body(
+                &mut world,
+                &format!("thigh_{nm}"),
+                v3(tc.0, hip_y + tc.1, z),
+                pt,
+                ColliderBuilder::capsule_y((thigh_l / 2.0 - r_thigh) as f32, r_thigh as f32),
+                0.1416 * m,
+                [r_thigh as f32, (thigh_l / 2.0) as f32, r_thigh as f32],
+                LockedAxes::empty(),
+                false,
+            );
+            let shank = add_body(
+                &mut world,
+                &format!("shank_{nm}"),
+                v3(kx.0 + sc.0, hip_y + kx.1 + sc.1, z),
+                ps,
+                ColliderBuilder::capsule_y((shank_l / 2.0 - r_shank) as f32, r_shank as f32),
+                0.0433 * m,
+                [r_shank as f32, (shank_l / 2.0) as f32, r_shank as f32],
+                LockedAxes::empty(),
+                false,
+            );
             // Foot body: its origin at the ankle; heel box behind, toe box ahead (ankle at 25 %).
-            let foot = world.bodies.insert(RigidBodyBuilder::dynamic().translation(v3(ax.0, hip_y + ax.1, z)).rotation(v3(0.0, 0.0, pf)).can_sleep(false).linvel(v3(c.initial_speed, 0.0, 0.0)));
+            let foot = world.bodies.insert(RigidBodyBuilder::dynamic().translation(v3(ax.0, hip_y + ax.1, z)).rotation(v3(0.0, 0.0, pf)).can_sleep(false).linvel(v3(
+                c.initial_speed,
+                0.0,
+                0.0,
+            )));
             let half_w = FOOT_HALF_WIDTH_M as f32;
             let fm = 0.0137 * m;
             let heel = ColliderBuilder::cuboid((heel_len / 2.0) as f32, (ankle_h / 2.0) as f32, half_w)
@@ -669,21 +735,43 @@ impl Biped {
             // positive: +Y turns the right leg's toes out, −Y the left's) instead of the pelvis.
             let hip_parent = if c.mode == Mode::Free {
                 let (abd_parent, abd_anchor) = if c.hip_rotation.is_some() {
-                    let yaw = add_body(&mut world, &format!("hip_yaw_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), yaw_link_mass, [0.03; 3], LockedAxes::empty(), true);
+                    let yaw = add_body(
+                        &mut world,
+                        &format!("hip_yaw_{nm}"),
+                        v3(0.0, hip_y, z),
+                        0.0,
+                        ColliderBuilder::cuboid(0.03, 0.03, 0.03),
+                        yaw_link_mass,
+                        [0.03; 3],
+                        LockedAxes::empty(),
+                        true,
+                    );
                     rotation_joints.push(Some((pelvis, yaw, Vector::Y, -side as f32, v3(0.0, -pelvis_h / 2.0, z), v3(0.0, 0.0, 0.0))));
                     (yaw, v3(0.0, 0.0, 0.0))
                 } else {
                     (pelvis, v3(0.0, -pelvis_h / 2.0, z))
                 };
-                let link = add_body(&mut world, &format!("hip_{nm}"), v3(0.0, hip_y, z), 0.0, ColliderBuilder::cuboid(0.03, 0.03, 0.03), hip_link_mass, [0.03; 3], LockedAxes::empty(), true);
+                let link = add_body(
+                    &mut world,
+                    &format!("hip_{nm}"),
+                    v3(0.0, hip_y, z),
+                    0.0,
+                    ColliderBuilder::cuboid(0.03, 0.03, 0.03),
+                    hip_link_mass,
+                    [0.03; 3],
+                    LockedAxes::empty(),
+                    true,
+                );
                 abduction_joints.push(Some((abd_parent, link, Vector::X, -side as f32, abd_anchor, v3(0.0, 0.0, 0.0))));
                 (link, v3(0.0, 0.0, 0.0))
             } else {
                 (pelvis, v3(0.0, -pelvis_h / 2.0, z))
             };
-            let specs = [(hip_parent.0, thigh, hip_parent.1, v3(0.0, thigh_l / 2.0, 0.0), 1.0f32),
+            let specs = [
+                (hip_parent.0, thigh, hip_parent.1, v3(0.0, thigh_l / 2.0, 0.0), 1.0f32),
                 (thigh, shank, v3(0.0, -thigh_l / 2.0, 0.0), v3(0.0, shank_l / 2.0, 0.0), -1.0),
-                (shank, foot, v3(0.0, -shank_l / 2.0, 0.0), v3(0.0, 0.0, 0.0), 1.0)];
+                (shank, foot, v3(0.0, -shank_l / 2.0, 0.0), v3(0.0, 0.0, 0.0), 1.0),
+            ];
             for (p, ch, a1, a2, sign) in specs {
                 joints.push(Some((p, ch, Vector::Z, sign, a1, a2)));
             }
@@ -756,7 +844,13 @@ impl Biped {
             let links: Vec<(usize, f32)> = js
                 .iter()
                 .enumerate()
-                .filter_map(|(i, j)| if let JointHandle::Multibody(h) = j.handle { multibody_joints.get(h).map(|(_, id)| (id, j.sign * q.get(i).copied().unwrap_or(0.0) as f32)) } else { None })
+                .filter_map(|(i, j)| {
+                    if let JointHandle::Multibody(h) = j.handle {
+                        multibody_joints.get(h).map(|(_, id)| (id, j.sign * q.get(i).copied().unwrap_or(0.0) as f32))
+                    } else {
+                        None
+                    }
+                })
                 .collect();
             let mb = multibody_joints.get_multibody_mut(pelvis_link.multibody).ok_or_else(|| BipedError::Config("no multibody".into()))?;
             // The root's type (free or fixed) and its pose are read from its rigid body here.
@@ -885,7 +979,13 @@ impl Biped {
         // Twist of the relative rotation about the (parent-frame) axis.
         let d = rel.x * j.axis.x + rel.y * j.axis.y + rel.z * j.axis.z;
         let ang = 2.0 * d.atan2(rel.w);
-        let ang = if ang > std::f32::consts::PI { ang - 2.0 * std::f32::consts::PI } else if ang < -std::f32::consts::PI { ang + 2.0 * std::f32::consts::PI } else { ang };
+        let ang = if ang > std::f32::consts::PI {
+            ang - 2.0 * std::f32::consts::PI
+        } else if ang < -std::f32::consts::PI {
+            ang + 2.0 * std::f32::consts::PI
+        } else {
+            ang
+        };
         (j.sign * ang) as f64
     }
 
@@ -1161,7 +1261,14 @@ mod tests {
     /// a sagittal one with it is a named config error.
     #[test]
     fn the_hip_rotation_joint_turns_the_foot_and_the_biped_still_stands() {
-        let with = |joint_kind, solver_iterations, pgs_iterations| BipedConfig { mode: Mode::Free, joint_kind, solver_iterations, pgs_iterations, hip_rotation: Some(JointSpec::rotation_default()), ..BipedConfig::default() };
+        let with = |joint_kind, solver_iterations, pgs_iterations| BipedConfig {
+            mode: Mode::Free,
+            joint_kind,
+            solver_iterations,
+            pgs_iterations,
+            hip_rotation: Some(JointSpec::rotation_default()),
+            ..BipedConfig::default()
+        };
         stands(&with(Joints::Impulse, 1, 8), 10.0);
         stands(&with(Joints::Multibody, 1, 1), 10.0);
         let heading = |q: [f32; 4]| biomim_protocol::physics::heading(q.map(f64::from));
@@ -1373,7 +1480,15 @@ mod tests {
         // −0.004, no stabilization pass −0.009 and −0.011, as standing unpushed (−0.004 to
         // −0.010); 120 N·m topples every setting.
         let turn = |friction_in_bias_pass, stabilization_iterations| {
-            let cfg = BipedConfig { mode: Mode::Free, joint_kind: Joints::Impulse, solver_iterations: 1, pgs_iterations: 8, friction_in_bias_pass, stabilization_iterations, ..BipedConfig::default() };
+            let cfg = BipedConfig {
+                mode: Mode::Free,
+                joint_kind: Joints::Impulse,
+                solver_iterations: 1,
+                pgs_iterations: 8,
+                friction_in_bias_pass,
+                stabilization_iterations,
+                ..BipedConfig::default()
+            };
             let mut b = Biped::new(cfg).unwrap();
             let heading = |b: &Biped, n: &str| {
                 let r = rotation_of(b, n);

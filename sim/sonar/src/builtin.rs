@@ -96,8 +96,7 @@ impl MapBuilder {
     pub fn build(self) -> PixelMap {
         // Built-in maps are valid by construction (non-empty, free space present); a failure is
         // a bug in this file.
-        PixelMap::from_walls(&self.name, self.w, self.h, self.res, self.wall)
-            .expect("built-in maps are valid")
+        PixelMap::from_walls(&self.name, self.w, self.h, self.res, self.wall).expect("built-in maps are valid")
     }
 }
 
@@ -105,12 +104,7 @@ const T: f64 = 0.1; // wall thickness
 
 /// A 10 × 8 m room with three boxes.
 pub fn train_room() -> PixelMap {
-    MapBuilder::new("train_room", 10.0, 8.0)
-        .border(T)
-        .rect(2.0, 2.0, 3.2, 3.0)
-        .rect(6.5, 4.5, 7.5, 6.5)
-        .rect(4.0, 5.5, 5.0, 6.3)
-        .build()
+    MapBuilder::new("train_room", 10.0, 8.0).border(T).rect(2.0, 2.0, 3.2, 3.0).rect(6.5, 4.5, 7.5, 6.5).rect(4.0, 5.5, 5.0, 6.3).build()
 }
 
 /// A rectangular ring corridor 1.6 m wide around a 6.6 × 4.6 m block.
@@ -120,13 +114,7 @@ pub fn train_corridor_loop() -> PixelMap {
 
 /// Two 6 × 6 m rooms joined by a 1.2 m door, a box in each.
 pub fn train_two_rooms() -> PixelMap {
-    MapBuilder::new("train_two_rooms", 12.0, 6.0)
-        .border(T)
-        .rect(5.95, 0.0, 6.05, 6.0)
-        .clear(5.9, 2.4, 6.1, 3.6)
-        .rect(2.0, 3.5, 3.0, 4.5)
-        .rect(8.5, 1.5, 9.7, 2.3)
-        .build()
+    MapBuilder::new("train_two_rooms", 12.0, 6.0).border(T).rect(5.95, 0.0, 6.05, 6.0).clear(5.9, 2.4, 6.1, 3.6).rect(2.0, 3.5, 3.0, 4.5).rect(8.5, 1.5, 9.7, 2.3).build()
 }
 
 /// A 12 × 10 m office: a corridor along the bottom, three rooms above with doors, a desk.
@@ -151,11 +139,7 @@ pub fn test_office() -> PixelMap {
 /// A zigzag corridor: three parallel legs about 2.1 m wide, joined at alternate ends by 1.5 m
 /// openings.
 pub fn test_zigzag() -> PixelMap {
-    MapBuilder::new("test_zigzag", 10.0, 7.0)
-        .border(T)
-        .rect(0.0, 2.25, 8.4, 2.45)
-        .rect(1.6, 4.55, 10.0, 4.75)
-        .build()
+    MapBuilder::new("test_zigzag", 10.0, 7.0).border(T).rect(0.0, 2.25, 8.4, 2.45).rect(1.6, 4.55, 10.0, 4.75).build()
 }
 
 /// A 10 × 10 m hall with nine round pillars (0.4 m radius) on a 2.5 m grid and one off-grid.
@@ -173,9 +157,7 @@ pub fn test_pillars() -> PixelMap {
 /// outside the 3 m circle are wall.
 pub fn pool() -> PixelMap {
     let side = POOL_DIAMETER_M + 0.3;
-    MapBuilder::new("pool", side, side)
-        .outside_circle(side / 2.0, side / 2.0, POOL_DIAMETER_M / 2.0)
-        .build()
+    MapBuilder::new("pool", side, side).outside_circle(side / 2.0, side / 2.0, POOL_DIAMETER_M / 2.0).build()
 }
 
 /// The maps teaching data is sampled from.

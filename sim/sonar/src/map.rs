@@ -72,13 +72,7 @@ pub struct PixelMap {
 
 impl PixelMap {
     /// A map from a wall grid (row 0 at the bottom).
-    pub fn from_walls(
-        name: &str,
-        width: usize,
-        height: usize,
-        resolution_m: f64,
-        wall: Vec<bool>,
-    ) -> Result<PixelMap, MapError> {
+    pub fn from_walls(name: &str, width: usize, height: usize, resolution_m: f64, wall: Vec<bool>) -> Result<PixelMap, MapError> {
         let invalid = |detail: String| MapError::Invalid { name: name.to_string(), detail };
         if width == 0 || height == 0 || width > 20_000 || height > 20_000 {
             return Err(invalid(format!("size {width}×{height} must be 1..=20000 each")));
@@ -89,14 +83,7 @@ impl PixelMap {
         if !(resolution_m.is_finite() && resolution_m > 0.0) {
             return Err(invalid(format!("resolution {resolution_m} m/pixel must be > 0")));
         }
-        let map = PixelMap {
-            name: name.to_string(),
-            width,
-            height,
-            resolution_m,
-            origin: [0.0; 3],
-            wall,
-        };
+        let map = PixelMap { name: name.to_string(), width, height, resolution_m, origin: [0.0; 3], wall };
         if map.free_count() == 0 {
             return Err(MapError::NoFreeSpace { name: name.to_string() });
         }
@@ -104,14 +91,7 @@ impl PixelMap {
     }
 
     /// A map from grey values (row 0 at the **top**, as in image files) with a threshold rule.
-    fn from_grey_top_down(
-        name: &str,
-        width: usize,
-        height: usize,
-        resolution_m: f64,
-        grey: &[f64],
-        is_wall: impl Fn(f64) -> bool,
-    ) -> Result<PixelMap, MapError> {
+    fn from_grey_top_down(name: &str, width: usize, height: usize, resolution_m: f64, grey: &[f64], is_wall: impl Fn(f64) -> bool) -> Result<PixelMap, MapError> {
         let mut wall = vec![false; width * height];
         for r in 0..height {
             let j = height - 1 - r;
@@ -180,8 +160,7 @@ impl PixelMap {
     /// Loads a ROS map_server map: the YAML and the PGM or PNG image it names (relative to the
     /// YAML's folder).
     pub fn load_ros_yaml(path: &Path) -> Result<PixelMap, MapError> {
-        let text = fs::read_to_string(path)
-            .map_err(|source| MapError::Io { path: path.to_path_buf(), source })?;
+        let text = fs::read_to_string(path).map_err(|source| MapError::Io { path: path.to_path_buf(), source })?;
         let meta = RosMapYaml::parse(path, &text)?;
         let dir = path.parent().unwrap_or_else(|| Path::new("."));
         let image = dir.join(&meta.image);
@@ -189,12 +168,7 @@ impl PixelMap {
         let (w, h, grey) = match ext.as_str() {
             "pgm" => read_pgm_grey(&image)?,
             "png" => read_png_grey(&image)?,
-            other => {
-                return Err(MapError::Unsupported {
-                    path: image.clone(),
-                    detail: format!("extension `{other}` (only .pgm and .png are read)"),
-                })
-            }
+            other => return Err(MapError::Unsupported { path: image.clone(), detail: format!("extension `{other}` (only .pgm and .png are read)") }),
         };
         let name = file_stem(path);
         let mut map = PixelMap::from_grey_top_down(&name, w, h, meta.resolution, &grey, |g| {
@@ -226,8 +200,7 @@ impl PixelMap {
     pub fn write_ros(&self, yaml_path: &Path) -> Result<(), MapError> {
         let io = |source| MapError::Io { path: yaml_path.to_path_buf(), source };
         let pgm_path = yaml_path.with_extension("pgm");
-        let mut bytes = format!("P5\n# biomim {}\n{} {}\n255\n", self.name, self.width, self.height)
-            .into_bytes();
+        let mut bytes = format!("P5\n# biomim {}\n{} {}\n255\n", self.name, self.width, self.height).into_bytes();
         for r in 0..self.height {
             let j = self.height - 1 - r;
             for i in 0..self.width {
@@ -251,8 +224,7 @@ fn file_stem(path: &Path) -> String {
 /// Reads a PNG (any colour type and depth) into grey values 0..=255, row 0 at the top.
 /// Colour pixels become the mean of R, G and B, as ROS map_server does; alpha is ignored.
 pub fn read_png_grey(path: &Path) -> Result<(usize, usize, Vec<f64>), MapError> {
-    let file =
-        fs::File::open(path).map_err(|source| MapError::Io { path: path.to_path_buf(), source })?;
+    let file = fs::File::open(path).map_err(|source| MapError::Io { path: path.to_path_buf(), source })?;
     let png_err = |e: png::DecodingError| MapError::Png { path: path.to_path_buf(), detail: e.to_string() };
     let mut decoder = png::Decoder::new(BufReader::new(file));
     decoder.set_transformations(png::Transformations::normalize_to_color8());
@@ -271,12 +243,7 @@ pub fn read_png_grey(path: &Path) -> Result<(usize, usize, Vec<f64>), MapError> 
         png::ColorType::GrayscaleAlpha => 2,
         png::ColorType::Rgb => 3,
         png::ColorType::Rgba => 4,
-        png::ColorType::Indexed => {
-            return Err(MapError::Unsupported {
-                path: path.to_path_buf(),
-                detail: "indexed colour after expansion".into(),
-            })
-        }
+        png::ColorType::Indexed => return Err(MapError::Unsupported { path: path.to_path_buf(), detail: "indexed colour after expansion".into() }),
     };
     let mut grey = Vec::with_capacity(w * h);
     for r in 0..h {
@@ -331,9 +298,7 @@ pub fn parse_pgm(bytes: &[u8]) -> Result<(usize, usize, Vec<f64>), String> {
         "P2" => false,
         m => return Err(format!("magic `{m}` (want P2 or P5)")),
     };
-    let num = |s: String, what: &str| -> Result<usize, String> {
-        s.parse::<usize>().map_err(|_| format!("{what} `{s}` is not a positive integer"))
-    };
+    let num = |s: String, what: &str| -> Result<usize, String> { s.parse::<usize>().map_err(|_| format!("{what} `{s}` is not a positive integer")) };
     let w = num(next_token(&mut pos)?, "width")?;
     let h = num(next_token(&mut pos)?, "height")?;
     let maxval = num(next_token(&mut pos)?, "maxval")?;
@@ -351,17 +316,10 @@ pub fn parse_pgm(bytes: &[u8]) -> Result<(usize, usize, Vec<f64>), String> {
         let bpp = if maxval < 256 { 1 } else { 2 };
         let need = n * bpp;
         if bytes.len() < pos + need {
-            return Err(format!(
-                "raster has {} bytes, {w}×{h} at {bpp} byte(s) a pixel needs {need}",
-                bytes.len().saturating_sub(pos)
-            ));
+            return Err(format!("raster has {} bytes, {w}×{h} at {bpp} byte(s) a pixel needs {need}", bytes.len().saturating_sub(pos)));
         }
         for k in 0..n {
-            let v = if bpp == 1 {
-                bytes[pos + k] as usize
-            } else {
-                (bytes[pos + 2 * k] as usize) << 8 | bytes[pos + 2 * k + 1] as usize
-            };
+            let v = if bpp == 1 { bytes[pos + k] as usize } else { (bytes[pos + 2 * k] as usize) << 8 | bytes[pos + 2 * k + 1] as usize };
             if v > maxval {
                 return Err(format!("pixel {k} = {v} exceeds maxval {maxval}"));
             }
@@ -418,12 +376,8 @@ impl RosMapYaml {
             };
             let key = key.trim();
             let value = value.trim().trim_matches('"').trim_matches('\'');
-            let float = |v: &str| -> Result<f64, MapError> {
-                v.parse::<f64>()
-                    .ok()
-                    .filter(|x| x.is_finite())
-                    .ok_or_else(|| err(line, format!("`{key}: {v}` is not a finite number")))
-            };
+            let float =
+                |v: &str| -> Result<f64, MapError> { v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| err(line, format!("`{key}: {v}` is not a finite number"))) };
             match key {
                 "image" => {
                     if value.is_empty() {
@@ -433,10 +387,7 @@ impl RosMapYaml {
                 }
                 "resolution" => resolution = Some(float(value)?),
                 "origin" => {
-                    let inner = value
-                        .strip_prefix('[')
-                        .and_then(|v| v.strip_suffix(']'))
-                        .ok_or_else(|| err(line, format!("`origin: {value}` is not `[x, y, yaw]`")))?;
+                    let inner = value.strip_prefix('[').and_then(|v| v.strip_suffix(']')).ok_or_else(|| err(line, format!("`origin: {value}` is not `[x, y, yaw]`")))?;
                     let parts: Vec<&str> = inner.split(',').map(str::trim).collect();
                     if parts.len() != 3 {
                         return Err(err(line, format!("`origin` has {} values, want 3", parts.len())));
@@ -477,10 +428,7 @@ impl RosMapYaml {
             return Err(bad("thresholds must be in [0, 1]".into()));
         }
         if y.free_thresh > y.occupied_thresh {
-            return Err(bad(format!(
-                "free_thresh {} is above occupied_thresh {}",
-                y.free_thresh, y.occupied_thresh
-            )));
+            return Err(bad(format!("free_thresh {} is above occupied_thresh {}", y.free_thresh, y.occupied_thresh)));
         }
         Ok(y)
     }
@@ -491,10 +439,7 @@ pub fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Re
     let io = |source| MapError::Io { path: path.to_path_buf(), source };
     let enc_err = |e: png::EncodingError| MapError::Png { path: path.to_path_buf(), detail: e.to_string() };
     if rgb.len() != width * height * 3 {
-        return Err(MapError::Invalid {
-            name: path.display().to_string(),
-            detail: format!("{} bytes for a {width}×{height} RGB image", rgb.len()),
-        });
+        return Err(MapError::Invalid { name: path.display().to_string(), detail: format!("{} bytes for a {width}×{height} RGB image", rgb.len()) });
     }
     let file = fs::File::create(path).map_err(io)?;
     let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width as u32, height as u32);

@@ -20,8 +20,7 @@ use crate::map::PixelMap;
 /// Order and angles of the six sonars (r1..r6 in the paper's order), relative to the heading,
 /// counter-clockwise positive: backward 180°, rightward −90°, right-forward −45°, leftward +90°,
 /// left-forward +45°, forward 0°. The paper names the directions; the 45° diagonals are ours.
-pub const SONAR_NAMES: [&str; 6] =
-    ["backward", "rightward", "right-forward", "leftward", "left-forward", "forward"];
+pub const SONAR_NAMES: [&str; 6] = ["backward", "rightward", "right-forward", "leftward", "left-forward", "forward"];
 pub const SONAR_ANGLES_DEG: [f64; 6] = [180.0, -90.0, -45.0, 90.0, 45.0, 0.0];
 /// Indices into a reading, by direction.
 pub mod idx {
@@ -114,16 +113,7 @@ impl OffsetTable {
 
     /// The six cone readings (pixels) at (x, y) with heading `theta` (rad), for sonar axes
     /// `axes_rad` (relative to the heading), half-angle `half_rad`, range `max_px`.
-    pub fn cone_readings(
-        &self,
-        map: &PixelMap,
-        x: f64,
-        y: f64,
-        theta: f64,
-        axes_rad: &[f64; 6],
-        half_rad: f64,
-        max_px: f64,
-    ) -> [f64; 6] {
+    pub fn cone_readings(&self, map: &PixelMap, x: f64, y: f64, theta: f64, axes_rad: &[f64; 6], half_rad: f64, max_px: f64) -> [f64; 6] {
         let max_px = max_px.min(self.radius);
         let mut dirs = [(0.0, 0.0); 6];
         for k in 0..6 {

@@ -56,13 +56,7 @@ pub struct RobotSpec {
 
 impl Default for RobotSpec {
     fn default() -> Self {
-        RobotSpec {
-            radius_m: 0.2,
-            max_speed_m_s: 0.3,
-            max_reverse_m_s: 0.15,
-            max_turn_rad_s: 1.5,
-            turn_gain: 3.0,
-        }
+        RobotSpec { radius_m: 0.2, max_speed_m_s: 0.3, max_reverse_m_s: 0.15, max_turn_rad_s: 1.5, turn_gain: 3.0 }
     }
 }
 
@@ -78,19 +72,13 @@ impl RobotSpec {
             return (0.0, 0.0);
         }
         let phi = ty.atan2(tx);
-        let v = (self.max_speed_m_s * m.min(1.0) * phi.cos())
-            .clamp(-self.max_reverse_m_s, self.max_speed_m_s);
+        let v = (self.max_speed_m_s * m.min(1.0) * phi.cos()).clamp(-self.max_reverse_m_s, self.max_speed_m_s);
         let w = (self.turn_gain * phi).clamp(-self.max_turn_rad_s, self.max_turn_rad_s);
         (v, w)
     }
 
     fn check(&self) -> Result<(), String> {
-        let pos = [
-            ("radius_m", self.radius_m),
-            ("max_speed_m_s", self.max_speed_m_s),
-            ("max_turn_rad_s", self.max_turn_rad_s),
-            ("turn_gain", self.turn_gain),
-        ];
+        let pos = [("radius_m", self.radius_m), ("max_speed_m_s", self.max_speed_m_s), ("max_turn_rad_s", self.max_turn_rad_s), ("turn_gain", self.turn_gain)];
         for (n, v) in pos {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("robot.{n} = {v} must be finite and > 0"));
@@ -131,38 +119,19 @@ pub struct PoolDynamics {
 
 impl Default for PoolDynamics {
     fn default() -> Self {
-        PoolDynamics {
-            mass_kg: 60.0,
-            inertia_kg_m2: 8.0,
-            drag_surge: 40.0,
-            drag_yaw: 5.0,
-            max_thrust_n: 20.0,
-            max_moment_nm: 8.0,
-            gain_surge: 200.0,
-            gain_yaw: 40.0,
-        }
+        PoolDynamics { mass_kg: 60.0, inertia_kg_m2: 8.0, drag_surge: 40.0, drag_yaw: 5.0, max_thrust_n: 20.0, max_moment_nm: 8.0, gain_surge: 200.0, gain_yaw: 40.0 }
     }
 }
 
 impl PoolDynamics {
     fn check(&self) -> Result<(), String> {
-        let all = [
-            ("mass_kg", self.mass_kg),
-            ("inertia_kg_m2", self.inertia_kg_m2),
-            ("max_thrust_n", self.max_thrust_n),
-            ("max_moment_nm", self.max_moment_nm),
-        ];
+        let all = [("mass_kg", self.mass_kg), ("inertia_kg_m2", self.inertia_kg_m2), ("max_thrust_n", self.max_thrust_n), ("max_moment_nm", self.max_moment_nm)];
         for (n, v) in all {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("pool.{n} = {v} must be finite and > 0"));
             }
         }
-        let nonneg = [
-            ("drag_surge", self.drag_surge),
-            ("drag_yaw", self.drag_yaw),
-            ("gain_surge", self.gain_surge),
-            ("gain_yaw", self.gain_yaw),
-        ];
+        let nonneg = [("drag_surge", self.drag_surge), ("drag_yaw", self.drag_yaw), ("gain_surge", self.gain_surge), ("gain_yaw", self.gain_yaw)];
         for (n, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("pool.{n} = {v} must be finite and >= 0"));
@@ -173,14 +142,9 @@ impl PoolDynamics {
 
     /// Accelerations (m/s², rad/s²) at velocities (v, ω) for commands (v_cmd, ω_cmd).
     pub fn accel(&self, v: f64, w: f64, v_cmd: f64, w_cmd: f64) -> (f64, f64) {
-        let f = (self.gain_surge * (v_cmd - v) + self.drag_surge * v_cmd * v_cmd.abs())
-            .clamp(-self.max_thrust_n, self.max_thrust_n);
-        let n = (self.gain_yaw * (w_cmd - w) + self.drag_yaw * w_cmd * w_cmd.abs())
-            .clamp(-self.max_moment_nm, self.max_moment_nm);
-        (
-            (f - self.drag_surge * v * v.abs()) / self.mass_kg,
-            (n - self.drag_yaw * w * w.abs()) / self.inertia_kg_m2,
-        )
+        let f = (self.gain_surge * (v_cmd - v) + self.drag_surge * v_cmd * v_cmd.abs()).clamp(-self.max_thrust_n, self.max_thrust_n);
+        let n = (self.gain_yaw * (w_cmd - w) + self.drag_yaw * w_cmd * w_cmd.abs()).clamp(-self.max_moment_nm, self.max_moment_nm);
+        ((f - self.drag_surge * v * v.abs()) / self.mass_kg, (n - self.drag_yaw * w * w.abs()) / self.inertia_kg_m2)
     }
 }
 
@@ -206,12 +170,7 @@ pub struct WorldConfig {
 
 impl Default for WorldConfig {
     fn default() -> Self {
-        WorldConfig {
-            robot: RobotSpec::default(),
-            sonar: SonarSpec::default(),
-            plant: Plant::Kinematic,
-            dt_s: 0.1,
-        }
+        WorldConfig { robot: RobotSpec::default(), sonar: SonarSpec::default(), plant: Plant::Kinematic, dt_s: 0.1 }
     }
 }
 
@@ -244,10 +203,7 @@ impl WorldConfig {
         }
         let r_px = self.robot.radius_m / map.resolution_m();
         if r_px < 1.0 {
-            return Err(WorldError::Config(format!(
-                "robot radius {} m is {r_px:.2} pixels on map `{}`; at least 1 pixel is needed",
-                self.robot.radius_m, map.name
-            )));
+            return Err(WorldError::Config(format!("robot radius {} m is {r_px:.2} pixels on map `{}`; at least 1 pixel is needed", self.robot.radius_m, map.name)));
         }
         if s.max_range_m / map.resolution_m() > 4000.0 {
             return Err(WorldError::Config("sonar range above 4000 pixels".into()));
@@ -338,12 +294,7 @@ impl SonarWorld {
     }
 
     /// A random collision-free pose with at least `margin_m` between the disc and any wall.
-    pub fn random_free_pose(
-        map: &PixelMap,
-        cfg: &WorldConfig,
-        margin_m: f64,
-        rng: &mut Rng,
-    ) -> Result<Pose, WorldError> {
+    pub fn random_free_pose(map: &PixelMap, cfg: &WorldConfig, margin_m: f64, rng: &mut Rng) -> Result<Pose, WorldError> {
         cfg.check(map)?;
         let res = map.resolution_m();
         let table = OffsetTable::new(cfg.robot.radius_m / res + margin_m.max(0.0) / res + 2.0);
@@ -423,15 +374,7 @@ impl SonarWorld {
     pub fn reading_at(&self, pose: Pose) -> Reading {
         let res = self.map.resolution_m();
         let s = &self.cfg.sonar;
-        let ranges_px = self.table.cone_readings(
-            &self.map,
-            pose.x_m / res,
-            pose.y_m / res,
-            pose.theta,
-            &self.axes,
-            (s.cone_deg / 2.0).to_radians(),
-            s.max_range_m / res,
-        );
+        let ranges_px = self.table.cone_readings(&self.map, pose.x_m / res, pose.y_m / res, pose.theta, &self.axes, (s.cone_deg / 2.0).to_radians(), s.max_range_m / res);
         let mut ranges_m = [0.0; 6];
         for k in 0..6 {
             ranges_m[k] = ranges_px[k] * res;
@@ -466,10 +409,7 @@ impl SonarWorld {
         // Bound on speed during the step, to choose sub-steps of at most 0.25 px and 0.05 rad.
         let (v_bound, w_bound) = match &self.cfg.plant {
             Plant::Kinematic => (v_cmd.abs(), w_cmd.abs()),
-            Plant::Pool(p) => (
-                self.v.abs().max(v_cmd.abs()) + p.max_thrust_n / p.mass_kg * dt,
-                self.omega.abs().max(w_cmd.abs()) + p.max_moment_nm / p.inertia_kg_m2 * dt,
-            ),
+            Plant::Pool(p) => (self.v.abs().max(v_cmd.abs()) + p.max_thrust_n / p.mass_kg * dt, self.omega.abs().max(w_cmd.abs()) + p.max_moment_nm / p.inertia_kg_m2 * dt),
         };
         let n_sub = ((v_bound * dt / res / 0.25).ceil().max((w_bound * dt / 0.05).ceil()).max(1.0)) as usize;
         let h = dt / n_sub as f64;
@@ -512,15 +452,6 @@ impl SonarWorld {
             self.collisions += 1;
         }
         let reading = self.reading();
-        Ok(StepOutcome {
-            tick: self.tick,
-            pose: self.pose,
-            reading,
-            collided,
-            clearance_m: self.clearance_m(),
-            moved_m: moved,
-            v_m_s: self.v,
-            omega_rad_s: self.omega,
-        })
+        Ok(StepOutcome { tick: self.tick, pose: self.pose, reading, collided, clearance_m: self.clearance_m(), moved_m: moved, v_m_s: self.v, omega_rad_s: self.omega })
     }
 }

@@ -212,10 +212,7 @@ fn start_in_a_wall_and_bad_commands_are_errors() {
     assert!(matches!(w.step([f64::NAN, 0.0]), Err(WorldError::BadCommand(..))));
     let mut bad = WorldConfig::default();
     bad.robot.radius_m = 0.01; // below a pixel
-    assert!(matches!(
-        SonarWorld::new(builtin::train_room(), bad, p, 1),
-        Err(WorldError::Config(_))
-    ));
+    assert!(matches!(SonarWorld::new(builtin::train_room(), bad, p, 1), Err(WorldError::Config(_))));
 }
 
 #[test]

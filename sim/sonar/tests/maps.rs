@@ -33,11 +33,8 @@ fn ros_pgm_yaml_round_trip_and_origin() {
     assert_eq!(back.walls(), m.walls());
     assert_eq!(back.resolution_m(), 0.05);
     // Hand-written YAML with an origin and comments.
-    std::fs::write(
-        &y,
-        "# a map\nimage: office.pgm\nresolution: 0.05\norigin: [-1.5, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196  # default\nmode: trinary\n",
-    )
-    .unwrap();
+    std::fs::write(&y, "# a map\nimage: office.pgm\nresolution: 0.05\norigin: [-1.5, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196  # default\nmode: trinary\n")
+        .unwrap();
     let back = PixelMap::load_ros_yaml(&y).unwrap();
     assert_eq!(back.origin(), [-1.5, 2.0, 0.0]);
     assert_eq!(back.walls(), m.walls());
