@@ -177,6 +177,9 @@ enum ServiceCmd {
         /// Fault injection for tests: sleep this many ms per genome before each batch.
         #[arg(long, hide = true)]
         delay_per_genome_ms: Option<u64>,
+        /// Fault injection for tests: answer batch N + 1 and later ones with errors of −1.
+        #[arg(long, hide = true)]
+        negative_errors_after_batches: Option<u64>,
     },
     /// The GA coordinator: runs the staged fit with the workers it finds.
     GaCoordinator {
@@ -919,12 +922,12 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
     let shutdown = Shutdown::new();
     shutdown.on_signals();
     match which {
-        ServiceCmd::GaWorker { session, instance, crash_after_batches, stall_after_batches, delay_per_genome_ms } => {
+        ServiceCmd::GaWorker { session, instance, crash_after_batches, stall_after_batches, delay_per_genome_ms, negative_errors_after_batches } => {
             let s = biomim_runtime::open(&session.options()).await?;
             let inst = instance.unwrap_or_else(|| default_instance("w"));
             let ctx = ServiceCtx::start_serving(&s, service::GA_WORKER, &inst).await?;
             let delay_per_genome = delay_per_genome_ms.map(Duration::from_millis);
-            run_worker(ctx, shutdown, WorkerOptions { crash_after_batches, stall_after_batches, delay_per_genome }).await?;
+            run_worker(ctx, shutdown, WorkerOptions { crash_after_batches, stall_after_batches, delay_per_genome, negative_errors_after_batches }).await?;
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
             Ok(0)
         }

@@ -259,3 +259,32 @@ fn late_answers_count_when_every_batch_outlasts_the_timeout() {
     assert!(err.contains("late answer to a re-queued batch"), "no late answer was recorded\n{}", logs());
     assert_same_fit(&reference, &results(&run_dir), &logs());
 }
+
+/// A step whose score is broken (every answer from batch 3 on has errors of −1, which the
+/// coordinator rejects, as when session 14's heading term first scored negative): the
+/// coordinator gives up after `GENOME_FAILURES_MAX` failed evaluations of a genome with an error
+/// that names the step, the genome and the way back (`--resume`), instead of re-queuing it for
+/// ever; the worker keeps serving.
+#[test]
+fn a_genome_that_fails_on_every_evaluation_stops_the_run_with_its_cause() {
+    let dir = temp_dir("broken-score");
+    let (router, router_ep) = start_router(&dir);
+    let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    let broken: &[&str] = &["--negative-errors-after-batches", "2"];
+    let mut workers = start_workers(&dir, &client, &[("w1", broken)]);
+    let (mut coord, run_dir) = start_coordinator(&dir, None, &client, FIT);
+    let code = coord.wait(Duration::from_secs(120));
+    let worker_serving = workers[0].is_running();
+    let logs = || [&router, &coord].into_iter().chain(&workers).map(|p| p.logs()).collect::<Vec<_>>().join("\n");
+    assert_ne!(code, 0, "the coordinator finished on rejected answers\n{}", logs());
+    assert!(workers[0].stderr().contains("answering errors of -1"), "the fault was never injected\n{}", logs());
+    let err = coord.stderr();
+    assert!(err.contains("an error is negative"), "no answer was rejected\n{}", logs());
+    let stop = err.lines().find(|l| l.contains("failed 3 evaluations")).unwrap_or_else(|| panic!("no stop naming the genome\n{}", logs()));
+    assert!(stop.contains("step i generation 0: genome") && stop.contains("w1") && stop.contains("--resume"), "{stop}");
+    assert!(!run_dir.join("results.json").exists());
+    assert!(worker_serving, "the worker died with the run\n{}", logs());
+    let all = logs();
+    workers[0].signal(15);
+    assert_eq!(workers[0].wait(Duration::from_secs(30)), 0, "{all}");
+}

@@ -383,6 +383,12 @@ impl Message for EvalBatch {
     }
 }
 
+/// A worker's error answer for a batch it did not finish because it is shutting down (its
+/// coordinator re-queues the batch without counting it against the genomes).
+pub const WORKER_STOPPING: &str = "the worker is stopping";
+/// A worker's error answer for a batch whose problem it does not hold (the next batch carries it).
+pub const UNKNOWN_PROBLEM: &str = "unknown problem";
+
 /// The worker's answer: one error per genome, in batch order.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EvalResult {

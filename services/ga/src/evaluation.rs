@@ -276,7 +276,13 @@ pub fn evaluate_batch_while(problem: &EvalProblem, genomes: &[String], go: impl 
             return Ok(None);
         }
         let g = crate::genome::Genome::from_hex(h, bits).map_err(|e| format!("genome {i} for step ({}): {e}", problem.step.roman()))?;
-        out.push(ev.error(&g.values(&coding)).map_err(|e| e.to_string())?);
+        let e = ev.error(&g.values(&coding)).map_err(|e| e.to_string())?;
+        // The coordinator rejects a result with such an error; named here, it says which genome
+        // of which step (a fault in the step's score, not in the bus).
+        if !(e.is_finite() && e >= 0.0) {
+            return Err(format!("genome {i} for step ({}) scored an error of {e}: an error must be finite and at least 0 (a fault in the step's score)", problem.step.roman()));
+        }
+        out.push(e);
     }
     Ok(Some(out))
 }

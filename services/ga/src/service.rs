@@ -31,6 +31,9 @@ pub struct WorkerOptions {
     pub stall_after_batches: Option<u64>,
     /// Sleep this long per genome before evaluating a batch (a slow or loaded host).
     pub delay_per_genome: Option<Duration>,
+    /// Answer batch N + 1 and later ones with errors of −1 (a step whose score is broken: the
+    /// coordinator rejects such answers, and gives up after [`GENOME_FAILURES_MAX`]).
+    pub negative_errors_after_batches: Option<u64>,
 }
 
 /// Runs a GA worker until shutdown. Batches are decoded as they arrive (on the runtime) and
@@ -48,7 +51,7 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
     let busy_us = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let mut first_batch: Option<Instant> = None;
     let mut stalled = Vec::new();
-    let (jobs, job_rx) = std::sync::mpsc::channel::<(Arc<EvalProblem>, EvalBatch, biomim_runtime::zenoh::query::Query)>();
+    let (jobs, job_rx) = std::sync::mpsc::channel::<(Arc<EvalProblem>, EvalBatch, biomim_runtime::zenoh::query::Query, bool)>();
     // The problems this worker was sent, by id (the last few: a step's problem is sent once).
     let mut problems: VecDeque<(String, Arc<EvalProblem>)> = VecDeque::new();
     // Set when the worker stops: the evaluation thread then stops within one genome and answers
@@ -59,7 +62,7 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
         .name(format!("ga-eval-{}", ctx.instance))
         .spawn(move || {
             use biomim_runtime::zenoh::Wait;
-            while let Ok((problem, batch, query)) = job_rx.recv() {
+            while let Ok((problem, batch, query, negative)) = job_rx.recv() {
                 counters.set_run_id(Some(batch.run_id.clone()));
                 counters.set_work(format!("batch {} ({} genomes, step {} gen {})", batch.batch_id, batch.genomes.len(), problem.step.roman(), batch.generation));
                 let t = Instant::now();
@@ -72,9 +75,12 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
                 match res {
                     Ok(Ok(None)) => {
                         tracing::info!("ga-worker {instance}: stopping; batch {} not finished, left to its coordinator", batch.batch_id);
-                        let _ = query.reply_err(format!("{reply_key}: the worker is stopping: batch {} not finished", batch.batch_id)).wait();
+                        let _ = query.reply_err(format!("{reply_key}: {}: batch {} not finished", biomim_protocol::ga::WORKER_STOPPING, batch.batch_id)).wait();
                     }
-                    Ok(Ok(Some(errors))) => {
+                    Ok(Ok(Some(mut errors))) => {
+                        if negative {
+                            errors.iter_mut().for_each(|e| *e = -1.0);
+                        }
                         counters.handled();
                         let reply = EvalResult { run_id: batch.run_id, batch_id: batch.batch_id, worker: instance.clone(), errors };
                         if let Err(e) = query.reply(reply_key.as_str(), encode(&reply)).encoding(ENCODING_JSON).express(true).wait() {
@@ -124,7 +130,7 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             (None, Some(id)) => match problems.iter().find(|(k, _)| k == id) {
                 Some((_, p)) => p.clone(),
                 None => {
-                    let why = format!("unknown problem `{id}`: send it with the batch");
+                    let why = format!("{} `{id}`: send it with the batch", biomim_protocol::ga::UNKNOWN_PROBLEM);
                     ctx.counters.reject(&key, &why);
                     let _ = query.reply_err(format!("{key}: {why}")).await;
                     continue;
@@ -146,7 +152,11 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             stalled.push(query);
             continue;
         }
-        if jobs.send((problem, batch, query)).is_err() {
+        let negative = opts.negative_errors_after_batches.is_some_and(|n| received > n);
+        if negative && received == opts.negative_errors_after_batches.unwrap_or(0) + 1 {
+            eprintln!("ga-worker {}: answering errors of -1 from batch {} on as asked (--negative-errors-after-batches)", ctx.instance, batch.batch_id);
+        }
+        if jobs.send((problem, batch, query, negative)).is_err() {
             return Err(anyhow!("ga-worker {}: the evaluation thread stopped", ctx.instance));
         }
     }
@@ -274,8 +284,26 @@ impl Watchdog {
 const QUERY_BACKSTOP: Duration = Duration::from_secs(24 * 3600);
 
 enum Event {
-    Reply { batch_id: u64, worker: String, result: Result<EvalResult, String> },
+    Reply { batch_id: u64, worker: String, result: Result<EvalResult, BatchFailure> },
 }
+
+/// Why a batch came back without errors, and whether its genomes are to blame.
+#[derive(Debug)]
+struct BatchFailure {
+    why: String,
+    /// The worker evaluated the batch and answered an error, or an answer the coordinator
+    /// rejects (a negative error, say): the same genomes would fail the same way on any worker.
+    /// Not for a worker that is stopping, lost the problem, or did not answer: those are the
+    /// bus's or the worker's, and their batches are re-queued without limit.
+    genome_fault: bool,
+}
+
+/// Evaluations a genome may fail (answered with an error by a worker that was not stopping,
+/// or rejected) before the coordinator gives up the run: a fault in a step's score fails on
+/// every worker, and re-queuing it would go on for ever (measured: 1,897 re-queues in 17 min
+/// of one generation when a score went negative, session 14). 3: a worker that lost its
+/// problem fails a batch once, and the next batch carries the problem.
+pub const GENOME_FAILURES_MAX: u32 = 3;
 
 /// The batches out with workers, and how the next ones are cut and sent.
 struct Dispatcher<'a> {
@@ -341,7 +369,7 @@ impl Dispatcher<'_> {
                 tokio::spawn(async move {
                     let result = match sent {
                         Ok(replies) => await_worker(replies, &key, timeout).await,
-                        Err(e) => Err(e),
+                        Err(why) => Err(BatchFailure { why, genome_fault: false }),
                     };
                     let _ = tx.send(Event::Reply { batch_id, worker: w, result });
                 });
@@ -385,6 +413,8 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
     // Genome indices waiting for a batch; re-queued ones go to the front.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut answered: BTreeMap<String, u64> = BTreeMap::new();
+    // Failed evaluations per genome index of the current generation ([`GENOME_FAILURES_MAX`]).
+    let mut failures: BTreeMap<usize, u32> = BTreeMap::new();
     // Time the coordinator spends between generations (report, breeding, checkpoint): the serial
     // part of a distributed run.
     let mut between_generations = Duration::ZERO;
@@ -416,6 +446,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 let (label, step) = (fit.current().label.clone(), fit.current().step);
                 let generation = fit.generation();
                 let adv = fit.advance();
+                failures.clear();
                 let stats = match &adv {
                     Advance::Generation { stats, .. } | Advance::StepDone { stats, .. } => *stats,
                     Advance::Waiting => continue,
@@ -492,7 +523,21 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                             requeue(&mut queue, flight.indices);
                         }
                     }
-                    Err(why) => {
+                    Err(BatchFailure { why, genome_fault }) => {
+                        if genome_fault && current(&flight) {
+                            for &i in &flight.indices {
+                                let n = failures.entry(i).or_insert(0);
+                                *n += 1;
+                                if *n >= GENOME_FAILURES_MAX {
+                                    return Err(anyhow!(
+                                        "step {} generation {}: genome {i} failed {n} evaluations, the last on {worker}: {why}; the run stops (the checkpoint holds the last complete generation: fix the cause, then --resume {})",
+                                        fit.current().label,
+                                        fit.generation(),
+                                        opts.run_dir.display()
+                                    ));
+                                }
+                            }
+                        }
                         tracing::warn!(%worker, batch_id, "batch failed, {}: {why}", if is_late { "re-queued already" } else { "re-queued" });
                         // It may have lost (or never had) the problem: the next batch carries it.
                         d.has_problem.remove(&worker);
@@ -607,11 +652,14 @@ async fn await_worker(
     replies: biomim_runtime::zenoh::handlers::FifoChannelHandler<biomim_runtime::zenoh::query::Reply>,
     key: &str,
     timeout: Duration,
-) -> Result<EvalResult, String> {
+) -> Result<EvalResult, BatchFailure> {
     biomim_runtime::first_reply::<EvalResult>(replies).await.map_err(|e| match e {
-        ReplyError::None => format!("no reply from {key} within {:.1} s", timeout.as_secs_f64()),
-        ReplyError::Error(e) => format!("worker error: {e}"),
-        ReplyError::Invalid(e) => e,
+        ReplyError::None => BatchFailure { why: format!("no reply from {key} within {:.1} s", timeout.as_secs_f64()), genome_fault: false },
+        ReplyError::Error(e) => {
+            let transient = e.contains(biomim_protocol::ga::WORKER_STOPPING) || e.contains(biomim_protocol::ga::UNKNOWN_PROBLEM);
+            BatchFailure { why: format!("worker error: {e}"), genome_fault: !transient }
+        }
+        ReplyError::Invalid(e) => BatchFailure { why: e, genome_fault: true },
     })
 }
 

@@ -206,9 +206,12 @@ pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
 }
 
 /// One trial's credit in the score: [`credit`] less `heading_m_per_rad` for every radian the
-/// pelvis' heading swung over the trial (`WalkProblem::heading_m_per_rad`; 0: [`credit`]).
+/// pelvis' heading swung over the trial (`WalkProblem::heading_m_per_rad`; 0: [`credit`]), and
+/// never below 0, so that the error stays in (0, 1]: a genome that spins as it falls earns
+/// nothing, as one that falls at once does (measured: without the floor, genomes of the first
+/// generation scored negative errors, which the coordinator rejects).
 pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, heading_m_per_rad: f64) -> f64 {
-    credit(m) - heading_m_per_rad * m.heading_range_rad
+    (credit(m) - heading_m_per_rad * m.heading_range_rad).max(0.0)
 }
 
 /// The most distance a stride earns, m (human strides are about 1.4 m; our walkers' 0.3–0.4 m).
@@ -299,6 +302,9 @@ mod tests {
         // A straighter walk of the same distance scores higher.
         let straight = biomim_physics::walk::TrialMetrics { heading_range_rad: 0.4, ..weave };
         assert!(trial_credit(&straight, 10.0) > trial_credit(&weave, 10.0));
+        // A fall that spins: 1 stride in 2 s, a turn of 3 rad: no credit, not less than none.
+        let spin = biomim_physics::walk::TrialMetrics { heading_range_rad: 3.0, ..m(true, 2.0, 0.5, 1) };
+        assert_eq!(trial_credit(&spin, 10.0), 0.0);
     }
 
     #[test]
