@@ -47,11 +47,12 @@
 //! (measured: without it the best walker fell at 59.5 s of 60 with 18.9 m). The roulette fitness
 //! 1/E² grows with all three.
 //!
-//! Heading (`walk.ga_heading_m_per_rad`, h; absent: 0): each trial's credit loses h·Δψ, Δψ the
-//! range its pelvis' heading swung over (max − min, unwrapped). Distance counts only up to 1 m a
-//! stride, so without it a weave costs a walker nothing: session 13's default walker, scored
-//! without it, swung 75° over its 60 s walk (README). With h = 10, a 75° swing costs 13 m of
-//! credit, about what 26 s of survival earns.
+//! Heading (`walk.ga_heading_m_per_rad`, h; absent: 0): a trial that ends upright loses h·Δψ
+//! of its credit, Δψ the range its pelvis' heading swung over (max − min, unwrapped), at most
+//! its completion credit (10 m). Distance counts only up to 1 m a stride, so without it a weave
+//! costs a walker nothing: session 13's default walker, scored without it, swung 75° over its
+//! 60 s walk (README). With h = 6 a 75° swing costs 7.9 m, a 30° one 3.1 m. Falls do not pay it
+//! (see [`trial_credit`]).
 //!
 //! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
 //! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
@@ -200,18 +201,42 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
 pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
     let strides = m.strides as f64;
     let distance = m.distance_m.max(0.0).min(METRES_PER_STRIDE * strides);
-    let rate = if m.time_s > 0.0 { (strides * GOAL_STRIDE_PERIOD_S / m.time_s).min(1.0) } else { 0.0 };
-    let upright = if m.fell { 0.0 } else { COMPLETION_M * rate };
+    let rate = stepping_rate(m);
+    let upright = completion_credit(m);
     distance + (STANDING_M_PER_S + (SURVIVAL_M_PER_S - STANDING_M_PER_S) * rate) * m.time_s + upright
 }
 
-/// One trial's credit in the score: [`credit`] less `heading_m_per_rad` for every radian the
-/// pelvis' heading swung over the trial (`WalkProblem::heading_m_per_rad`; 0: [`credit`]), and
-/// never below 0, so that the error stays in (0, 1]: a genome that spins as it falls earns
-/// nothing, as one that falls at once does (measured: without the floor, genomes of the first
-/// generation scored negative errors, which the coordinator rejects).
+/// One trial's credit in the score: [`credit`], and for a trial that ends upright, less
+/// `heading_m_per_rad` for every radian the pelvis' heading swung over it
+/// (`WalkProblem::heading_m_per_rad`; 0: [`credit`]), at most the completion credit the trial
+/// earned. Only the walks that end upright pay it, so it ranks walkers without blinding the
+/// search for them (measured: charged to every trial, floored at 0, nearly every genome of the
+/// first 19 generations scored 0, a fall twisting the pelvis as much as a weave, and the best
+/// error was 0.45 at generation 19; session 13's run, without the term, ended at 0.0110).
 pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, heading_m_per_rad: f64) -> f64 {
-    (credit(m) - heading_m_per_rad * m.heading_range_rad).max(0.0)
+    let c = credit(m);
+    if m.fell {
+        return c;
+    }
+    c - (heading_m_per_rad * m.heading_range_rad).min(completion_credit(m))
+}
+
+/// The stepping rate r = min(1, n · 3 s / t) of a trial ([`credit`]).
+pub fn stepping_rate(m: &biomim_physics::walk::TrialMetrics) -> f64 {
+    if m.time_s > 0.0 {
+        (m.strides as f64 * GOAL_STRIDE_PERIOD_S / m.time_s).min(1.0)
+    } else {
+        0.0
+    }
+}
+
+/// The completion credit of a trial: 10·r if it ends upright, else 0 ([`credit`]).
+pub fn completion_credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
+    if m.fell {
+        0.0
+    } else {
+        COMPLETION_M * stepping_rate(m)
+    }
 }
 
 /// The most distance a stride earns, m (human strides are about 1.4 m; our walkers' 0.3–0.4 m).
@@ -298,13 +323,16 @@ mod tests {
         // The heading term: the walker above, its heading swinging over 1.3 rad.
         let weave = biomim_physics::walk::TrialMetrics { heading_range_rad: 1.3, ..m(false, 60.0, 17.0, 46) };
         assert_eq!(trial_credit(&weave, 0.0), credit(&weave), "no weight, no term");
-        assert!((trial_credit(&weave, 10.0) - (57.0 - 13.0)).abs() < 1e-12);
+        assert!((trial_credit(&weave, 5.0) - (57.0 - 6.5)).abs() < 1e-12);
         // A straighter walk of the same distance scores higher.
         let straight = biomim_physics::walk::TrialMetrics { heading_range_rad: 0.4, ..weave };
-        assert!(trial_credit(&straight, 10.0) > trial_credit(&weave, 10.0));
-        // A fall that spins: 1 stride in 2 s, a turn of 3 rad: no credit, not less than none.
+        assert!(trial_credit(&straight, 5.0) > trial_credit(&weave, 5.0));
+        // At most the completion credit: a walker that turned round still beats a fall.
+        let round = biomim_physics::walk::TrialMetrics { heading_range_rad: 4.0, ..weave };
+        assert!((trial_credit(&round, 5.0) - 47.0).abs() < 1e-12);
+        // A fall that spins pays nothing: 1 stride in 2 s, a turn of 3 rad.
         let spin = biomim_physics::walk::TrialMetrics { heading_range_rad: 3.0, ..m(true, 2.0, 0.5, 1) };
-        assert_eq!(trial_credit(&spin, 10.0), 0.0);
+        assert_eq!(trial_credit(&spin, 5.0), credit(&spin));
     }
 
     #[test]
