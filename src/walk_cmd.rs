@@ -101,7 +101,11 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
                 n => format!("{n} flat trials of {} s from start speeds spread ±2 %", w.ga_trial_s),
             };
             let drawn = if w.ga_fresh_trials { ", drawn anew each generation" } else { "" };
-            let heading = if w.ga_heading_m_per_rad > 0.0 { format!(", less {} m of credit per radian of heading swung", w.ga_heading_m_per_rad) } else { String::new() };
+            let heading = if w.ga_heading_m_per_rad > 0.0 {
+                format!(", a trial that ends upright losing {} m of credit per radian its heading swung (at most its completion credit)", w.ga_heading_m_per_rad)
+            } else {
+                String::new()
+            };
             let source = format!("GA step (vi), each genome scored on {flat}{drawn}{slopes}{heading}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
