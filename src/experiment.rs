@@ -513,6 +513,19 @@ mod tests {
         assert_eq!(rot, paper);
     }
 
+    /// `experiments/straight.toml` is the paper config but for its name, step (vi)'s heading
+    /// term and the stabilization sweeps (session 14), so the two stay in step.
+    #[test]
+    fn the_straight_config_is_the_paper_config_but_for_its_heading_term_and_solver() {
+        let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let mut straight: Experiment = toml::from_str(include_str!("../experiments/straight.toml")).unwrap();
+        straight.check().unwrap();
+        assert_eq!((straight.name.as_str(), straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations), ("straight", 6.0, 0));
+        assert_eq!((paper.walk.ga_heading_m_per_rad, paper.walk.stabilization_iterations), (0.0, 1));
+        (straight.name, straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations) = (paper.name.clone(), 0.0, 1);
+        assert_eq!(straight, paper);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
