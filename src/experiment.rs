@@ -151,8 +151,9 @@ pub struct WalkConfig {
     /// fixed −2 %, …, +2 %, so a genome cannot pass by memorising its trials (absent: fixed).
     #[serde(default)]
     pub ga_fresh_trials: bool,
-    /// Step (vi)'s credit loses this much per radian the pelvis' heading swings over a trial,
-    /// m/rad (`WalkProblem::heading_m_per_rad`; absent or 0: none, every run before the option).
+    /// A step-(vi) trial that ends upright loses this much credit per radian the pelvis' heading
+    /// swung over it, at most its completion credit, m/rad (`WalkProblem::heading_m_per_rad`,
+    /// `biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub ga_heading_m_per_rad: f64,
     /// The balance layer measures in the pelvis' heading frame rather than the world's (free

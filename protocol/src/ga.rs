@@ -235,9 +235,10 @@ pub struct WalkProblem {
     /// are three more step-(vi) genes (absent or false: neither, every run before the option).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub hip_rotation: bool,
-    /// Credit a trial loses per radian its pelvis' heading swung over (the range of
-    /// `TrialMetrics::heading_range_rad`), m/rad (absent or 0: none, every run before the
-    /// option). Distance is credited only up to 1 m a stride, so a walker that weaves loses
+    /// Credit a trial that ends upright loses per radian its pelvis' heading swung over it (the
+    /// range of `TrialMetrics::heading_range_rad`), at most its completion credit, m/rad
+    /// (`biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
+    /// Distance is credited only up to 1 m a stride, so without it a walker that weaves loses
     /// nothing by it: session 13's default walker swung 75° in 60 s, its stance feet turning
     /// 10–18° a step (README).
     #[serde(default, skip_serializing_if = "is_zero")]

@@ -210,8 +210,8 @@ pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
 /// `heading_m_per_rad` for every radian the pelvis' heading swung over it
 /// (`WalkProblem::heading_m_per_rad`; 0: [`credit`]), at most the completion credit the trial
 /// earned. Only the walks that end upright pay it, so it ranks walkers without blinding the
-/// search for them (measured: charged to every trial, floored at 0, nearly every genome of the
-/// first 19 generations scored 0, a fall twisting the pelvis as much as a weave, and the best
+/// search for them (measured: charged to every trial and floored at 0, nearly every genome of the
+/// first 19 generations earned no credit (error 1), a fall twisting the pelvis as much as a weave; the best
 /// error was 0.45 at generation 19; session 13's run, without the term, ended at 0.0110).
 pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, heading_m_per_rad: f64) -> f64 {
     let c = credit(m);
