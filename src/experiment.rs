@@ -156,6 +156,11 @@ pub struct WalkConfig {
     /// `biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub ga_heading_m_per_rad: f64,
+    /// Every step-(vi) trial loses this much credit per metre its pelvis strayed sideways from
+    /// its line at most, its credit floored at 0, m/m (`WalkProblem::path_m_per_m`,
+    /// `biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
+    pub ga_path_m_per_m: f64,
     /// The balance layer measures in the pelvis' heading frame rather than the world's (free
     /// mode; absent: the world's).
     #[serde(default)]
@@ -226,6 +231,7 @@ impl WalkConfig {
             hip_rotation: self.hip_rotation,
             ground_half_width_m: self.ground_half_width_m,
             heading_m_per_rad: 0.0,
+            path_m_per_m: 0.0,
         }
     }
 
@@ -237,6 +243,7 @@ impl WalkConfig {
             slope_replicas_deg: self.ga_slope_deg,
             fresh_trials: self.ga_fresh_trials,
             heading_m_per_rad: self.ga_heading_m_per_rad,
+            path_m_per_m: self.ga_path_m_per_m,
             ..self.problem(self.ga_trial_s)
         }
     }
@@ -300,6 +307,7 @@ impl Experiment {
             return Err("distribution.batch_size must be at least 1".into());
         }
         biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
+        biomim_protocol::ga::check_path_weight("walk.ga_path_m_per_m", self.walk.ga_path_m_per_m)?;
         if self.walk.seed_genome.is_some() && !self.walk.ga_step {
             return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
         }
@@ -364,6 +372,18 @@ mod tests {
         let good: Experiment = toml::from_str(&PAPER_TOML.replace("[walk]\n", "[walk]\nga_heading_m_per_rad = 10.0\n")).unwrap();
         assert_eq!(good.walk.ga_problem().heading_m_per_rad, 10.0, "step (vi)'s problem carries the weight");
         assert_eq!(good.walk.problem(60.0).heading_m_per_rad, 0.0, "the walking experiment's trial does not score");
+    }
+
+    /// `walk.ga_path_m_per_m` reaches step (vi)'s problem only, and a bad one is named.
+    #[test]
+    fn the_path_weight_scores_step_vi_only() {
+        let bad = PAPER_TOML.replace("[walk]\n", "[walk]\nga_path_m_per_m = -0.5\n");
+        let err = toml::from_str::<Experiment>(&bad).unwrap().check().unwrap_err();
+        assert_eq!(err, "walk.ga_path_m_per_m = -0.5 must be in [0, 100] m/m");
+        let good: Experiment = toml::from_str(&PAPER_TOML.replace("[walk]\n", "[walk]\nga_path_m_per_m = 1.5\n")).unwrap();
+        assert_eq!(good.walk.ga_problem().path_m_per_m, 1.5, "step (vi)'s problem carries the weight");
+        assert_eq!(good.walk.problem(60.0).path_m_per_m, 0.0, "the walking experiment's trial does not score");
+        assert_eq!(good.walk.ga_problem().heading_m_per_rad, 0.0, "nor does it set the heading weight");
     }
 
     #[test]
@@ -525,6 +545,23 @@ mod tests {
         assert_eq!((paper.walk.ga_heading_m_per_rad, paper.walk.stabilization_iterations), (0.0, 1));
         (straight.name, straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations) = (paper.name.clone(), 0.0, 1);
         assert_eq!(straight, paper);
+    }
+
+    /// experiments/path.toml is straight.toml but for its path term, its seed (straight.toml's
+    /// walker, of the straight run's 19 genes) and its 8 generations; the seed decodes.
+    #[test]
+    fn the_path_config_is_the_straight_config_but_for_its_path_term_and_seed() {
+        let straight: Experiment = toml::from_str(include_str!("../experiments/straight.toml")).unwrap();
+        let mut path: Experiment = toml::from_str(include_str!("../experiments/path.toml")).unwrap();
+        path.check().unwrap();
+        assert_eq!((path.name.as_str(), path.walk.ga_path_m_per_m, path.walk.generations), ("path", 1.0, 8));
+        assert_eq!(path.walk.ga_problem().path_m_per_m, 1.0);
+        let seed = path.walk.seed_genome.clone().expect("a seed genome");
+        let coding = biomim_ga::genome::Coding { bits: path.ga.bits, range: path.ga.range };
+        biomim_ga::walking::genome_from_hex(&seed, path.walk.sagittal, path.walk.hip_rotation, &coding).unwrap();
+        assert_eq!((straight.walk.ga_path_m_per_m, straight.walk.seed_genome.as_deref(), straight.walk.generations), (0.0, None, 27));
+        (path.name, path.walk.ga_path_m_per_m, path.walk.seed_genome, path.walk.generations) = (straight.name.clone(), 0.0, None, 27);
+        assert_eq!(path, straight);
     }
 
     #[test]

@@ -141,6 +141,16 @@ enum Cmd {
         /// `walk.stabilization_iterations`; walk.md says so.
         #[arg(long, value_name = "N")]
         stabilization_iterations: Option<u32>,
+        /// Walk step (vi)'s best genome so far from the run's checkpoint.json: a run still in
+        /// step (vi), going or stopped (the last ended generation's best, which the GA carries
+        /// into the next as its first elite). The report goes to `--out`, not into the run's
+        /// own files.
+        #[arg(long)]
+        best_so_far: bool,
+        /// Where the report goes (default: the run folder; with `--best-so-far`,
+        /// RUN/best-so-far-generation-N).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Walk the trials through the physics simulator and CPG controller services over Zenoh
         /// (in this process, as `biomim run` does) instead of the in-process loop: the same
         /// report, bit for bit.
@@ -491,15 +501,24 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             heading_servo,
             friction_in_bias_pass,
             stabilization_iterations,
+            best_so_far,
+            out,
             over_bus,
             in_flight,
             session,
         } => {
-            let dir = match run_dir {
-                Some(d) => d,
-                None => runs::newest_with_results(&runs_dir)?,
+            let (mut setup, dir) = if best_so_far {
+                let run = run_dir.ok_or_else(|| anyhow!("--best-so-far: name the run folder (biomim walk RUN --best-so-far)"))?;
+                let (setup, generation) = walk_cmd::setup_from_checkpoint(&run)?;
+                (setup, out.unwrap_or_else(|| run.join(format!("best-so-far-generation-{generation}"))))
+            } else {
+                let run = match run_dir {
+                    Some(d) => d,
+                    None => runs::newest_with_results(&runs_dir)?,
+                };
+                (walk_cmd::setup_from_run(&run)?, out.unwrap_or(run))
             };
-            let mut setup = walk_cmd::setup_from_run(&dir)?;
+            std::fs::create_dir_all(&dir).map_err(|e| anyhow!("create {}: {e}", dir.display()))?;
             if let Some(w) = ground_half_width {
                 biomim_protocol::ga::check_ground_half_width("the ground's half width", w).map_err(|e| anyhow!("--ground-half-width {w}: {e}"))?;
                 setup.ground_half_width_m = Some(w);

@@ -86,14 +86,50 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let cfg = v["config_toml"].as_str().ok_or_else(|| anyhow!("{}: no config_toml", p.display()))?;
     let exp: Experiment = toml::from_str(cfg).map_err(|e| anyhow!("{}: config_toml: {e}", p.display()))?;
     let params: Vec<f64> = serde_json::from_value(v["summary"]["final_params"].clone()).map_err(|e| anyhow!("{}: summary.final_params: {e}", p.display()))?;
+    let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
+    let genome = vi.and_then(|s| s["best_genome"].as_str()).map(|hex| (hex.to_string(), String::new()));
+    setup_from_parts(exp, params, genome, &p)
+}
+
+/// What `biomim walk RUN --best-so-far` walks: step (vi)'s best genome so far, from the run's
+/// `checkpoint.json` and `config.toml`, for a run still going or stopped in step (vi). The
+/// genome is the first of the checkpoint's population: the best of the last generation that
+/// ended, the elite the GA carried into the one in progress (the genome the run's results would
+/// name, had it ended there). Returns the setup and that generation.
+pub fn setup_from_checkpoint(run_dir: &Path) -> Result<(WalkSetup, u32)> {
+    let run = crate::runs::RunDir::open(run_dir)?;
+    let p = run_dir.join("checkpoint.json");
+    let cfg = run.read_config_text()?;
+    let exp: Experiment = toml::from_str(&cfg).map_err(|e| anyhow!("{}: {e}", run_dir.join("config.toml").display()))?;
+    let fit = biomim_ga::engine::StagedFit::restore(run.read_checkpoint()?).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+    let step = fit.current();
+    if fit.is_finished() || step.step != biomim_protocol::ga::StepId::Walk {
+        let at = if fit.is_finished() { "finished".to_string() } else { format!("in step {}", step.label) };
+        return Err(anyhow!("{}: the run is {at}, not in step (vi): --best-so-far walks step (vi)'s best before the run ends (a finished run: drop --best-so-far)", p.display()));
+    }
+    if fit.generation() == 0 {
+        return Err(anyhow!("{}: step (vi) is in its generation 0: no generation has ended yet", p.display()));
+    }
+    if (fit.population_of(fit.step_index()) as f64 * fit.config().ga.elite_fraction).round() < 1.0 {
+        return Err(anyhow!("{}: the run keeps no elite (ga.elite_fraction), so no genome of the generation in progress is the last one's best", p.display()));
+    }
+    let ended = fit.generation() - 1;
+    let genome = fit.genome(0).to_hex();
+    let note = format!(" (its best so far: generation {ended}'s best of an unfinished run, from checkpoint.json at generation {})", fit.generation());
+    let params = fit.problem().base_params.clone();
+    Ok((setup_from_parts(exp, params, Some((genome, note)), &p)?, ended))
+}
+
+/// A walk setup from a run's config, its fitted network's parameters and step (vi)'s genome
+/// (hex, and what to add to where the tuning came from); `p` names the file they came from.
+fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<(String, String)>, p: &Path) -> Result<WalkSetup> {
     if params.len() != biomim_cpg::biped::SLOT_COUNT || params.iter().any(|x| !x.is_finite()) {
         return Err(anyhow!("{}: final_params must be {} finite numbers", p.display(), biomim_cpg::biped::SLOT_COUNT));
     }
     let coding = Coding { bits: exp.ga.bits, range: exp.ga.range };
-    let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
-    let (tuning, tuning_source) = match vi.and_then(|s| s["best_genome"].as_str()) {
-        Some(hex) => {
-            let g = biomim_ga::walking::genome_from_hex(hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
+    let (tuning, tuning_source) = match genome {
+        Some((hex, note)) => {
+            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
             let flat = match w.ga_replicas {
@@ -106,7 +142,8 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
             } else {
                 String::new()
             };
-            let source = format!("GA step (vi), each genome scored on {flat}{drawn}{slopes}{heading}");
+            let path = if w.ga_path_m_per_m > 0.0 { format!(", every trial losing {} m of credit per metre it strayed from its line", w.ga_path_m_per_m) } else { String::new() };
+            let source = format!("GA step (vi){note}, each genome scored on {flat}{drawn}{slopes}{heading}{path}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
@@ -672,6 +709,58 @@ impl WalkSetup {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `biomim walk RUN --best-so-far`: a run stopped in step (vi) walks the last ended
+    /// generation's best (the GA's first elite of the next), with step (v)'s network; a run in
+    /// another step, or in step (vi)'s generation 0, is a named error.
+    #[test]
+    fn the_best_so_far_is_the_last_generations_best_from_the_checkpoint() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        let dir = std::env::temp_dir().join(format!("biomim-best-so-far-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = crate::experiment::PAPER_TOML.replace("generations = 27 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
+        let mut e: Experiment = toml::from_str(&text).unwrap();
+        (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+        assert_eq!((e.walk.population, e.walk.generations), (10, 3));
+        std::fs::write(dir.join("config.toml"), &text).unwrap();
+        let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+        let save = |fit: &StagedFit| std::fs::write(dir.join("checkpoint.json"), serde_json::to_vec(&fit.checkpoint()).unwrap()).unwrap();
+        save(&fit);
+        let err = setup_from_checkpoint(&dir).err().unwrap().to_string();
+        assert!(err.contains("checkpoint.json") && err.contains("in step i,") && err.contains("not in step (vi)"), "{err}");
+        // Steps (i)–(v), one generation each, on made-up errors (the engine never scores).
+        while fit.current().label != "vi" {
+            for i in fit.pending() {
+                fit.record(i, 0.5 + i as f64 * 0.01);
+            }
+            assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+        }
+        save(&fit);
+        let err = setup_from_checkpoint(&dir).err().unwrap().to_string();
+        assert!(err.contains("generation 0"), "{err}");
+        // Generation 0 of step (vi): genome 7 scores best.
+        let best = fit.genome(7).to_hex();
+        for i in fit.pending() {
+            fit.record(i, if i == 7 { 0.2 } else { 0.6 + i as f64 * 0.01 });
+        }
+        assert!(matches!(fit.advance(), Advance::Generation { .. }));
+        save(&fit);
+        let (setup, generation) = setup_from_checkpoint(&dir).unwrap();
+        assert_eq!(generation, 0);
+        let coding = Coding { bits: e.ga.bits, range: e.ga.range };
+        let g = biomim_ga::walking::genome_from_hex(&best, e.walk.sagittal, e.walk.hip_rotation, &coding).unwrap();
+        let mut want = WalkTuning::decode(&g.values(&coding)).unwrap();
+        want.feedback.heading_frame = e.walk.heading_frame;
+        assert_eq!(setup.tuning, want, "generation 0's best genome");
+        assert_eq!(setup.params, fit.problem().base_params, "step (v)'s network");
+        assert!(setup.tuning_source.contains("generation 0's best of an unfinished run"), "{}", setup.tuning_source);
+        // A folder without its config is named.
+        std::fs::remove_file(dir.join("config.toml")).unwrap();
+        let err = setup_from_checkpoint(&dir).err().unwrap().to_string();
+        assert!(err.contains("config.toml"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     fn trial(fell: bool, time_s: f64, strides: u32, stride_length_m: f64) -> TrialMetrics {
         TrialMetrics {

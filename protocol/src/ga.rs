@@ -243,6 +243,13 @@ pub struct WalkProblem {
     /// 10–18° a step (README).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub heading_m_per_rad: f64,
+    /// Credit every trial loses per metre its pelvis strayed from its line at most (the
+    /// largest sideways offset, `TrialMetrics::sideways_max_m`), m/m, the trial's credit floored
+    /// at 0 (`biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
+    /// The heading term alone bred walkers that kept their heading but not their line (one held
+    /// it within 28–42° from 11 starts and drifted 13.5–26.3 m sideways in 60 s; README, session 14).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub path_m_per_m: f64,
 }
 
 /// For `skip_serializing_if`: a weight at its default of 0 stays out of the message.
@@ -253,10 +260,20 @@ pub fn is_zero(x: &f64) -> bool {
 /// Checks the heading range's weight in step (vi)'s credit, m/rad (the config key and the
 /// problem's field alike); `what` names it in the error.
 pub fn check_heading_weight(what: &str, w: f64) -> Result<(), String> {
+    check_credit_weight(what, w, "m/rad")
+}
+
+/// Checks the path's weight in step (vi)'s credit, m of credit per m off the line (the config
+/// key and the problem's field alike); `what` names it in the error.
+pub fn check_path_weight(what: &str, w: f64) -> Result<(), String> {
+    check_credit_weight(what, w, "m/m")
+}
+
+fn check_credit_weight(what: &str, w: f64, unit: &str) -> Result<(), String> {
     if w.is_finite() && (0.0..=100.0).contains(&w) {
         Ok(())
     } else {
-        Err(format!("{what} = {w} must be in [0, 100] m/rad"))
+        Err(format!("{what} = {w} must be in [0, 100] {unit}"))
     }
 }
 
@@ -319,6 +336,7 @@ impl WalkProblem {
         }
         check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
+        check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
         if !(1..=16).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));
         }
@@ -515,11 +533,11 @@ mod walk_problem_tests {
         assert_eq!((p.fresh_trials, p.draw, p.heading_frame), (false, 0, false), "fixed replicas, world frame");
         assert_eq!(p.ground_half_width_m, 20.0, "the 40 m wide ground");
         assert_eq!((p.friction_in_bias_pass, p.stabilization_iterations), (false, 1), "rapier's contact solver defaults");
-        assert_eq!(p.heading_m_per_rad, 0.0, "no heading term");
+        assert_eq!((p.heading_m_per_rad, p.path_m_per_m), (0.0, 0.0), "no heading or path term");
         p.check().unwrap();
         let json = serde_json::to_string(&p).unwrap();
         assert!(
-            !json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations") && !json.contains("heading_m_per_rad"),
+            !json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations") && !json.contains("heading_m_per_rad") && !json.contains("path_m_per_m"),
             "the defaults stay out of the message: {json}"
         );
     }
@@ -539,6 +557,11 @@ mod walk_problem_tests {
         assert_eq!(p.check().unwrap_err(), "walk.heading_m_per_rad = -1 must be in [0, 100] m/rad");
         let p = WalkProblem { heading_m_per_rad: f64::NAN, ..p };
         assert!(p.check().unwrap_err().contains("walk.heading_m_per_rad = NaN"));
+        let p = WalkProblem { heading_m_per_rad: 0.0, path_m_per_m: 101.0, ..p };
+        assert_eq!(p.check().unwrap_err(), "walk.path_m_per_m = 101 must be in [0, 100] m/m");
+        let p = WalkProblem { path_m_per_m: f64::INFINITY, ..p };
+        assert!(p.check().unwrap_err().contains("walk.path_m_per_m = inf"));
+        let p = WalkProblem { path_m_per_m: 0.0, ..p };
         let p = WalkProblem { heading_m_per_rad: 0.0, stabilization_iterations: 51, ..p };
         assert!(p.check().unwrap_err().contains("walk.stabilization_iterations = 51"));
         WalkProblem { stabilization_iterations: 0, ..p }.check().unwrap();

@@ -54,6 +54,11 @@
 //! 60 s walk (README). With h = 6 a 75° swing costs 7.9 m, a 30° one 3.1 m. Falls do not pay it
 //! (see [`trial_credit`]).
 //!
+//! Path (`walk.ga_path_m_per_m`, p; absent: 0): every trial loses p·s of its credit, s the
+//! farthest its pelvis strayed sideways from its line, the credit floored at 0. With p = 1 a
+//! walker of the heading-term run 13.5–26.3 m off its line after 60 s would lose that many metres
+//! of its about 100 (README, session 14); a fall where it stands pays next to nothing.
+//!
 //! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
 //! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
 //! t seconds; the goal, 20 strides in 60 s, is one per 3 s). A stride is a right heel
@@ -177,9 +182,12 @@ impl WalkTuning {
     }
 }
 
-/// The error of one walk genome: E = 1 / (1 + mean over the replicas of (d⁺ + 0.5·t + 10·u −
-/// h·Δψ)), with d⁺ and u earned by stepping ([`credit`]), h the problem's `heading_m_per_rad`
-/// and Δψ the range the pelvis' heading swung over in the trial (`TrialMetrics::heading_range_rad`).
+/// The error of one walk genome: E = 1 / (1 + mean over the replicas of max(0, d⁺ + 0.5·t + 10·u
+/// − h·Δψ − p·s)), with d⁺ and u earned by stepping ([`credit`]), h and p the problem's
+/// `heading_m_per_rad` and `path_m_per_m`, Δψ the range the pelvis' heading swung over in the
+/// trial (`TrialMetrics::heading_range_rad`; charged to trials that end upright, at most their
+/// 10·u) and s the farthest the pelvis strayed sideways from its line (`sideways_max_m`)
+/// ([`trial_credit`]).
 pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
@@ -191,7 +199,7 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
         cfg.biped.initial_speed = *speed;
         cfg.biped.slope_deg = *slope_deg;
         let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-        credit += trial_credit(&m, w.heading_m_per_rad);
+        credit += trial_credit(&m, Charges::of(w));
     }
     Ok(1.0 / (1.0 + credit / trials.len() as f64))
 }
@@ -206,19 +214,46 @@ pub fn credit(m: &biomim_physics::walk::TrialMetrics) -> f64 {
     distance + (STANDING_M_PER_S + (SURVIVAL_M_PER_S - STANDING_M_PER_S) * rate) * m.time_s + upright
 }
 
-/// One trial's credit in the score: [`credit`], and for a trial that ends upright, less
-/// `heading_m_per_rad` for every radian the pelvis' heading swung over it
-/// (`WalkProblem::heading_m_per_rad`; 0: [`credit`]), at most the completion credit the trial
-/// earned. Only the walks that end upright pay it, so it ranks walkers without blinding the
-/// search for them (measured: charged to every trial and floored at 0, nearly every genome of the
-/// first 19 generations earned no credit (error 1), a fall twisting the pelvis as much as a weave; the best
-/// error was 0.45 at generation 19; session 13's run, without the term, ended at 0.0110).
-pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, heading_m_per_rad: f64) -> f64 {
-    let c = credit(m);
-    if m.fell {
-        return c;
+/// What step (vi) charges a trial's credit with beyond [`credit`]: its weave and its drift
+/// (`WalkProblem::heading_m_per_rad` and `path_m_per_m`; both 0: nothing).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Charges {
+    /// m of credit per radian the pelvis' heading swung, for a trial that ends upright.
+    pub heading_m_per_rad: f64,
+    /// m of credit per metre the pelvis strayed sideways from its line at most, every trial.
+    pub path_m_per_m: f64,
+}
+
+impl Charges {
+    pub const NONE: Charges = Charges { heading_m_per_rad: 0.0, path_m_per_m: 0.0 };
+
+    pub fn of(w: &WalkProblem) -> Charges {
+        Charges { heading_m_per_rad: w.heading_m_per_rad, path_m_per_m: w.path_m_per_m }
     }
-    c - (heading_m_per_rad * m.heading_range_rad).min(completion_credit(m))
+}
+
+/// One trial's credit in the score: [`credit`], less two charges, floored at 0.
+///
+/// Heading: a trial that ends upright loses `heading_m_per_rad` for every radian the pelvis'
+/// heading swung over it, at most the completion credit it earned. Only the walks that end
+/// upright pay it, so it ranks walkers without blinding the search for them (measured: charged
+/// to every trial and floored at 0, nearly every genome of the first 19 generations earned no
+/// credit (error 1), a fall twisting the pelvis as much as a weave; the best error was 0.45 at
+/// generation 19; session 13's run, without the term, ended at 0.0110).
+///
+/// Path: every trial, fall or not, loses `path_m_per_m` for every metre the pelvis strayed from
+/// its line at most (`TrialMetrics::sideways_max_m`), uncapped. Unlike the heading a fall does
+/// not move the pelvis far sideways (it falls where it stands), so the charge does not blind the
+/// search the way the heading charged to falls did; and a walk that drifts off the ground's edge
+/// (20 m) pays for the drift that took it there. Why: the heading term alone bred a walker whose
+/// heading held (28–42° from 11 starts) but which walked crabwise, 13.5–26.3 m off its line in
+/// 60 s (session 14's generation-23 best on 400 m wide ground; README).
+pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, charges: Charges) -> f64 {
+    let mut c = credit(m);
+    if !m.fell {
+        c -= (charges.heading_m_per_rad * m.heading_range_rad).min(completion_credit(m));
+    }
+    (c - charges.path_m_per_m * m.sideways_max_m).max(0.0)
 }
 
 /// The stepping rate r = min(1, n · 3 s / t) of a trial ([`credit`]).
@@ -322,17 +357,35 @@ mod tests {
         assert!((credit(&m(true, 2.0, -1.0, 1)) - 1.0).abs() < 1e-12);
         // The heading term: the walker above, its heading swinging over 1.3 rad.
         let weave = biomim_physics::walk::TrialMetrics { heading_range_rad: 1.3, ..m(false, 60.0, 17.0, 46) };
-        assert_eq!(trial_credit(&weave, 0.0), credit(&weave), "no weight, no term");
-        assert!((trial_credit(&weave, 5.0) - (57.0 - 6.5)).abs() < 1e-12);
+        let h = |heading_m_per_rad: f64| Charges { heading_m_per_rad, path_m_per_m: 0.0 };
+        assert_eq!(trial_credit(&weave, Charges::NONE), credit(&weave), "no weight, no term");
+        assert!((trial_credit(&weave, h(5.0)) - (57.0 - 6.5)).abs() < 1e-12);
         // A straighter walk of the same distance scores higher.
         let straight = biomim_physics::walk::TrialMetrics { heading_range_rad: 0.4, ..weave };
-        assert!(trial_credit(&straight, 5.0) > trial_credit(&weave, 5.0));
+        assert!(trial_credit(&straight, h(5.0)) > trial_credit(&weave, h(5.0)));
         // At most the completion credit: a walker that turned round still beats a fall.
         let round = biomim_physics::walk::TrialMetrics { heading_range_rad: 4.0, ..weave };
-        assert!((trial_credit(&round, 5.0) - 47.0).abs() < 1e-12);
+        assert!((trial_credit(&round, h(5.0)) - 47.0).abs() < 1e-12);
         // A fall that spins pays nothing: 1 stride in 2 s, a turn of 3 rad.
         let spin = biomim_physics::walk::TrialMetrics { heading_range_rad: 3.0, ..m(true, 2.0, 0.5, 1) };
-        assert_eq!(trial_credit(&spin, 5.0), credit(&spin));
+        assert_eq!(trial_credit(&spin, h(5.0)), credit(&spin));
+        // The path term: the walker above, 14 m off its line at most, pays 1.5 m a metre...
+        let p = |path_m_per_m: f64| Charges { heading_m_per_rad: 0.0, path_m_per_m };
+        let drift = biomim_physics::walk::TrialMetrics { sideways_max_m: 14.0, ..m(false, 60.0, 17.0, 46) };
+        assert!((trial_credit(&drift, p(1.5)) - (57.0 - 21.0)).abs() < 1e-12);
+        // ... a walker on its line outscores it, and a walker that drifts further scores less.
+        let on_line = biomim_physics::walk::TrialMetrics { sideways_max_m: 0.5, ..drift };
+        let off_edge = biomim_physics::walk::TrialMetrics { sideways_max_m: 20.0, ..drift };
+        assert!(trial_credit(&on_line, p(1.5)) > trial_credit(&drift, p(1.5)) && trial_credit(&drift, p(1.5)) > trial_credit(&off_edge, p(1.5)));
+        // ... falls pay it too (3 strides in 8 s, 0.4 m sideways), and no credit goes below 0.
+        let fall = biomim_physics::walk::TrialMetrics { sideways_max_m: 0.4, ..m(true, 8.0, 4.0, 3) };
+        assert!((trial_credit(&fall, p(1.5)) - (7.0 - 0.6)).abs() < 1e-12);
+        let wide_fall = biomim_physics::walk::TrialMetrics { sideways_max_m: 9.0, ..fall };
+        assert_eq!(trial_credit(&wide_fall, p(1.5)), 0.0);
+        // Both terms: the heading's (capped at 10) and the path's add.
+        let both = Charges { heading_m_per_rad: 5.0, path_m_per_m: 1.5 };
+        let weave_drift = biomim_physics::walk::TrialMetrics { heading_range_rad: 1.3, ..drift };
+        assert!((trial_credit(&weave_drift, both) - (57.0 - 6.5 - 21.0)).abs() < 1e-12);
     }
 
     #[test]
@@ -412,6 +465,7 @@ mod tests {
             ground_half_width_m: 20.0,
             hip_rotation: false,
             heading_m_per_rad: 0.0,
+            path_m_per_m: 0.0,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);
