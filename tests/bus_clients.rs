@@ -53,6 +53,18 @@ fn third_party_clients_against_a_running_system() {
     assert_eq!(py.wait(Duration::from_secs(180)), 0, "{}\n{}", py.logs(), run.logs());
     let report: serde_json::Value = serde_json::from_str(py.stdout().trim()).expect("malformed.py prints JSON");
     assert!(report["errors"]["genome too short"].as_str().unwrap_or_default().contains("hex digits"), "{report}");
+    // The kind of each refusal: a problem it was not sent is the coordinator's to send again; a
+    // genome of the wrong length for its step passes the batch's checks and fails its scoring;
+    // the rest are bad batches.
+    for (name, refusal) in report["refusals"].as_object().expect("refusals") {
+        let want = match name.as_str() {
+            "a problem_id the worker was never sent" => "unknown_problem",
+            "genome too short" => "failed",
+            _ => "bad_batch",
+        };
+        assert_eq!(refusal, want, "{name}: {report}");
+    }
+    assert_eq!(report["refusals"].as_object().map(|o| o.len()), Some(10), "{report}");
     assert!(run.is_running(), "the run died under malformed input\n{}", run.logs());
 
     // Ctrl-C: a clean stop with a resumable checkpoint and a valid recording.

@@ -402,11 +402,50 @@ impl Message for EvalBatch {
     }
 }
 
-/// A worker's error answer for a batch it did not finish because it is shutting down (its
-/// coordinator re-queues the batch without counting it against the genomes).
-pub const WORKER_STOPPING: &str = "the worker is stopping";
-/// A worker's error answer for a batch whose problem it does not hold (the next batch carries it).
-pub const UNKNOWN_PROBLEM: &str = "unknown problem";
+/// The error reply of a worker's eval queryable: why it answered a batch with no errors. The
+/// coordinator acts on `refusal`, not on the text: a batch the worker could not take is sent
+/// again and not held against its genomes; any other failure counts toward giving up on a
+/// genome (`biomim_ga::service::GENOME_FAILURES_MAX`).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct EvalRefusal {
+    /// The batch's id, or 0 when the batch could not be parsed.
+    pub batch_id: u64,
+    pub refusal: Refusal,
+    /// What went wrong, naming the worker's key (for people reading it with the zenoh CLI).
+    pub error: String,
+}
+
+/// What kind of no a worker's [`EvalRefusal`] is.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Refusal {
+    /// The worker is shutting down and did not finish the batch.
+    Stopping,
+    /// The batch names a problem (`problem_id`) the worker does not hold: send it with the batch.
+    UnknownProblem,
+    /// The batch is not a valid `EvalBatch` (JSON, schema, kind or its values).
+    BadBatch,
+    /// Scoring the batch failed: a genome the step cannot score, or a score that is not a
+    /// finite error ≥ 0 (a fault in the step's score), or the evaluation panicked.
+    Failed,
+}
+
+impl Refusal {
+    /// The worker could not take the batch; another worker (or this one, sent the problem) can.
+    pub fn is_transient(self) -> bool {
+        matches!(self, Refusal::Stopping | Refusal::UnknownProblem)
+    }
+}
+
+impl Message for EvalRefusal {
+    const KIND: &'static str = "ga.eval_refusal";
+    fn validate(&self) -> Result<(), String> {
+        if self.error.is_empty() {
+            return Err("empty error".into());
+        }
+        Ok(())
+    }
+}
 
 /// The worker's answer: one error per genome, in batch order.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -522,6 +561,21 @@ impl Message for RunSummary {
 #[cfg(test)]
 mod walk_problem_tests {
     use super::*;
+
+    /// A worker's refusal reads back as sent, its JSON names the kind in snake case, and only a
+    /// batch the worker could not take is transient.
+    #[test]
+    fn a_refusal_round_trips_and_says_whether_it_is_the_genomes() {
+        let r = EvalRefusal { batch_id: 4, refusal: Refusal::UnknownProblem, error: "biomim/ga-worker/w/eval: unknown problem `s5`".into() };
+        let bytes = crate::encode(&r);
+        assert!(String::from_utf8_lossy(&bytes).contains(r#""refusal":"unknown_problem""#));
+        assert_eq!(crate::decode::<EvalRefusal>(&bytes).unwrap(), r);
+        let transient: Vec<bool> = [Refusal::Stopping, Refusal::UnknownProblem, Refusal::BadBatch, Refusal::Failed].iter().map(|k| k.is_transient()).collect();
+        assert_eq!(transient, [true, true, false, false]);
+        let empty = EvalRefusal { error: String::new(), ..r };
+        assert!(crate::decode::<EvalRefusal>(&crate::encode(&empty)).is_err(), "an empty error is invalid");
+        assert!(crate::decode::<EvalRefusal>(b"the worker is stopping").is_err(), "plain text is not a refusal");
+    }
 
     /// A problem written before the joint and solver options reads as that model: impulse
     /// joints, 4 solver iterations of one Gauss–Seidel sweep each, one replica, fixed.

@@ -101,11 +101,20 @@ bad = {
     "neither problem nor problem_id": batch([good_genome]).replace(b'"problem": {', b'"unused": {'),
 }
 seen = {}
+refusals = {}
 for name, payload in bad.items():
     kind, text = query_eval(worker, payload)
     if kind != "err":
         fail(f"{name}: worker answered {text!r} instead of an error")
-    seen[name] = text
+    # The error reply is an EvalRefusal in the protocol's envelope: the kind of no, and the text.
+    try:
+        env = json.loads(text)
+    except ValueError as e:
+        fail(f"{name}: the error reply is not JSON ({e}): {text!r}")
+    if env.get("schema") != 1 or env.get("kind") != "ga.eval_refusal":
+        fail(f"{name}: error envelope {env}")
+    seen[name] = env["body"]["error"]
+    refusals[name] = env["body"]["refusal"]
 # The worker still works: a good batch gets one finite error back.
 kind, body = query_eval(worker, batch([good_genome]))
 if kind != "ok" or len(body["errors"]) != 1 or not (body["errors"][0] >= 0):
@@ -134,7 +143,7 @@ time.sleep(1.0)
 if alive() != tokens:
     fail(f"liveliness changed: {tokens} -> {alive()}")
 gen_after = status("ga-coordinator", coordinator)["work"]
-print(json.dumps({"worker": worker, "errors": seen, "worker_rejected": [before_w, after_w],
+print(json.dumps({"worker": worker, "errors": seen, "refusals": refusals, "worker_rejected": [before_w, after_w],
                   "dashboard_rejected": [before_d, after_d],
                   "coordinator_work": [gen_before, gen_after]}))
 session.close()

@@ -11,7 +11,7 @@
 use crate::engine::{Advance, StagedFit};
 use crate::evaluation::evaluate_batch_while;
 use anyhow::{anyhow, Result};
-use biomim_protocol::ga::{EvalBatch, EvalProblem, EvalResult, GenerationReport, RunSummary, StepSummary};
+use biomim_protocol::ga::{EvalBatch, EvalProblem, EvalRefusal, EvalResult, GenerationReport, Refusal, RunSummary, StepSummary};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
 use biomim_runtime::zenoh::sample::SampleKind;
 use biomim_runtime::{put_reliable, ReplyError, ServiceCtx, Shutdown, ZResultExt};
@@ -75,7 +75,9 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
                 match res {
                     Ok(Ok(None)) => {
                         tracing::info!("ga-worker {instance}: stopping; batch {} not finished, left to its coordinator", batch.batch_id);
-                        let _ = query.reply_err(format!("{reply_key}: {}: batch {} not finished", biomim_protocol::ga::WORKER_STOPPING, batch.batch_id)).wait();
+                        let _ = query
+                            .reply_err(refusal(batch.batch_id, Refusal::Stopping, format!("{reply_key}: the worker is stopping: batch {} not finished", batch.batch_id)))
+                            .wait();
                     }
                     Ok(Ok(Some(mut errors))) => {
                         if negative {
@@ -89,11 +91,11 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
                     }
                     Ok(Err(why)) => {
                         counters.reject(&reply_key, &why);
-                        let _ = query.reply_err(format!("{reply_key}: {why}")).wait();
+                        let _ = query.reply_err(refusal(batch.batch_id, Refusal::Failed, format!("{reply_key}: {why}"))).wait();
                     }
                     Err(_) => {
                         counters.reject(&reply_key, &format!("evaluation of batch {} panicked", batch.batch_id));
-                        let _ = query.reply_err("evaluation failed").wait();
+                        let _ = query.reply_err(refusal(batch.batch_id, Refusal::Failed, format!("{reply_key}: evaluation of batch {} panicked", batch.batch_id))).wait();
                     }
                 }
                 counters.set_work("idle");
@@ -111,7 +113,7 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             Err(e) => {
                 let why = format!("{key}: {e}");
                 ctx.counters.reject(&key, &e.to_string());
-                let _ = query.reply_err(why).await;
+                let _ = query.reply_err(refusal(0, Refusal::BadBatch, why)).await;
                 continue;
             }
         };
@@ -130,9 +132,9 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
             (None, Some(id)) => match problems.iter().find(|(k, _)| k == id) {
                 Some((_, p)) => p.clone(),
                 None => {
-                    let why = format!("{} `{id}`: send it with the batch", biomim_protocol::ga::UNKNOWN_PROBLEM);
+                    let why = format!("unknown problem `{id}`: send it with the batch");
                     ctx.counters.reject(&key, &why);
-                    let _ = query.reply_err(format!("{key}: {why}")).await;
+                    let _ = query.reply_err(refusal(batch.batch_id, Refusal::UnknownProblem, format!("{key}: {why}"))).await;
                     continue;
                 }
             },
@@ -629,6 +631,12 @@ const PROBLEMS_KEPT: usize = 4;
 /// Smallest batch the guided schedule makes (below this the round trip costs more than it saves).
 const MIN_BATCH: usize = 5;
 
+/// A worker's error reply: an [`EvalRefusal`], JSON in the protocol's envelope, so that its
+/// coordinator acts on the kind of refusal and people on the bus read the text.
+fn refusal(batch_id: u64, refusal: Refusal, error: String) -> Vec<u8> {
+    encode(&EvalRefusal { batch_id, refusal, error })
+}
+
 fn requeue(queue: &mut VecDeque<usize>, indices: Vec<usize>) {
     for i in indices.into_iter().rev() {
         queue.push_front(i);
@@ -655,10 +663,12 @@ async fn await_worker(
 ) -> Result<EvalResult, BatchFailure> {
     biomim_runtime::first_reply::<EvalResult>(replies).await.map_err(|e| match e {
         ReplyError::None => BatchFailure { why: format!("no reply from {key} within {:.1} s", timeout.as_secs_f64()), genome_fault: false },
-        ReplyError::Error(e) => {
-            let transient = e.contains(biomim_protocol::ga::WORKER_STOPPING) || e.contains(biomim_protocol::ga::UNKNOWN_PROBLEM);
-            BatchFailure { why: format!("worker error: {e}"), genome_fault: !transient }
-        }
+        ReplyError::Error(e) => match decode::<EvalRefusal>(e.as_bytes()) {
+            Ok(r) => BatchFailure { why: format!("worker error: {}", r.error), genome_fault: !r.refusal.is_transient() },
+            // Not a refusal of ours (a foreign queryable on the key, or a worker of another
+            // schema): held against the genomes, so that it cannot re-queue them for ever.
+            Err(d) => BatchFailure { why: format!("worker error: {e} (not an EvalRefusal: {d})"), genome_fault: true },
+        },
         ReplyError::Invalid(e) => BatchFailure { why: e, genome_fault: true },
     })
 }
