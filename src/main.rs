@@ -147,8 +147,12 @@ enum Cmd {
         /// own files.
         #[arg(long)]
         best_so_far: bool,
+        /// Walk this step-(vi) genome (hex, e.g. one of results.json's or checkpoint.json's hall
+        /// of fame) instead of the run's best, on the run's network and config; walk.md says so.
+        #[arg(long)]
+        genome: Option<String>,
         /// Where the report goes (default: the run folder; with `--best-so-far`,
-        /// RUN/best-so-far-generation-N).
+        /// RUN/best-so-far-generation-N; with `--genome HEX`, RUN/genome-<its first 8 digits>).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Walk the trials through the physics simulator and CPG controller services over Zenoh
@@ -502,6 +506,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             friction_in_bias_pass,
             stabilization_iterations,
             best_so_far,
+            genome,
             out,
             over_bus,
             in_flight,
@@ -509,14 +514,23 @@ async fn dispatch(cli: Cli) -> Result<u8> {
         } => {
             let (mut setup, dir) = if best_so_far {
                 let run = run_dir.ok_or_else(|| anyhow!("--best-so-far: name the run folder (biomim walk RUN --best-so-far)"))?;
-                let (setup, generation) = walk_cmd::setup_from_checkpoint(&run)?;
-                (setup, out.unwrap_or_else(|| run.join(format!("best-so-far-generation-{generation}"))))
+                let (setup, generation) = walk_cmd::setup_from_checkpoint(&run, genome.as_deref())?;
+                let named = match &genome {
+                    Some(hex) => format!("genome-{}", hex.get(..8).unwrap_or(hex)),
+                    None => format!("best-so-far-generation-{generation}"),
+                };
+                (setup, out.unwrap_or_else(|| run.join(named)))
             } else {
                 let run = match run_dir {
                     Some(d) => d,
                     None => runs::newest_with_results(&runs_dir)?,
                 };
-                (walk_cmd::setup_from_run(&run)?, out.unwrap_or(run))
+                // Another genome's report goes beside the run's own, not over it.
+                let out = out.unwrap_or_else(|| match &genome {
+                    Some(hex) => run.join(format!("genome-{}", hex.get(..8).unwrap_or(hex))),
+                    None => run.clone(),
+                });
+                (walk_cmd::setup_from_run_with(&run, genome.as_deref())?, out)
             };
             std::fs::create_dir_all(&dir).map_err(|e| anyhow!("create {}: {e}", dir.display()))?;
             if let Some(w) = ground_half_width {

@@ -80,6 +80,12 @@ fn ground_half_width(s: &WalkSetup) -> f64 {
 
 /// Reads `results.json` (and its config) of a GA run folder.
 pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
+    setup_from_run_with(run_dir, None)
+}
+
+/// [`setup_from_run`], walking `genome` (a step-(vi) genome in hex, `biomim walk --genome`: one
+/// of the run's hall of fame, say) instead of the run's best, on the run's network and config.
+pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkSetup> {
     let p = run_dir.join("results.json");
     let text = std::fs::read_to_string(&p).map_err(|e| anyhow!("read {}: {e} (run the GA first: biomim run)", p.display()))?;
     let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", p.display()))?;
@@ -87,7 +93,10 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
     let exp: Experiment = toml::from_str(cfg).map_err(|e| anyhow!("{}: config_toml: {e}", p.display()))?;
     let params: Vec<f64> = serde_json::from_value(v["summary"]["final_params"].clone()).map_err(|e| anyhow!("{}: summary.final_params: {e}", p.display()))?;
     let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
-    let genome = vi.and_then(|s| s["best_genome"].as_str()).map(|hex| (hex.to_string(), String::new()));
+    let genome = match genome {
+        Some(hex) => Some((hex.to_string(), " (a genome given by `biomim walk --genome`, not the run's best)".to_string())),
+        None => vi.and_then(|s| s["best_genome"].as_str()).map(|hex| (hex.to_string(), String::new())),
+    };
     setup_from_parts(exp, params, genome, &p)
 }
 
@@ -95,8 +104,9 @@ pub fn setup_from_run(run_dir: &Path) -> Result<WalkSetup> {
 /// `checkpoint.json` and `config.toml`, for a run still going or stopped in step (vi). The
 /// genome is the first of the checkpoint's population: the best of the last generation that
 /// ended, the elite the GA carried into the one in progress (the genome the run's results would
-/// name, had it ended there). Returns the setup and that generation.
-pub fn setup_from_checkpoint(run_dir: &Path) -> Result<(WalkSetup, u32)> {
+/// name, had it ended there), or `genome` (`biomim walk --best-so-far --genome`: one of the
+/// checkpoint's hall of fame, say) on the same network. Returns the setup and that generation.
+pub fn setup_from_checkpoint(run_dir: &Path, genome: Option<&str>) -> Result<(WalkSetup, u32)> {
     let run = crate::runs::RunDir::open(run_dir)?;
     let p = run_dir.join("checkpoint.json");
     let cfg = run.read_config_text()?;
@@ -114,8 +124,12 @@ pub fn setup_from_checkpoint(run_dir: &Path) -> Result<(WalkSetup, u32)> {
         return Err(anyhow!("{}: the run keeps no elite (ga.elite_fraction), so no genome of the generation in progress is the last one's best", p.display()));
     }
     let ended = fit.generation() - 1;
-    let genome = fit.genome(0).to_hex();
-    let note = format!(" (its best so far: generation {ended}'s best of an unfinished run, from checkpoint.json at generation {})", fit.generation());
+    let (genome, note) = match genome {
+        Some(hex) => {
+            (hex.to_string(), format!(" (a genome given by `biomim walk --genome`, on the network of an unfinished run, from checkpoint.json at generation {})", fit.generation()))
+        }
+        None => (fit.genome(0).to_hex(), format!(" (its best so far: generation {ended}'s best of an unfinished run, from checkpoint.json at generation {})", fit.generation())),
+    };
     let params = fit.problem().base_params.clone();
     Ok((setup_from_parts(exp, params, Some((genome, note)), &p)?, ended))
 }
@@ -129,7 +143,13 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<(String, S
     let coding = Coding { bits: exp.ga.bits, range: exp.ga.range };
     let (tuning, tuning_source) = match genome {
         Some((hex, note)) => {
-            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{}: step vi genome: {e}", p.display()))?;
+            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| {
+                if note.contains("--genome") {
+                    anyhow!("--genome {hex}: {e}")
+                } else {
+                    anyhow!("{}: step vi genome: {e}", p.display())
+                }
+            })?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
             let flat = match w.ga_replicas {
@@ -143,7 +163,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<(String, S
                 String::new()
             };
             let path = if w.ga_path_m_per_m > 0.0 { format!(", every trial losing {} m of credit per metre it strayed from its line", w.ga_path_m_per_m) } else { String::new() };
-            let source = format!("GA step (vi){note}, each genome scored on {flat}{drawn}{slopes}{heading}{path}");
+            let source = format!("GA step (vi){note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
@@ -727,7 +747,7 @@ mod tests {
         let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
         let save = |fit: &StagedFit| std::fs::write(dir.join("checkpoint.json"), serde_json::to_vec(&fit.checkpoint()).unwrap()).unwrap();
         save(&fit);
-        let err = setup_from_checkpoint(&dir).err().unwrap().to_string();
+        let err = setup_from_checkpoint(&dir, None).err().unwrap().to_string();
         assert!(err.contains("checkpoint.json") && err.contains("in step i,") && err.contains("not in step (vi)"), "{err}");
         // Steps (i)–(v), one generation each, on made-up errors (the engine never scores).
         while fit.current().label != "vi" {
@@ -737,7 +757,7 @@ mod tests {
             assert!(matches!(fit.advance(), Advance::StepDone { .. }));
         }
         save(&fit);
-        let err = setup_from_checkpoint(&dir).err().unwrap().to_string();
+        let err = setup_from_checkpoint(&dir, None).err().unwrap().to_string();
         assert!(err.contains("generation 0"), "{err}");
         // Generation 0 of step (vi): genome 7 scores best.
         let best = fit.genome(7).to_hex();
@@ -746,7 +766,7 @@ mod tests {
         }
         assert!(matches!(fit.advance(), Advance::Generation { .. }));
         save(&fit);
-        let (setup, generation) = setup_from_checkpoint(&dir).unwrap();
+        let (setup, generation) = setup_from_checkpoint(&dir, None).unwrap();
         assert_eq!(generation, 0);
         let coding = Coding { bits: e.ga.bits, range: e.ga.range };
         let g = biomim_ga::walking::genome_from_hex(&best, e.walk.sagittal, e.walk.hip_rotation, &coding).unwrap();
@@ -755,9 +775,20 @@ mod tests {
         assert_eq!(setup.tuning, want, "generation 0's best genome");
         assert_eq!(setup.params, fit.problem().base_params, "step (v)'s network");
         assert!(setup.tuning_source.contains("generation 0's best of an unfinished run"), "{}", setup.tuning_source);
+        assert!(setup.tuning_source.contains(&format!("genome `{best}`")), "the report names the genome: {}", setup.tuning_source);
+        // `--genome`: another genome on the same network, said so; a bad one named as the flag's.
+        let other = fit.genome(3).to_hex();
+        let (given, _) = setup_from_checkpoint(&dir, Some(&other)).unwrap();
+        let g = biomim_ga::walking::genome_from_hex(&other, e.walk.sagittal, e.walk.hip_rotation, &coding).unwrap();
+        let mut want = WalkTuning::decode(&g.values(&coding)).unwrap();
+        want.feedback.heading_frame = e.walk.heading_frame;
+        assert_eq!((given.tuning, &given.params), (want, &setup.params));
+        assert!(given.tuning_source.contains("--genome") && given.tuning_source.contains(&other), "{}", given.tuning_source);
+        let err = setup_from_checkpoint(&dir, Some("12ab")).err().unwrap().to_string();
+        assert!(err.starts_with("--genome 12ab: "), "{err}");
         // A folder without its config is named.
         std::fs::remove_file(dir.join("config.toml")).unwrap();
-        let err = setup_from_checkpoint(&dir).err().unwrap().to_string();
+        let err = setup_from_checkpoint(&dir, None).err().unwrap().to_string();
         assert!(err.contains("config.toml"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
