@@ -107,8 +107,11 @@ pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkS
 /// name, had it ended there), or `genome` (`biomim walk --best-so-far --genome`: one of the
 /// checkpoint's hall of fame, say) on the same network. Returns the setup and that generation.
 pub fn setup_from_checkpoint(run_dir: &Path, genome: Option<&str>) -> Result<(WalkSetup, u32)> {
-    let run = crate::runs::RunDir::open(run_dir)?;
     let p = run_dir.join("checkpoint.json");
+    if !p.is_file() {
+        return Err(anyhow!("{}: no such file: --best-so-far walks a GA run folder's checkpoint (biomim run writes one after every generation)", p.display()));
+    }
+    let run = crate::runs::RunDir::open(run_dir)?;
     let cfg = run.read_config_text()?;
     let exp: Experiment = toml::from_str(&cfg).map_err(|e| anyhow!("{}: {e}", run_dir.join("config.toml").display()))?;
     let fit = biomim_ga::engine::StagedFit::restore(run.read_checkpoint()?).map_err(|e| anyhow!("{}: {e}", p.display()))?;
@@ -746,6 +749,8 @@ mod tests {
         std::fs::write(dir.join("config.toml"), &text).unwrap();
         let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
         let save = |fit: &StagedFit| std::fs::write(dir.join("checkpoint.json"), serde_json::to_vec(&fit.checkpoint()).unwrap()).unwrap();
+        let err = setup_from_checkpoint(&dir, None).err().unwrap().to_string();
+        assert!(err.contains("checkpoint.json: no such file"), "{err}");
         save(&fit);
         let err = setup_from_checkpoint(&dir, None).err().unwrap().to_string();
         assert!(err.contains("checkpoint.json") && err.contains("in step i,") && err.contains("not in step (vi)"), "{err}");
