@@ -512,27 +512,23 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             in_flight,
             session,
         } => {
-            let (mut setup, dir) = if best_so_far {
+            let (mut setup, run, best_of) = if best_so_far {
                 let run = run_dir.ok_or_else(|| anyhow!("--best-so-far: name the run folder (biomim walk RUN --best-so-far)"))?;
                 let (setup, generation) = walk_cmd::setup_from_checkpoint(&run, genome.as_deref())?;
-                let named = match &genome {
-                    Some(hex) => format!("genome-{}", hex.get(..8).unwrap_or(hex)),
-                    None => format!("best-so-far-generation-{generation}"),
-                };
-                (setup, out.unwrap_or_else(|| run.join(named)))
+                (setup, run, Some(generation))
             } else {
                 let run = match run_dir {
                     Some(d) => d,
                     None => runs::newest_with_results(&runs_dir)?,
                 };
-                // Another genome's report goes beside the run's own, not over it.
-                let out = out.unwrap_or_else(|| match &genome {
-                    Some(hex) => run.join(format!("genome-{}", hex.get(..8).unwrap_or(hex))),
-                    None => run.clone(),
-                });
-                (walk_cmd::setup_from_run_with(&run, genome.as_deref())?, out)
+                (walk_cmd::setup_from_run_with(&run, genome.as_deref())?, run, None)
             };
-            std::fs::create_dir_all(&dir).map_err(|e| anyhow!("create {}: {e}", dir.display()))?;
+            // Another genome's report, or an unfinished run's, goes beside the run's own files.
+            let dir = out.unwrap_or_else(|| match (&genome, best_of) {
+                (Some(hex), _) => run.join(format!("genome-{}", hex.get(..8).unwrap_or(hex))),
+                (None, Some(generation)) => run.join(format!("best-so-far-generation-{generation}")),
+                (None, None) => run.clone(),
+            });
             if let Some(w) = ground_half_width {
                 biomim_protocol::ga::check_ground_half_width("the ground's half width", w).map_err(|e| anyhow!("--ground-half-width {w}: {e}"))?;
                 setup.ground_half_width_m = Some(w);
@@ -555,6 +551,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 println!("{} ticks written to {}: {:.2} m in {:.1} s, fell: {}, strides: {}", (m.time_s / 0.01).round(), p.display(), m.distance_m, m.time_s, m.fell, m.strides);
                 return Ok(0);
             }
+            std::fs::create_dir_all(&dir).map_err(|e| anyhow!("create {}: {e}", dir.display()))?;
             if !over_bus {
                 walk(&dir, &setup, seconds, None).await?;
                 return Ok(0);

@@ -94,8 +94,10 @@ pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkS
     let params: Vec<f64> = serde_json::from_value(v["summary"]["final_params"].clone()).map_err(|e| anyhow!("{}: summary.final_params: {e}", p.display()))?;
     let vi = v["steps"].as_array().and_then(|s| s.iter().find(|s| s["label"] == "vi"));
     let genome = match genome {
-        Some(hex) => Some((hex.to_string(), " (a genome given by `biomim walk --genome`, not the run's best)".to_string())),
-        None => vi.and_then(|s| s["best_genome"].as_str()).map(|hex| (hex.to_string(), String::new())),
+        Some(hex) => Some(StepViGenome::given(hex, "not the run's best".to_string())),
+        None => {
+            vi.and_then(|s| s["best_genome"].as_str()).map(|hex| StepViGenome { hex: hex.to_string(), note: String::new(), origin: format!("{}: step vi genome", p.display()) })
+        }
     };
     setup_from_parts(exp, params, genome, &p)
 }
@@ -120,39 +122,53 @@ pub fn setup_from_checkpoint(run_dir: &Path, genome: Option<&str>) -> Result<(Wa
         let at = if fit.is_finished() { "finished".to_string() } else { format!("in step {}", step.label) };
         return Err(anyhow!("{}: the run is {at}, not in step (vi): --best-so-far walks step (vi)'s best before the run ends (a finished run: drop --best-so-far)", p.display()));
     }
-    if fit.generation() == 0 {
-        return Err(anyhow!("{}: step (vi) is in its generation 0: no generation has ended yet", p.display()));
-    }
-    if (fit.population_of(fit.step_index()) as f64 * fit.config().ga.elite_fraction).round() < 1.0 {
-        return Err(anyhow!("{}: the run keeps no elite (ga.elite_fraction), so no genome of the generation in progress is the last one's best", p.display()));
-    }
-    let ended = fit.generation() - 1;
-    let (genome, note) = match genome {
-        Some(hex) => {
-            (hex.to_string(), format!(" (a genome given by `biomim walk --genome`, on the network of an unfinished run, from checkpoint.json at generation {})", fit.generation()))
+    let at = fit.generation();
+    let genome = match genome {
+        // A given genome needs only the network, which step (vi) holds from its start.
+        Some(hex) => StepViGenome::given(hex, format!("on the network of an unfinished run, from checkpoint.json at generation {at}")),
+        None => {
+            if at == 0 {
+                return Err(anyhow!("{}: step (vi) is in its generation 0: no generation has ended yet", p.display()));
+            }
+            if fit.elites_of(fit.step_index()) == 0 {
+                return Err(anyhow!("{}: the run keeps no elite (ga.elite_fraction), so no genome of the generation in progress is the last one's best", p.display()));
+            }
+            StepViGenome {
+                hex: fit.genome(0).to_hex(),
+                note: format!(" (its best so far: generation {}'s best of an unfinished run, from checkpoint.json at generation {at})", at - 1),
+                origin: format!("{}: genome 0", p.display()),
+            }
         }
-        None => (fit.genome(0).to_hex(), format!(" (its best so far: generation {ended}'s best of an unfinished run, from checkpoint.json at generation {})", fit.generation())),
     };
     let params = fit.problem().base_params.clone();
-    Ok((setup_from_parts(exp, params, Some((genome, note)), &p)?, ended))
+    Ok((setup_from_parts(exp, params, Some(genome), &p)?, at.saturating_sub(1)))
 }
 
-/// A walk setup from a run's config, its fitted network's parameters and step (vi)'s genome
-/// (hex, and what to add to where the tuning came from); `p` names the file they came from.
-fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<(String, String)>, p: &Path) -> Result<WalkSetup> {
+/// The step-(vi) genome a walk tunes with: its hex, what walk.md adds to where the tuning came
+/// from, and what an error in it is to be blamed on.
+struct StepViGenome {
+    hex: String,
+    note: String,
+    origin: String,
+}
+
+impl StepViGenome {
+    /// A genome given by `biomim walk --genome`; `how` says on what it walks.
+    fn given(hex: &str, how: String) -> StepViGenome {
+        StepViGenome { hex: hex.to_string(), note: format!(" (a genome given by `biomim walk --genome`, {how})"), origin: format!("--genome {hex}") }
+    }
+}
+
+/// A walk setup from a run's config, its fitted network's parameters and step (vi)'s genome;
+/// `p` names the file they came from.
+fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGenome>, p: &Path) -> Result<WalkSetup> {
     if params.len() != biomim_cpg::biped::SLOT_COUNT || params.iter().any(|x| !x.is_finite()) {
         return Err(anyhow!("{}: final_params must be {} finite numbers", p.display(), biomim_cpg::biped::SLOT_COUNT));
     }
     let coding = Coding { bits: exp.ga.bits, range: exp.ga.range };
     let (tuning, tuning_source) = match genome {
-        Some((hex, note)) => {
-            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| {
-                if note.contains("--genome") {
-                    anyhow!("--genome {hex}: {e}")
-                } else {
-                    anyhow!("{}: step vi genome: {e}", p.display())
-                }
-            })?;
+        Some(StepViGenome { hex, note, origin }) => {
+            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{origin}: {e}"))?;
             let w = &exp.walk;
             let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
             let flat = match w.ga_replicas {
@@ -764,6 +780,9 @@ mod tests {
         save(&fit);
         let err = setup_from_checkpoint(&dir, None).err().unwrap().to_string();
         assert!(err.contains("generation 0"), "{err}");
+        // A given genome needs no ended generation, only step (vi)'s network.
+        let (early, _) = setup_from_checkpoint(&dir, Some(&fit.genome(2).to_hex())).unwrap();
+        assert_eq!(early.params, fit.problem().base_params);
         // Generation 0 of step (vi): genome 7 scores best.
         let best = fit.genome(7).to_hex();
         for i in fit.pending() {

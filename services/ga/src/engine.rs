@@ -347,6 +347,11 @@ impl StagedFit {
     pub fn population_of(&self, pos: usize) -> usize {
         self.schedule[pos].population.unwrap_or(self.config.ga.population)
     }
+    /// Elites scheduled step `pos` carries into its next generation, first and in rank order.
+    pub fn elites_of(&self, pos: usize) -> usize {
+        let n = self.population_of(pos);
+        ((n as f64 * self.config.ga.elite_fraction).round() as usize).min(n)
+    }
     /// Generations of scheduled step `pos`.
     pub fn generations_of(&self, pos: usize) -> u32 {
         self.schedule[pos].generations.unwrap_or(self.config.ga.generations)
@@ -529,8 +534,8 @@ impl StagedFit {
 
     fn breed(&mut self, order: &[usize], errs: &[f64]) {
         let n = self.population_of(self.pos);
+        let n_elite = self.elites_of(self.pos);
         let ga = &self.config.ga;
-        let n_elite = ((n as f64 * ga.elite_fraction).round() as usize).min(n);
         let fitness: Vec<f64> = errs.iter().map(|&e| ga.fitness.fitness(e)).collect();
         let wheel = RouletteSelection::new(&fitness);
         let cx = TwoPointCrossover { probability: ga.crossover_probability };
