@@ -127,6 +127,14 @@ impl NavigationConfig {
     }
 }
 
+fn is_zero_usize(n: &usize) -> bool {
+    *n == 0
+}
+
+fn is_zero_u32(n: &u32) -> bool {
+    *n == 0
+}
+
 fn default_ga_replicas() -> u32 {
     1
 }
@@ -182,6 +190,16 @@ pub struct WalkConfig {
     /// every genome drawn; `biomim_ga::engine::WalkStep::seed_genome`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed_genome: Option<String>,
+    /// Step (vi)'s final pick: after its last generation the step re-scores the generation's best
+    /// this many distinct genomes and its hall of fame on `ga_pick_trials` start speeds of their
+    /// own (drawn within ±2 %, the same for every candidate) and names the best its walker
+    /// (`biomim_ga::engine::PickConfig`; absent or 0: the GA's best of the last generation, every
+    /// run before the option).
+    #[serde(default, skip_serializing_if = "is_zero_usize")]
+    pub ga_pick_candidates: usize,
+    /// Flat trials per candidate of the final pick (needed with `ga_pick_candidates` > 0).
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub ga_pick_trials: u32,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
     /// The biped's joints, "impulse" or "multibody", and rapier's solver iterations per physics
@@ -311,6 +329,12 @@ impl Experiment {
         if self.walk.seed_genome.is_some() && !self.walk.ga_step {
             return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
         }
+        match (self.walk.ga_pick_candidates, self.walk.ga_pick_trials) {
+            (0, 0) => {}
+            (0, t) => return Err(format!("walk.ga_pick_trials = {t} without walk.ga_pick_candidates: it picks nothing")),
+            (_, _) if !self.walk.ga_step => return Err("walk.ga_pick_candidates without step (vi) (walk.ga_step = false): it picks nothing".into()),
+            (n, t) => biomim_ga::engine::PickConfig { candidates: n, trials: t }.check()?,
+        }
         for (n, v) in [("distribution.batch_timeout_s", d.batch_timeout_s), ("distribution.worker_wait_s", d.worker_wait_s)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{n} = {v} must be > 0"));
@@ -344,6 +368,7 @@ impl Experiment {
                 population: self.walk.population,
                 generations: self.walk.generations,
                 seed_genome: self.walk.seed_genome.clone(),
+                pick: (self.walk.ga_pick_candidates > 0).then_some(biomim_ga::engine::PickConfig { candidates: self.walk.ga_pick_candidates, trials: self.walk.ga_pick_trials }),
             }),
         };
         Ok(fit)
@@ -366,10 +391,14 @@ mod tests {
     /// `walk.ga_heading_m_per_rad` reaches step (vi)'s problem only, and a bad one is named.
     #[test]
     fn the_heading_weight_scores_step_vi_only() {
-        let bad = PAPER_TOML.replace("[walk]\n", "[walk]\nga_heading_m_per_rad = -2.0\n");
-        let err = toml::from_str::<Experiment>(&bad).unwrap().check().unwrap_err();
+        let with = |v: f64| {
+            let mut e: Experiment = toml::from_str(PAPER_TOML).unwrap();
+            e.walk.ga_heading_m_per_rad = v;
+            e
+        };
+        let err = with(-2.0).check().unwrap_err();
         assert_eq!(err, "walk.ga_heading_m_per_rad = -2 must be in [0, 100] m/rad");
-        let good: Experiment = toml::from_str(&PAPER_TOML.replace("[walk]\n", "[walk]\nga_heading_m_per_rad = 10.0\n")).unwrap();
+        let good = with(10.0);
         assert_eq!(good.walk.ga_problem().heading_m_per_rad, 10.0, "step (vi)'s problem carries the weight");
         assert_eq!(good.walk.problem(60.0).heading_m_per_rad, 0.0, "the walking experiment's trial does not score");
     }
@@ -377,10 +406,14 @@ mod tests {
     /// `walk.ga_path_m_per_m` reaches step (vi)'s problem only, and a bad one is named.
     #[test]
     fn the_path_weight_scores_step_vi_only() {
-        let bad = PAPER_TOML.replace("[walk]\n", "[walk]\nga_path_m_per_m = -0.5\n");
-        let err = toml::from_str::<Experiment>(&bad).unwrap().check().unwrap_err();
+        let with = |v: f64| {
+            let mut e: Experiment = toml::from_str(PAPER_TOML).unwrap();
+            (e.walk.ga_path_m_per_m, e.walk.ga_heading_m_per_rad) = (v, 0.0);
+            e
+        };
+        let err = with(-0.5).check().unwrap_err();
         assert_eq!(err, "walk.ga_path_m_per_m = -0.5 must be in [0, 100] m/m");
-        let good: Experiment = toml::from_str(&PAPER_TOML.replace("[walk]\n", "[walk]\nga_path_m_per_m = 1.5\n")).unwrap();
+        let good = with(1.5);
         assert_eq!(good.walk.ga_problem().path_m_per_m, 1.5, "step (vi)'s problem carries the weight");
         assert_eq!(good.walk.problem(60.0).path_m_per_m, 0.0, "the walking experiment's trial does not score");
         assert_eq!(good.walk.ga_problem().heading_m_per_rad, 0.0, "nor does it set the heading weight");
@@ -452,6 +485,93 @@ mod tests {
         assert_eq!(fixed.pending().len(), 9, "fixed replicas keep the elite's error");
     }
 
+    /// `walk.ga_pick_candidates`: after step (vi)'s last generation the fit re-scores the
+    /// generation's best distinct genomes and the hall of fame on the pick's own trials, names
+    /// the lowest error the step's walker (ties to the GA's best), keeps the pick out of the
+    /// logbook, and a fit restored mid-pick goes on alike; bad keys are named.
+    #[test]
+    fn the_final_pick_rescores_the_candidates_and_names_the_best() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        let config = |candidates: usize, trials: u32| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures, e.ga.hall_of_fame) = (10, 1, false, 4);
+            (e.walk.population, e.walk.generations, e.walk.ga_fresh_trials) = (10, 2, true);
+            (e.walk.ga_pick_candidates, e.walk.ga_pick_trials) = (candidates, trials);
+            e
+        };
+        let mut fit = StagedFit::new(config(3, 7).fit_config(None).unwrap()).unwrap();
+        while fit.current().label != "vi" {
+            for i in fit.pending() {
+                fit.record(i, 0.5 + i as f64 * 0.01);
+            }
+            assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+        }
+        let mut draws = Vec::new();
+        let mut last_best = String::new();
+        // Generation 0: genome i errs 0.3 − 0.01 i (genome 9 best); generation 1: 0.1 + 0.01 i.
+        for (g, err) in [(0u32, (|i: usize| 0.3 - 0.01 * i as f64) as fn(usize) -> f64), (1, |i| 0.1 + 0.01 * i as f64)] {
+            assert!(!fit.is_picking());
+            draws.push(fit.problem().walk.unwrap().draw);
+            for i in fit.pending() {
+                fit.record(i, err(i));
+            }
+            last_best = fit.genome(fit.best().unwrap().0).to_hex();
+            assert!(matches!(fit.advance(), Advance::Generation { generation, .. } if generation == g), "generation {g} ends as a generation");
+        }
+        assert!(fit.is_picking(), "the last generation ends in the pick, not the step");
+        assert_eq!((fit.generation(), fit.problem_key().as_str()), (2, "s5-pick"));
+        let w = fit.problem().walk.unwrap();
+        assert_eq!((w.replicas, w.fresh_trials), (7, true), "the pick's trials");
+        assert!(!draws.contains(&w.draw) && w.draw != 0, "a draw of its own: {} vs {draws:?}", w.draw);
+        let candidates: Vec<String> = fit.pending().iter().map(|&i| fit.genome(i).to_hex()).collect();
+        let distinct: std::collections::BTreeSet<&String> = candidates.iter().collect();
+        assert_eq!(distinct.len(), candidates.len(), "distinct candidates");
+        assert!((3..=3 + 4).contains(&candidates.len()), "3 of the generation's and the hall of fame's others: {}", candidates.len());
+        // A fit restored mid-pick scores the same candidates on the same trials.
+        let resumed = StagedFit::restore(fit.checkpoint()).unwrap();
+        assert!(resumed.is_picking());
+        assert_eq!((resumed.problem(), resumed.problem_key()), (fit.problem(), fit.problem_key()));
+        assert_eq!(resumed.pending().iter().map(|&i| resumed.genome(i).to_hex()).collect::<Vec<_>>(), candidates);
+        let mut bad = fit.checkpoint();
+        bad.config.walk.as_mut().unwrap().pick = None;
+        assert!(StagedFit::restore(bad).err().unwrap().to_string().contains("a final pick in progress"));
+        let finish = |mut fit: StagedFit, err: &dyn Fn(usize) -> f64| {
+            for i in fit.pending() {
+                fit.record(i, err(i));
+            }
+            let Advance::StepDone { result, .. } = fit.advance() else { panic!("the pick ends the step") };
+            assert!(fit.is_finished());
+            result
+        };
+        // Candidate 2 walks best on the pick's trials: it is the step's walker.
+        let r = finish(resumed, &|i| if i == 2 { 0.05 } else { 0.2 });
+        let pick = r.pick.as_ref().expect("the pick's record");
+        assert_eq!((pick.winner, pick.trials, pick.candidates.len()), (2, 7, candidates.len()));
+        assert_eq!((r.best_genome.as_str(), r.best_error), (candidates[2].as_str(), 0.05));
+        assert_eq!(pick.candidates[0].genome, last_best, "the GA's own pick is candidate 1");
+        assert_eq!((pick.candidates[0].from.as_str(), pick.candidates[0].ga_error), ("generation 1 rank 1", 0.1));
+        assert_eq!(r.logbook.len(), 2, "the pick is no generation of the logbook");
+        assert_eq!(r.hall_of_fame.len(), 4);
+        // A tie keeps the GA's best.
+        let r = finish(fit, &|_| 0.2);
+        assert_eq!((r.pick.unwrap().winner, r.best_genome), (0, last_best));
+        // Without the keys: no pick, the GA's best, as before.
+        assert_eq!(config(0, 0).fit_config(None).unwrap().walk.unwrap().pick, None);
+        // Bad keys, named.
+        for (c, t, says) in [
+            (0, 5, "walk.ga_pick_trials = 5 without walk.ga_pick_candidates"),
+            (3, 0, "walk.ga_pick_trials = 0 must be in 1..=64"),
+            (3, 65, "walk.ga_pick_trials = 65 must be in 1..=64"),
+        ] {
+            let e = config(c, t).check().unwrap_err();
+            assert!(e.contains(says), "{e}");
+        }
+        assert!(config(50, 7).check().is_ok(), "more candidates than genomes: all of them");
+        let mut no_vi = config(3, 5);
+        (no_vi.walk.ga_step, no_vi.walk.seed_genome) = (false, None);
+        assert!(no_vi.check().unwrap_err().contains("walk.ga_pick_candidates without step (vi)"));
+    }
+
     /// A worker that stops mid-batch (`evaluate_batch_while`'s `go` says no) stops before the
     /// next genome and returns no errors at all; one that goes on scores the batch as before.
     #[test]
@@ -519,12 +639,34 @@ mod tests {
         assert!(no_vi.check().unwrap_err().contains("without step (vi)"));
     }
 
-    /// `experiments/hip_rotation.toml` is the paper config but for its name and its walk's
-    /// hip rotation, seed genome, generations and contact solver (the session-12 model its seed
-    /// walker was found on), so the two stay in step.
+    /// The paper config of sessions 8–15 (paper.toml at commit 3641b2b): today's with step
+    /// (vi)'s session-14/15 keys and the final pick taken out, 27 generations from random
+    /// genomes. hip_rotation.toml and straight.toml were made from it.
+    fn paper_of_sessions_8_to_15() -> Experiment {
+        let mut p: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let w = &mut p.walk;
+        (w.ga_heading_m_per_rad, w.ga_path_m_per_m, w.stabilization_iterations, w.seed_genome, w.generations) = (0.0, 0.0, 1, None, 27);
+        (w.ga_pick_candidates, w.ga_pick_trials) = (0, 0);
+        p
+    }
+
+    /// `experiments/paper.toml` is path.toml (session 15) with the final pick (session 16), so
+    /// the default's step (vi) is the path run's, picked.
+    #[test]
+    fn the_paper_config_is_the_path_config_with_a_final_pick() {
+        let mut paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let path: Experiment = toml::from_str(include_str!("../experiments/path.toml")).unwrap();
+        assert_eq!((paper.walk.ga_pick_candidates, paper.walk.ga_pick_trials), (20, 21));
+        assert_eq!(paper.fit_config(None).unwrap().walk.unwrap().pick, Some(biomim_ga::engine::PickConfig { candidates: 20, trials: 21 }));
+        (paper.name, paper.walk.ga_pick_candidates, paper.walk.ga_pick_trials) = (path.name.clone(), 0, 0);
+        assert_eq!(paper, path);
+    }
+
+    /// `experiments/hip_rotation.toml` is the paper config of sessions 8–15 but for its name
+    /// and walk keys (hip rotation, its seed genome, 8 generations, the contact solver of then).
     #[test]
     fn the_hip_rotation_config_is_the_paper_config_but_for_its_walk_keys() {
-        let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let paper = paper_of_sessions_8_to_15();
         let mut rot: Experiment = toml::from_str(include_str!("../experiments/hip_rotation.toml")).unwrap();
         rot.check().unwrap();
         assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8 && !rot.walk.friction_in_bias_pass);
@@ -534,11 +676,11 @@ mod tests {
         assert_eq!(rot, paper);
     }
 
-    /// `experiments/straight.toml` is the paper config but for its name, step (vi)'s heading
-    /// term and the stabilization sweeps (session 14), so the two stay in step.
+    /// `experiments/straight.toml` is the paper config of sessions 8–15 but for its name, step
+    /// (vi)'s heading term and the stabilization sweeps (session 14).
     #[test]
     fn the_straight_config_is_the_paper_config_but_for_its_heading_term_and_solver() {
-        let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let paper = paper_of_sessions_8_to_15();
         let mut straight: Experiment = toml::from_str(include_str!("../experiments/straight.toml")).unwrap();
         straight.check().unwrap();
         assert_eq!((straight.name.as_str(), straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations), ("straight", 6.0, 0));

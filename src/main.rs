@@ -617,7 +617,8 @@ fn prepare(a: &FitArgs) -> Result<Prepared> {
         exp.cpg.compare_structures = false;
     }
     if a.no_walk_step {
-        exp.walk.ga_step = false;
+        // Step (vi)'s seed and final pick go with it (the default config has both).
+        (exp.walk.ga_step, exp.walk.seed_genome, exp.walk.ga_pick_candidates, exp.walk.ga_pick_trials) = (false, None, 0, 0);
     }
     exp.check().map_err(|e| anyhow!("experiment: {e}"))?;
     let base = a.experiment.as_deref().and_then(|p| p.parent()).map(|p| p.to_path_buf());

@@ -96,10 +96,27 @@ pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkS
     let genome = match genome {
         Some(hex) => Some(StepViGenome::given(hex, "not the run's best".to_string())),
         None => {
-            vi.and_then(|s| s["best_genome"].as_str()).map(|hex| StepViGenome { hex: hex.to_string(), note: String::new(), origin: format!("{}: step vi genome", p.display()) })
+            vi.and_then(|s| s["best_genome"].as_str()).map(|hex| StepViGenome { hex: hex.to_string(), note: pick_note(vi), origin: format!("{}: step vi genome", p.display()) })
         }
     };
     setup_from_parts(exp, params, genome, &p)
+}
+
+/// What walk.md says of a genome step (vi)'s final pick chose (`walk.ga_pick_candidates`); ""
+/// without a pick (the GA's best of the last generation).
+fn pick_note(vi: Option<&serde_json::Value>) -> String {
+    let Some(p) = vi.and_then(|s| serde_json::from_value::<biomim_protocol::ga::Pick>(s.get("pick")?.clone()).ok()) else { return String::new() };
+    let (Some(w), Some(ga)) = (p.candidates.get(p.winner), p.candidates.first()) else { return String::new() };
+    let ga_best = if p.winner == 0 { "the GA's best of the last generation itself".to_string() } else { format!("the GA's best of the last generation: {:.4}", ga.pick_error) };
+    format!(
+        " (its final pick: candidate {} of {}, {}, error {:.4} on the pick's {} start speeds, {:.4} in the GA; {ga_best})",
+        p.winner + 1,
+        p.candidates.len(),
+        w.from,
+        w.pick_error,
+        p.trials,
+        w.ga_error
+    )
 }
 
 /// What `biomim walk RUN --best-so-far` walks: step (vi)'s best genome so far, from the run's
@@ -758,7 +775,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("biomim-best-so-far-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let text = crate::experiment::PAPER_TOML.replace("generations = 27 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
+        let text = crate::experiment::PAPER_TOML.replace("generations = 8 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
         let mut e: Experiment = toml::from_str(&text).unwrap();
         (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
         assert_eq!((e.walk.population, e.walk.generations), (10, 3));

@@ -142,17 +142,19 @@ fn interrupted_run_resumes_to_the_identical_result() {
     assert_eq!(reference["summary"]["evaluations"], resumed["summary"]["evaluations"]);
 }
 
-/// Step (vi) with trials drawn anew each generation (`walk.ga_fresh_trials`): the problem
-/// changes every generation, so each generation's problem must reach every worker. Two
-/// worker processes through a router give the one-process run's step (vi) bit for bit, and
-/// the elites are scored again each generation (10 genomes × 3 generations = 30 evaluations,
-/// where fixed replicas would take 10 + 9 + 9).
+/// Step (vi) with trials drawn anew each generation (`walk.ga_fresh_trials`) and a final pick
+/// (`walk.ga_pick_candidates`): the problem changes every generation and again for the pick,
+/// so each must reach every worker. Two worker processes through a router give the one-process
+/// run's step (vi) bit for bit, pick and all; the elites are scored again each generation (10
+/// genomes × 3 generations = 30 evaluations, where fixed replicas would take 10 + 9 + 9), and
+/// every candidate once more in the pick.
 #[test]
-fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
+fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     let dir = temp_dir("fresh-walk");
     let cfg = paper_config(&dir, "fresh.toml", |v| {
         let w = &mut v["walk"];
         (w["ga_fresh_trials"], w["population"], w["generations"], w["ga_trial_s"]) = (true.into(), 10.into(), 3.into(), 2.0.into());
+        (w["ga_pick_candidates"], w["ga_pick_trials"]) = (3.into(), 5.into());
     });
     let cfg_s = cfg.display().to_string();
     // The fit of FIT (a network that stands long enough for the walks to differ).
@@ -178,13 +180,22 @@ fn fresh_walk_trials_score_alike_on_two_workers_and_one() {
     let (a, b) = (results(&single), results(&multi));
     let vi = |r: &serde_json::Value| r["steps"].as_array().unwrap().iter().find(|s| s["label"] == "vi").cloned().expect("step vi");
     let (va, vb) = (vi(&a), vi(&b));
-    // Steps (i)–(v): 120, then 108 bred a generation (12 elites kept); step (vi): every genome.
+    // Steps (i)–(v): 120, then 108 bred a generation (12 elites kept); step (vi): every genome,
+    // then the pick's candidates (3 of the last generation's and the hall of fame's others).
     let fitted = 5 * (120 + 4 * 108);
-    assert_eq!(a["summary"]["evaluations"].as_u64(), Some(fitted + 30), "elites re-scored each generation");
-    assert_eq!(va["logbook"].as_array().unwrap().len(), 3);
+    let pick: biomim_protocol::ga::Pick = serde_json::from_value(va["pick"].clone()).expect("step vi's pick");
+    let n = pick.candidates.len() as u64;
+    assert!((3..=3 + 10).contains(&n), "{n} candidates");
+    assert_eq!(a["summary"]["evaluations"].as_u64(), Some(fitted + 30 + n), "elites re-scored each generation, each candidate once more");
+    assert_eq!(va["logbook"].as_array().unwrap().len(), 3, "the pick is no generation");
+    assert_eq!(pick.trials, 5);
+    let w = &pick.candidates[pick.winner];
+    assert_eq!((va["best_genome"].as_str(), va["best_error"].as_f64()), (Some(w.genome.as_str()), Some(w.pick_error)), "the winner is step vi's best");
+    assert!(pick.candidates.iter().all(|c| c.pick_error >= w.pick_error), "the winner has the lowest pick error: {pick:?}");
+    assert!(pick.candidates.iter().any(|c| c.pick_error != c.ga_error), "the pick's trials are not the generations': {pick:?}");
     let spread = va["logbook"][0]["max"].as_f64().unwrap() - va["logbook"][0]["min"].as_f64().unwrap();
     assert!(spread > 0.01, "the genomes walked alike; the comparison would be empty: {va}");
-    assert_eq!((&va["best_genome"], &va["logbook"]), (&vb["best_genome"], &vb["logbook"]), "two workers differ from one\n{}", logs());
+    assert_eq!((&va["best_genome"], &va["logbook"], &va["pick"]), (&vb["best_genome"], &vb["logbook"], &vb["pick"]), "two workers differ from one\n{}", logs());
     assert_eq!(best_genomes(&a), best_genomes(&b));
     assert_eq!(a["summary"]["evaluations"], b["summary"]["evaluations"]);
 }

@@ -21,6 +21,12 @@ fn small_run_with(dir: &Path, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
         v["cpg"]["compare_structures"] = false.into();
         let w = &mut v["walk"];
         (w["population"], w["generations"], w["ga_trial_s"]) = (8.into(), 2.into(), 4.0.into());
+        // From drawn genomes (the default's seed is a free biped's), the GA's own pick (the
+        // pick has its own test, tests/distributed_ga.rs).
+        let t = w.as_table_mut().expect("[walk]");
+        for k in ["seed_genome", "ga_pick_candidates", "ga_pick_trials"] {
+            t.remove(k);
+        }
         edit(w);
     });
     let run_dir = dir.join("ga");
@@ -62,7 +68,9 @@ fn trajectory(p: &Path) -> Vec<Vec<f64>> {
 #[test]
 fn the_free_biped_walks_alike_over_the_bus() {
     let dir = temp_dir("walking-free");
-    let ga = small_run_with(&dir, |w| w["sagittal"] = false.into());
+    // On rapier's stabilization sweep (the default config's solver until session 16), so that
+    // `--friction-in-bias-pass false` below is a solver it was not tuned on.
+    let ga = small_run_with(&dir, |w| (w["sagittal"], w["stabilization_iterations"]) = (false.into(), 1.into()));
     let from = ga.display().to_string();
     let (a, stdout, ctl, ep) = walks_alike_in_two_processes(&dir, &from, "cpg-free", "free biped");
     // Columns: pelvis x, y, z, nine joint angles, then the two ab/adduction angles.

@@ -43,6 +43,7 @@ fn step(index: u32, label: &str, leg_links: LegLinks, best_error: f64, fit: Vec<
         best_fit: fit,
         logbook,
         hall_of_fame: vec![best_error],
+        pick: None,
         elapsed_s: 1.5,
     }
 }

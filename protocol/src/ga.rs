@@ -321,6 +321,11 @@ pub fn is_one(n: &u32) -> bool {
 }
 
 impl WalkProblem {
+    /// Most trials an evaluation walks per genome (and so step (vi)'s final pick's trials,
+    /// `walk.ga_pick_trials`): 64 walks of 60 s are about a minute of one core (README: 58.7
+    /// simulated seconds a second in-process, session 15).
+    pub const REPLICAS_MAX: u32 = 64;
+
     pub fn check(&self) -> Result<(), String> {
         if !(self.trial_s.is_finite() && self.trial_s > 0.0 && self.trial_s <= 600.0) {
             return Err(format!("walk.trial_s = {} must be in (0, 600]", self.trial_s));
@@ -337,8 +342,8 @@ impl WalkProblem {
         check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
-        if !(1..=16).contains(&self.replicas) {
-            return Err(format!("walk.replicas = {} must be in 1..=16", self.replicas));
+        if !(1..=Self::REPLICAS_MAX).contains(&self.replicas) {
+            return Err(format!("walk.replicas = {} must be in 1..={}", self.replicas, Self::REPLICAS_MAX));
         }
         if !(self.slope_deg.is_finite() && self.slope_deg.abs() <= 30.0) {
             return Err(format!("walk.slope_deg = {} must be in [-30, 30]", self.slope_deg));
@@ -535,6 +540,40 @@ pub struct StepSummary {
     /// Errors of the hall of fame, best first.
     pub hall_of_fame: Vec<f64>,
     pub elapsed_s: f64,
+    /// Step (vi)'s final pick, when the run made one (`walk.ga_pick_candidates`): its
+    /// `best_genome` and `best_error` are then the pick's winner and its error on the pick's
+    /// trials. Absent: the GA's best of the last generation, as in every run before the option.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick: Option<Pick>,
+}
+
+/// Step (vi)'s final pick: the GA's best of a generation is the best on one draw of a few trials,
+/// so the step re-scores its candidates (the last generation's best distinct genomes and the
+/// step's hall of fame) on `trials` start speeds of their own draw, the same for every
+/// candidate, and names the best of them the step's walker.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pick {
+    /// Flat trials per candidate (start speeds drawn within ±2 % of its tuned one), plus the
+    /// step's slope trials if it has them.
+    pub trials: u32,
+    /// The draw the pick's start speeds come from (no generation of the step walks it).
+    pub draw: u64,
+    /// In the order they were scored: the last generation's by rank, then the hall of fame's.
+    pub candidates: Vec<PickCandidate>,
+    /// Index into `candidates` of the winner (the lowest pick error; ties to the first).
+    pub winner: usize,
+}
+
+/// One candidate of [`Pick`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PickCandidate {
+    pub genome: String,
+    /// Where it came from: `generation G rank R`, or `hall of fame`.
+    pub from: String,
+    /// Its error in the GA (on the trials of the generation that scored it).
+    pub ga_error: f64,
+    /// Its error on the pick's trials.
+    pub pick_error: f64,
 }
 
 impl Message for StepSummary {

@@ -17,7 +17,7 @@ use crate::genome::{Coding, Genome};
 use crate::operators::{BitMutation, RouletteSelection, TwoPointCrossover};
 use crate::rng::Rng;
 use crate::staged::StepPlan;
-use biomim_protocol::ga::{EvalProblem, EvalSettings, JointFit, LegLinks, Stats, StepId, Structure, TargetSet};
+use biomim_protocol::ga::{EvalProblem, EvalSettings, JointFit, LegLinks, Pick, PickCandidate, Stats, StepId, Structure, TargetSet};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 
@@ -160,6 +160,49 @@ pub struct WalkStep {
     /// genome drawn.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed_genome: Option<String>,
+    /// The final pick (`walk.ga_pick_candidates`, `walk.ga_pick_trials`): after the last
+    /// generation the step re-scores its candidates on more trials and names the best of them
+    /// its walker ([`PickConfig`]). None: the GA's best of the last generation, as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick: Option<PickConfig>,
+}
+
+/// Step (vi)'s final pick. The GA ranks a generation on one draw of a few trials (3 start speeds
+/// within ±2 %), and a walk is chaotic in its start: measured (session 15, experiments/path.toml),
+/// the bests of generations 5 and 6 walked the 60 s from 9 of the report's 11 flat starts, those
+/// of generations 3, 4 and 7 from 11. So the step scores its candidates once more, all on the same
+/// `trials` start speeds drawn for the pick alone, and the lowest error wins.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PickConfig {
+    /// The last generation's best this many distinct genomes (all of them, if it has fewer),
+    /// then every genome of the step's hall of fame not among them.
+    pub candidates: usize,
+    /// Flat trials per candidate (and the step's slope trials, if it has them).
+    pub trials: u32,
+}
+
+impl PickConfig {
+    /// A pick needs one candidate at least; more than the population are all of its genomes.
+    pub fn check(&self) -> Result<(), String> {
+        if self.candidates == 0 {
+            return Err("walk.ga_pick_candidates = 0: a pick needs one candidate at least".into());
+        }
+        // The pick's trials are the replicas of a problem a worker checks.
+        let max = biomim_protocol::ga::WalkProblem::REPLICAS_MAX;
+        if !(1..=max).contains(&self.trials) {
+            return Err(format!("walk.ga_pick_trials = {} must be in 1..={max}", self.trials));
+        }
+        Ok(())
+    }
+}
+
+/// Where a step-(vi) pick in progress stands: for each candidate (the population while the pick
+/// runs), its error in the GA and where it came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PickState {
+    pub ga_errors: Vec<f64>,
+    pub from: Vec<String>,
 }
 
 /// One entry of the schedule of staged steps.
@@ -225,6 +268,10 @@ pub struct StepResult {
     pub fitted_slots: Vec<usize>,
     pub evaluations: u64,
     pub elapsed_s: f64,
+    /// Step (vi)'s final pick, if the step made one: `best_genome` is its winner and
+    /// `best_error` the winner's error on the pick's trials.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick: Option<Pick>,
 }
 
 /// The whole state of a staged fit, as written after every generation.
@@ -243,6 +290,10 @@ pub struct Checkpoint {
     pub step_evaluations: u64,
     pub step_elapsed_s: f64,
     pub finished: bool,
+    /// Step (vi)'s final pick in progress (the population is its candidates, `generation` one
+    /// past the step's last).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick: Option<PickState>,
 }
 
 /// What [`StagedFit::advance`] did.
@@ -285,6 +336,7 @@ pub struct StagedFit {
     problem: EvalProblem,
     plan: StepPlan,
     finished: bool,
+    picking: Option<PickState>,
 }
 
 impl StagedFit {
@@ -298,6 +350,9 @@ impl StagedFit {
             if let Some(hex) = &w.seed_genome {
                 let genes = crate::walking::genes(w.trial.sagittal, w.trial.hip_rotation);
                 seed_codes(hex, genes, &config.ga.coding()).map_err(FitError::Config)?;
+            }
+            if let Some(pick) = &w.pick {
+                pick.check().map_err(FitError::Config)?;
             }
         }
         let schedule = schedule(&config);
@@ -321,6 +376,7 @@ impl StagedFit {
             step_evaluations: 0,
             step_elapsed_s: 0.0,
             finished: false,
+            picking: None,
         };
         // Validate the problem once here so that workers never see a bad one from us.
         Evaluator::new(&fit.problem)?;
@@ -358,6 +414,14 @@ impl StagedFit {
     }
     pub fn is_finished(&self) -> bool {
         self.finished
+    }
+    /// Whether step (vi)'s final pick is in progress: the population is its candidates.
+    pub fn is_picking(&self) -> bool {
+        self.picking.is_some()
+    }
+    /// The final pick of the current step, if it makes one (step (vi) with `walk.pick`).
+    fn pick_config(&self) -> Option<PickConfig> {
+        (self.schedule[self.pos].step == StepId::Walk).then(|| self.config.walk.as_ref().and_then(|w| w.pick)).flatten()
     }
     pub fn results(&self) -> &[StepResult] {
         &self.results
@@ -429,26 +493,87 @@ impl StagedFit {
         }
         let errs: Vec<f64> = self.errors.iter().map(|e| e.unwrap_or(WORST_ERROR)).collect();
         let stats = stats(&errs);
-        self.logbook.push(stats);
         let order = ranking(&errs);
+        let step_index = self.pos;
+        if let Some(state) = self.picking.take() {
+            // The pick's scores are not a generation: no logbook line, no hall of fame.
+            let pick = self.pick_of(state, &errs, order[0]);
+            let mut result = self.finish_step(order[0], errs[order[0]]);
+            result.pick = Some(pick);
+            return self.end_step(step_index, stats, result);
+        }
+        self.logbook.push(stats);
         self.update_hall_of_fame(&order, &errs);
         let label = self.schedule[self.pos].label.clone();
-        let step_index = self.pos;
         let generation = self.generation;
         if self.generation + 1 >= self.generations_of(self.pos) {
-            let result = self.finish_step(order[0], errs[order[0]]);
-            self.results.push(result.clone());
-            if self.pos + 1 < self.schedule.len() {
-                self.start_step(self.pos + 1);
-            } else {
-                self.finished = true;
+            if let Some(pick) = self.pick_config() {
+                self.start_pick(pick, &order, &errs);
+                return Advance::Generation { label, step_index, generation, stats };
             }
-            return Advance::StepDone { step_index, stats, result: Box::new(result) };
+            let result = self.finish_step(order[0], errs[order[0]]);
+            return self.end_step(step_index, stats, result);
         }
         self.breed(&order, &errs);
         self.generation += 1;
         self.draw_trials();
         Advance::Generation { label, step_index, generation, stats }
+    }
+
+    /// Records the step's result and starts the next step, or finishes the fit.
+    fn end_step(&mut self, step_index: usize, stats: Stats, result: StepResult) -> Advance {
+        self.results.push(result.clone());
+        if self.pos + 1 < self.schedule.len() {
+            self.start_step(self.pos + 1);
+        } else {
+            self.finished = true;
+        }
+        Advance::StepDone { step_index, stats, result: Box::new(result) }
+    }
+
+    /// Starts step (vi)'s final pick after its last generation (ranked `order`): the candidates
+    /// are the generation's best `candidates` distinct genomes (first its best, the GA's own
+    /// pick, so that a tie keeps it), then the hall of fame's others; each is scored on the
+    /// pick's trials as the population of one more round, `generation` one past the step's last
+    /// (so that no late answer of the last generation can be taken for a pick's).
+    fn start_pick(&mut self, pick: PickConfig, order: &[usize], errs: &[f64]) {
+        let mut genomes: Vec<Genome> = Vec::new();
+        let mut state = PickState { ga_errors: Vec::new(), from: Vec::new() };
+        for (rank, &i) in order.iter().enumerate() {
+            if genomes.len() >= pick.candidates {
+                break;
+            }
+            if !genomes.contains(&self.population[i]) {
+                genomes.push(self.population[i].clone());
+                state.ga_errors.push(errs[i]);
+                state.from.push(format!("generation {} rank {}", self.generation, rank + 1));
+            }
+        }
+        for (e, g) in &self.hall_of_fame {
+            if !genomes.contains(g) {
+                genomes.push(g.clone());
+                state.ga_errors.push(*e);
+                state.from.push("hall of fame".into());
+            }
+        }
+        self.errors = vec![None; genomes.len()];
+        self.population = genomes;
+        self.generation += 1;
+        self.picking = Some(state);
+        self.draw_trials();
+    }
+
+    /// The pick's record, its candidates in the order scored; `winner` indexes them.
+    fn pick_of(&self, state: PickState, errs: &[f64], winner: usize) -> Pick {
+        let w = self.problem.walk.expect("a pick is step (vi)'s");
+        let candidates = self
+            .population
+            .iter()
+            .zip(state.ga_errors.iter().zip(&state.from))
+            .zip(errs)
+            .map(|((g, (&ga_error, from)), &pick_error)| PickCandidate { genome: g.to_hex(), from: from.clone(), ga_error, pick_error })
+            .collect();
+        Pick { trials: w.replicas, draw: w.draw, candidates, winner }
     }
 
     fn finish_step(&mut self, best: usize, best_error: f64) -> StepResult {
@@ -470,6 +595,7 @@ impl StagedFit {
             fitted_slots: fitted.into_iter().collect(),
             evaluations: self.step_evaluations,
             elapsed_s: self.step_elapsed_s,
+            pick: None,
         }
     }
 
@@ -565,19 +691,28 @@ impl StagedFit {
     }
 
     /// Step (vi) with `walk.fresh_trials`: the generation's draw of start speeds, a pure
-    /// function of (seed, step label, generation), never 0 (0 marks fixed replicas).
+    /// function of (seed, step label, generation), never 0 (0 marks fixed replicas). In the
+    /// final pick: the pick's trials, `trials` start speeds of a draw of (seed, label) that no
+    /// generation's formula gives but by a 64-bit coincidence, whether or not the generations
+    /// draw theirs.
     fn draw_trials(&mut self) {
         let label = &self.schedule[self.pos].label;
         let draw = (self.config.seed ^ fnv1a(label)).wrapping_add((self.generation as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)) | 1;
+        let pick_draw = (self.config.seed ^ fnv1a(&format!("{label} pick"))) | 1;
+        let pick = self.picking.as_ref().and(self.pick_config());
         if let Some(w) = self.problem.walk.as_mut() {
-            w.draw = if w.fresh_trials { draw } else { 0 };
+            match pick {
+                Some(p) => (w.replicas, w.fresh_trials, w.draw) = (p.trials, true, pick_draw),
+                None => w.draw = if w.fresh_trials { draw } else { 0 },
+            }
         }
     }
 
     /// The key of the problem the current generation is scored on, unique within a run: a
-    /// step's, or with trials drawn per generation, the generation's.
+    /// step's, or with trials drawn per generation, the generation's; the final pick's.
     pub fn problem_key(&self) -> String {
         match self.problem.walk {
+            _ if self.picking.is_some() => format!("s{}-pick", self.pos),
             Some(w) if w.fresh_trials => format!("s{}-g{}", self.pos, self.generation),
             _ => format!("s{}", self.pos),
         }
@@ -611,6 +746,7 @@ impl StagedFit {
             step_evaluations: self.step_evaluations,
             step_elapsed_s: self.step_elapsed_s,
             finished: self.finished,
+            pick: self.picking.clone(),
         }
     }
 
@@ -637,6 +773,15 @@ impl StagedFit {
         }
         fit.errors = c.errors;
         fit.generation = c.generation;
+        if let Some(p) = &c.pick {
+            if fit.pick_config().is_none() || c.finished {
+                return Err(bad("a final pick in progress in a step that makes none".into()));
+            }
+            if p.ga_errors.len() != fit.population.len() || p.from.len() != fit.population.len() {
+                return Err(bad(format!("the final pick has {} candidates' errors for {} genomes", p.ga_errors.len(), fit.population.len())));
+            }
+            fit.picking = Some(p.clone());
+        }
         fit.draw_trials();
         fit.rng = Rng::from_state(c.rng);
         fit.logbook = c.logbook;

@@ -262,6 +262,14 @@ impl Watchdog {
         self.suspect.remove(w);
     }
 
+    /// The work per genome changed by `ratio` (step (vi)'s final pick walks each genome more
+    /// trials than its generations did): what the watchdog learned scales with it.
+    fn scale_costs(&mut self, ratio: f64) {
+        if ratio.is_finite() && ratio > 0.0 {
+            self.costs.iter_mut().for_each(|c| *c *= ratio);
+        }
+    }
+
     /// Worker `w` left or joined: nothing it did before counts.
     fn forget(&mut self, w: &str) {
         self.last_answer.remove(w);
@@ -447,7 +455,12 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 let step_index = fit.step_index();
                 let (label, step) = (fit.current().label.clone(), fit.current().step);
                 let generation = fit.generation();
+                let picked = fit.is_picking();
+                let trials_before = trials_per_genome(fit.problem());
                 let adv = fit.advance();
+                if fit.is_picking() && !picked {
+                    d.watchdog.scale_costs(trials_per_genome(fit.problem()) / trials_before);
+                }
                 failures.clear();
                 let stats = match &adv {
                     Advance::Generation { stats, .. } | Advance::StepDone { stats, .. } => *stats,
@@ -459,23 +472,45 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     queue.extend(fit.pending());
                     d.dispatch(&fit, &workers, &mut queue);
                 }
-                let report = GenerationReport {
-                    run_id: opts.run_id.clone(),
-                    step_index: step_index as u32,
-                    step,
-                    label: label.clone(),
-                    generation,
-                    generations: fit.generations_of(step_index),
-                    stats,
-                    evaluations: fit.evaluations(),
-                    elapsed_s: t_run.elapsed().as_secs_f64(),
-                    best_fit,
-                };
-                put_reliable(session, &progress_key, &report).await?;
-                c.set_work(format!("step {label} generation {generation}: best error {:.4}", stats.min));
+                // The final pick's round is not a generation: its outcome is in the step summary.
+                if !picked {
+                    let report = GenerationReport {
+                        run_id: opts.run_id.clone(),
+                        step_index: step_index as u32,
+                        step,
+                        label: label.clone(),
+                        generation,
+                        generations: fit.generations_of(step_index),
+                        stats,
+                        evaluations: fit.evaluations(),
+                        elapsed_s: t_run.elapsed().as_secs_f64(),
+                        best_fit,
+                    };
+                    put_reliable(session, &progress_key, &report).await?;
+                    c.set_work(format!("step {label} generation {generation}: best error {:.4}", stats.min));
+                }
+                if fit.is_picking() {
+                    let (n, trials) = (fit.pending().len(), fit.problem().walk.map_or(0, |w| w.replicas));
+                    tracing::info!("step {label}: final pick, {n} candidates re-scored on {trials} start speeds each");
+                    c.set_work(format!("step {label}: final pick, {n} candidates on {trials} trials each"));
+                }
                 if let Advance::StepDone { result, .. } = adv {
                     let s = step_summary(&fit, &result, &opts.run_id);
                     tracing::info!("step {} done: best error {:.4} after {} evaluations", s.label, s.best_error, result.evaluations);
+                    if let Some(p) = &result.pick {
+                        let w = &p.candidates[p.winner];
+                        tracing::info!(
+                            "step {} final pick: candidate {} of {} ({}), error {:.4} on the pick's {} trials, {:.4} in the GA; the GA's best: {:.4} on them",
+                            s.label,
+                            p.winner + 1,
+                            p.candidates.len(),
+                            w.from,
+                            w.pick_error,
+                            p.trials,
+                            w.ga_error,
+                            p.candidates[0].pick_error
+                        );
+                    }
                     put_reliable(session, &step_key, &s).await?;
                     steps.push(s);
                 }
@@ -637,6 +672,11 @@ fn refusal(batch_id: u64, refusal: Refusal, error: String) -> Vec<u8> {
     encode(&EvalRefusal { batch_id, refusal, error })
 }
 
+/// Trials a genome of `p` walks (1 for a fitting step: only ratios are used).
+fn trials_per_genome(p: &EvalProblem) -> f64 {
+    p.walk.map_or(1.0, |w| crate::walking::replica_trials(1.0, &w).len() as f64)
+}
+
 fn requeue(queue: &mut VecDeque<usize>, indices: Vec<usize>) {
     for i in indices.into_iter().rev() {
         queue.push_front(i);
@@ -712,5 +752,6 @@ fn step_summary(fit: &StagedFit, r: &crate::engine::StepResult, run_id: &str) ->
         logbook: r.logbook.clone(),
         hall_of_fame: r.hall_of_fame.iter().map(|h| h.0).collect(),
         elapsed_s: r.elapsed_s,
+        pick: r.pick.clone(),
     }
 }
