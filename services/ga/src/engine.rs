@@ -11,6 +11,11 @@
 //! drawn anew each generation, `walk.fresh_trials`, where an old error was earned on other trials); the other 90 % are bred from parents
 //! chosen by roulette over the whole population, in pairs, with the paper's crossover and
 //! mutation. Roulette needs a fitness to maximise: f = 1 / E² ([`FitnessTransform`]).
+//!
+//! Step (vi) may end with a final pick ([`PickConfig`], `walk.ga_pick_candidates`): one more
+//! round after its last generation, whose population is the generation's best distinct genomes
+//! and the hall of fame, each scored on trials drawn for the pick alone; the lowest error is the
+//! step's result. It is checkpointed and resumed like a generation, and as deterministic.
 
 use crate::evaluation::{EvalError, Evaluator, WORST_ERROR};
 use crate::genome::{Coding, Genome};
