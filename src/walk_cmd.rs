@@ -105,18 +105,9 @@ pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkS
 /// What walk.md says of a genome step (vi)'s final pick chose (`walk.ga_pick_candidates`); ""
 /// without a pick (the GA's best of the last generation).
 fn pick_note(vi: Option<&serde_json::Value>) -> String {
-    let Some(p) = vi.and_then(|s| serde_json::from_value::<biomim_protocol::ga::Pick>(s.get("pick")?.clone()).ok()) else { return String::new() };
-    let (Some(w), Some(ga)) = (p.candidates.get(p.winner), p.candidates.first()) else { return String::new() };
-    let ga_best = if p.winner == 0 { "the GA's best of the last generation itself".to_string() } else { format!("the GA's best of the last generation: {:.4}", ga.pick_error) };
-    format!(
-        " (its final pick: candidate {} of {}, {}, error {:.4} on the pick's {} start speeds, {:.4} in the GA; {ga_best})",
-        p.winner + 1,
-        p.candidates.len(),
-        w.from,
-        w.pick_error,
-        p.trials,
-        w.ga_error
-    )
+    vi.and_then(|s| serde_json::from_value::<biomim_protocol::ga::Pick>(s.get("pick")?.clone()).ok())
+        .and_then(|p| p.summary())
+        .map_or_else(String::new, |line| format!(" (its final pick: {line})"))
 }
 
 /// What `biomim walk RUN --best-so-far` walks: step (vi)'s best genome so far, from the run's

@@ -109,21 +109,8 @@ impl GaDashboard {
             "ga/log",
             &rerun::TextLog::new(format!("step {} ({}) done: error {:.4}, worst joint at {:.2} SD, {:.1} s", s.label, s.step.roman(), s.best_error, worst, s.elapsed_s)),
         )?;
-        if let Some(p) = &s.pick {
-            if let (Some(w), Some(ga)) = (p.candidates.get(p.winner), p.candidates.first()) {
-                let line = format!(
-                    "step {} final pick: candidate {} of {} ({}), error {:.4} on {} start speeds ({:.4} in the GA); the GA's best {:.4} on them",
-                    s.label,
-                    p.winner + 1,
-                    p.candidates.len(),
-                    w.from,
-                    w.pick_error,
-                    p.trials,
-                    w.ga_error,
-                    ga.pick_error
-                );
-                self.rec.log("ga/log", &rerun::TextLog::new(line))?;
-            }
+        if let Some(line) = s.pick.as_ref().and_then(|p| p.summary()) {
+            self.rec.log("ga/log", &rerun::TextLog::new(format!("step {} final pick: {line}", s.label)))?;
         }
         Ok(())
     }

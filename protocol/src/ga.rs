@@ -564,6 +564,28 @@ pub struct Pick {
     pub winner: usize,
 }
 
+impl Pick {
+    /// The pick in a line: the winner, its errors, and the GA's own best on the pick's trials
+    /// (for the logs, the Rerun GA log and walk.md). None for a pick without its winner.
+    pub fn summary(&self) -> Option<String> {
+        let (w, ga) = (self.candidates.get(self.winner)?, self.candidates.first()?);
+        let ga_best = if self.winner == 0 {
+            "the GA's best of the last generation itself".to_string()
+        } else {
+            format!("the GA's best of the last generation: {:.4} on them", ga.pick_error)
+        };
+        Some(format!(
+            "candidate {} of {}, {}, error {:.4} on the pick's {} start speeds, {:.4} in the GA; {ga_best}",
+            self.winner + 1,
+            self.candidates.len(),
+            w.from,
+            w.pick_error,
+            self.trials,
+            w.ga_error
+        ))
+    }
+}
+
 /// One candidate of [`Pick`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PickCandidate {
@@ -603,6 +625,20 @@ mod walk_problem_tests {
 
     /// A worker's refusal reads back as sent, its JSON names the kind in snake case, and only a
     /// batch the worker could not take is transient.
+    /// A pick's line names the winner and where it came from, and the GA's best on the pick's
+    /// trials unless it is the winner; a pick without its winner has none.
+    #[test]
+    fn a_pick_says_what_won_and_what_the_gas_best_did() {
+        let c = |from: &str, ga_error: f64, pick_error: f64| PickCandidate { genome: "ab".into(), from: from.into(), ga_error, pick_error };
+        let mut p = Pick { trials: 21, draw: 7, candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)], winner: 1 };
+        let line = p.summary().unwrap();
+        assert_eq!(line, "candidate 2 of 2, hall of fame, error 0.0106 on the pick's 21 start speeds, 0.0105 in the GA; the GA's best of the last generation: 0.0107 on them");
+        p.winner = 0;
+        assert!(p.summary().unwrap().ends_with("the GA's best of the last generation itself"), "{:?}", p.summary());
+        p.winner = 2;
+        assert_eq!(p.summary(), None);
+    }
+
     #[test]
     fn a_refusal_round_trips_and_says_whether_it_is_the_genomes() {
         let r = EvalRefusal { batch_id: 4, refusal: Refusal::UnknownProblem, error: "biomim/ga-worker/w/eval: unknown problem `s5`".into() };

@@ -497,19 +497,8 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 if let Advance::StepDone { result, .. } = adv {
                     let s = step_summary(&fit, &result, &opts.run_id);
                     tracing::info!("step {} done: best error {:.4} after {} evaluations", s.label, s.best_error, result.evaluations);
-                    if let Some(p) = &result.pick {
-                        let w = &p.candidates[p.winner];
-                        tracing::info!(
-                            "step {} final pick: candidate {} of {} ({}), error {:.4} on the pick's {} trials, {:.4} in the GA; the GA's best: {:.4} on them",
-                            s.label,
-                            p.winner + 1,
-                            p.candidates.len(),
-                            w.from,
-                            w.pick_error,
-                            p.trials,
-                            w.ga_error,
-                            p.candidates[0].pick_error
-                        );
+                    if let Some(line) = result.pick.as_ref().and_then(|p| p.summary()) {
+                        tracing::info!("step {} final pick: {line}", s.label);
                     }
                     put_reliable(session, &step_key, &s).await?;
                     steps.push(s);
