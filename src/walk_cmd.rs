@@ -96,18 +96,20 @@ pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkS
     let genome = match genome {
         Some(hex) => Some(StepViGenome::given(hex, "not the run's best".to_string())),
         None => {
-            vi.and_then(|s| s["best_genome"].as_str()).map(|hex| StepViGenome { hex: hex.to_string(), note: pick_note(vi), origin: format!("{}: step vi genome", p.display()) })
+            let note = pick_note(vi).map_err(|e| anyhow!("{}: step vi's pick: {e}", p.display()))?;
+            vi.and_then(|s| s["best_genome"].as_str()).map(|hex| StepViGenome { hex: hex.to_string(), note, origin: format!("{}: step vi genome", p.display()) })
         }
     };
     setup_from_parts(exp, params, genome, &p)
 }
 
 /// What walk.md says of a genome step (vi)'s final pick chose (`walk.ga_pick_candidates`); ""
-/// without a pick (the GA's best of the last generation).
-fn pick_note(vi: Option<&serde_json::Value>) -> String {
-    vi.and_then(|s| serde_json::from_value::<biomim_protocol::ga::Pick>(s.get("pick")?.clone()).ok())
-        .and_then(|p| p.summary())
-        .map_or_else(String::new, |line| format!(" (its final pick: {line})"))
+/// without a pick (the GA's best of the last generation). A pick that does not read is an error.
+fn pick_note(vi: Option<&serde_json::Value>) -> Result<String> {
+    let Some(v) = vi.and_then(|s| s.get("pick")) else { return Ok(String::new()) };
+    let p: biomim_protocol::ga::Pick = serde_json::from_value(v.clone()).map_err(|e| anyhow!("{e}"))?;
+    let line = p.summary().ok_or_else(|| anyhow!("winner {} of {} candidates", p.winner, p.candidates.len()))?;
+    Ok(format!(" (its final pick: {line})"))
 }
 
 /// What `biomim walk RUN --best-so-far` walks: step (vi)'s best genome so far, from the run's
@@ -756,6 +758,23 @@ impl WalkSetup {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// walk.md names step (vi)'s final pick when the run made one; a pick in results.json that
+    /// does not read is an error, not a silent omission.
+    #[test]
+    fn walk_md_names_the_pick_and_a_bad_pick_is_an_error() {
+        assert_eq!(pick_note(None).unwrap(), "");
+        let vi = |pick: serde_json::Value| serde_json::json!({ "label": "vi", "best_genome": "ab", "pick": pick });
+        let c = serde_json::json!({ "genome": "ab", "from": "generation 7 rank 4", "ga_error": 0.0105, "pick_error": 0.0106 });
+        let good = vi(serde_json::json!({ "trials": 21, "draw": 3, "candidates": [c.clone(), c], "winner": 1 }));
+        let note = pick_note(Some(&good)).unwrap();
+        assert!(note.starts_with(" (its final pick: candidate 2 of 2, generation 7 rank 4,") && note.ends_with(')'), "{note}");
+        assert_eq!(pick_note(Some(&serde_json::json!({ "label": "vi" }))).unwrap(), "", "no pick: the GA's best");
+        let e = pick_note(Some(&vi(serde_json::json!({ "trials": 21, "draw": 3, "candidates": [], "winner": 0 })))).unwrap_err().to_string();
+        assert!(e.contains("winner 0 of 0 candidates"), "{e}");
+        let e = pick_note(Some(&vi(serde_json::json!({ "trials": "many" })))).unwrap_err().to_string();
+        assert!(e.contains("invalid type"), "{e}");
+    }
 
     /// `biomim walk RUN --best-so-far`: a run stopped in step (vi) walks the last ended
     /// generation's best (the GA's first elite of the next), with step (v)'s network; a run in

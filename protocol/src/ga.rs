@@ -623,8 +623,6 @@ impl Message for RunSummary {
 mod walk_problem_tests {
     use super::*;
 
-    /// A worker's refusal reads back as sent, its JSON names the kind in snake case, and only a
-    /// batch the worker could not take is transient.
     /// A pick's line names the winner and where it came from, and the GA's best on the pick's
     /// trials unless it is the winner; a pick without its winner has none.
     #[test]
@@ -639,6 +637,8 @@ mod walk_problem_tests {
         assert_eq!(p.summary(), None);
     }
 
+    /// A worker's refusal reads back as sent, its JSON names the kind in snake case, and only a
+    /// batch the worker could not take is transient.
     #[test]
     fn a_refusal_round_trips_and_says_whether_it_is_the_genomes() {
         let r = EvalRefusal { batch_id: 4, refusal: Refusal::UnknownProblem, error: "biomim/ga-worker/w/eval: unknown problem `s5`".into() };
