@@ -147,7 +147,8 @@ fn interrupted_run_resumes_to_the_identical_result() {
 /// so each must reach every worker. Two worker processes through a router give the one-process
 /// run's step (vi) bit for bit, pick and all; the elites are scored again each generation (10
 /// genomes × 3 generations = 30 evaluations, where fixed replicas would take 10 + 9 + 9), and
-/// every candidate once more in the pick.
+/// every candidate once more in the pick; zenoh-cli, subscribed through the router, gets step
+/// (vi)'s summary with the same pick.
 #[test]
 fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     let dir = temp_dir("fresh-walk");
@@ -171,6 +172,16 @@ fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
 
     let (router, router_ep) = start_router(&dir);
     let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    // A third-party client reads the step summaries, the pick's among them, off the bus.
+    let zenoh = venv_bin("zenoh");
+    let mut cli = Proc::spawn(&dir, "zenoh-cli", &zenoh, &["--connect", &router_ep, "subscribe", "-k", "biomim/ga-coordinator/*/step/*", "--decoder", "json"]);
+    // It listens once a probe put on its keys comes back (the run's summaries must not beat it).
+    wait_for(Duration::from_secs(60), "zenoh-cli to subscribe", &[&cli], || {
+        let mut put = Proc::spawn(&dir, "zenoh-put", &zenoh, &["--connect", &router_ep, "put", "-k", "biomim/ga-coordinator/probe/step/probe", "-v", r#"{"probe": 1}"#]);
+        put.wait(Duration::from_secs(30));
+        std::thread::sleep(Duration::from_millis(200));
+        cli.stdout().contains("probe").then_some(())
+    });
     let workers = start_workers(&dir, &client, &[("w1", &[]), ("w2", &[])]);
     let (mut coord, multi) = start_coordinator(&dir, Some(&cfg_s), &client, &fit);
     let code = coord.wait(Duration::from_secs(300));
@@ -198,6 +209,19 @@ fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     assert_eq!((&va["best_genome"], &va["logbook"], &va["pick"]), (&vb["best_genome"], &vb["logbook"], &vb["pick"]), "two workers differ from one\n{}", logs());
     assert_eq!(best_genomes(&a), best_genomes(&b));
     assert_eq!(a["summary"]["evaluations"], b["summary"]["evaluations"]);
+    // zenoh-cli got step (vi)'s summary with the pick the run folder has.
+    cli.signal(2);
+    cli.wait(Duration::from_secs(30));
+    let summaries: Vec<serde_json::Value> = cli
+        .stdout()
+        .lines()
+        .filter(|l| l.trim_start().starts_with('{'))
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .filter(|v: &serde_json::Value| v["kind"] == "ga.step_summary")
+        .collect();
+    let on_bus = summaries.iter().find(|v| v["body"]["label"] == "vi").unwrap_or_else(|| panic!("no step vi summary from zenoh-cli:\n{}", cli.logs()));
+    assert_eq!(on_bus["body"]["pick"], vb["pick"], "the pick on the bus is the run folder's");
+    assert_eq!(on_bus["body"]["best_genome"], vb["best_genome"]);
 }
 
 /// The coordinator's watchdog (`distribution.batch_timeout_s`): a slow worker's queued batches
