@@ -232,6 +232,18 @@ struct Watchdog {
     suspect: BTreeSet<String>,
 }
 
+/// The watchdog's costs as `watchdog.json` keeps them ([`Watchdog::memo`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+struct WatchdogMemo {
+    step_index: usize,
+    picking: bool,
+    /// Seconds per genome of the last answered batches.
+    costs: Vec<f64>,
+}
+
+/// The watchdog's file in the run folder.
+const WATCHDOG_FILE: &str = "watchdog.json";
+
 /// How many times the measured cost a batch may take before it counts as lost.
 const SLACK: f64 = 4.0;
 /// Answers the cost estimate remembers (its maximum is taken).
@@ -268,6 +280,25 @@ impl Watchdog {
         if ratio.is_finite() && ratio > 0.0 {
             self.costs.iter_mut().for_each(|c| *c *= ratio);
         }
+    }
+
+    /// What the watchdog has learned, for `watchdog.json` beside the checkpoint: the cost of the
+    /// genomes of the step (and pick) in progress.
+    fn memo(&self, fit: &StagedFit) -> WatchdogMemo {
+        WatchdogMemo { step_index: fit.step_index(), picking: fit.is_picking(), costs: self.costs.iter().copied().collect() }
+    }
+
+    /// A watchdog that knows `memo`'s costs if they are of the step (and pick) `fit` is in:
+    /// a resumed coordinator then does not time out the first batches of a step whose batches
+    /// take longer than `batch_timeout_s` (measured: resumed into step (vi)'s final pick without
+    /// it, its first four batches were re-queued after 60 s, session 16).
+    fn resumed(memo: WatchdogMemo, fit: &StagedFit) -> Watchdog {
+        let mut w = Watchdog::default();
+        if (memo.step_index, memo.picking) == (fit.step_index(), fit.is_picking()) {
+            let kept: Vec<f64> = memo.costs.into_iter().filter(|c| c.is_finite() && *c >= 0.0).collect();
+            w.costs = kept[kept.len().saturating_sub(COSTS_KEPT)..].iter().copied().collect();
+        }
+        w
     }
 
     /// Worker `w` left or joined: nothing it did before counts.
@@ -420,6 +451,14 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
         has_problem: BTreeMap::new(),
         watchdog: Watchdog::default(),
     };
+    let watchdog_path = opts.run_dir.join(WATCHDOG_FILE);
+    if let Ok(bytes) = std::fs::read(&watchdog_path) {
+        match serde_json::from_slice::<WatchdogMemo>(&bytes) {
+            Ok(memo) => d.watchdog = Watchdog::resumed(memo, &fit),
+            // Only a guide to the batch timeouts: the run goes on without it.
+            Err(e) => tracing::warn!("{}: not a watchdog memo ({e}); the batch timeouts start from distribution.batch_timeout_s", watchdog_path.display()),
+        }
+    }
     // Genome indices waiting for a batch; re-queued ones go to the front.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut answered: BTreeMap<String, u64> = BTreeMap::new();
@@ -462,6 +501,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     d.watchdog.scale_costs(trials_per_genome(fit.problem()) / trials_before);
                 }
                 failures.clear();
+                let step_done = matches!(adv, Advance::StepDone { .. });
                 let stats = match &adv {
                     Advance::Generation { stats, .. } | Advance::StepDone { stats, .. } => *stats,
                     Advance::Waiting => continue,
@@ -504,6 +544,13 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     steps.push(s);
                 }
                 write_json_atomic(&checkpoint_path, &fit.checkpoint())?;
+                if step_done {
+                    // The next step's genomes cost what they cost: nothing learned carries over.
+                    d.watchdog.costs.clear();
+                }
+                if let Err(e) = write_json_atomic(&watchdog_path, &d.watchdog.memo(&fit)) {
+                    tracing::warn!("{e} (the watchdog's memo; a resume starts its batch timeouts afresh)");
+                }
                 between_generations += t_between.elapsed();
                 if shutdown.is_triggered() {
                     break 'run;
@@ -742,5 +789,48 @@ fn step_summary(fit: &StagedFit, r: &crate::engine::StepResult, run_id: &str) ->
         hall_of_fame: r.hall_of_fame.iter().map(|h| h.0).collect(),
         elapsed_s: r.elapsed_s,
         pick: r.pick.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A resumed coordinator's watchdog knows the costs its run had measured, if they are of the
+    /// step (and pick) the fit is in, so its batch limits are the run's; a memo of another step,
+    /// or of the generations when the fit is in the pick, teaches it nothing; bad costs are
+    /// dropped, and at most the last [`COSTS_KEPT`] are kept.
+    #[test]
+    fn a_resumed_watchdog_knows_the_costs_of_its_step() {
+        let fit = crate::engine::StagedFit::new(test_config()).unwrap();
+        let floor = Duration::from_secs(60);
+        let mut w = Watchdog::default();
+        assert_eq!(w.limit(floor, 25), floor, "nothing measured: the floor");
+        w.costs.extend([2.0, 3.0]);
+        let memo = w.memo(&fit);
+        assert_eq!((memo.step_index, memo.picking), (0, false));
+        let back: WatchdogMemo = serde_json::from_slice(&serde_json::to_vec(&memo).unwrap()).unwrap();
+        let r = Watchdog::resumed(back.clone(), &fit);
+        assert_eq!(r.limit(floor, 25), Duration::from_secs_f64(SLACK * 3.0 * 25.0), "the run's limit: 4 × 3 s × 25 genomes");
+        assert_eq!(Watchdog::resumed(WatchdogMemo { step_index: 1, ..back.clone() }, &fit).limit(floor, 25), floor, "another step's costs");
+        assert_eq!(Watchdog::resumed(WatchdogMemo { picking: true, ..back.clone() }, &fit).limit(floor, 25), floor, "the pick's costs");
+        let many = WatchdogMemo { costs: (0..40).map(|i| i as f64).chain([f64::NAN, -1.0]).collect(), ..back };
+        let r = Watchdog::resumed(many, &fit);
+        assert_eq!(r.costs.len(), COSTS_KEPT);
+        assert_eq!((r.costs.front(), r.costs.back()), (Some(&24.0), Some(&39.0)), "the last 16 finite, non-negative costs");
+    }
+
+    /// A small fit of the embedded gait data (steps (i)–(v), no step (vi)).
+    fn test_config() -> crate::engine::FitConfig {
+        use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
+        crate::engine::FitConfig {
+            seed: 1,
+            ga: crate::engine::GaConfig { generations: 1, population: 10, ..crate::engine::GaConfig::default() },
+            settings: EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02, tau_scale_s: 0.2 },
+            targets: crate::gait::load_targets(crate::gait::EMBEDDED_CSV, "embedded", "Free", 1.0).unwrap(),
+            structure: Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional },
+            compare_structures: false,
+            walk: None,
+        }
     }
 }
