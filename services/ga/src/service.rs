@@ -209,6 +209,15 @@ struct InFlight {
     /// The step and generation the genome indices belong to.
     step: usize,
     generation: u32,
+    /// Trials each genome of the batch walks (1 for a fitting step): the watchdog's unit of work.
+    trials: usize,
+}
+
+impl InFlight {
+    /// The batch's work in the watchdog's unit: genome-trials.
+    fn trials(&self) -> f64 {
+        (self.indices.len().max(1) * self.trials.max(1)) as f64
+    }
 }
 
 /// When a batch out with a worker counts as lost (distribution.batch_timeout_s).
@@ -221,12 +230,14 @@ struct InFlight {
 /// twice (4 in session 7's long free generations; in session 8 a resume near the step's end made
 /// no progress for 12 minutes, every batch re-sent). And a batch of walkers that all walk the whole trial
 /// takes longer than one whose genomes fall at once, so the limit also grows with the cost per
-/// genome measured on recent answers: `max(batch_timeout, SLACK × cost × genomes)`.
+/// trial measured on recent answers: `max(batch_timeout, SLACK × cost × genomes × trials)`. Per
+/// trial, not per genome, so that step (vi)'s final pick, whose genomes walk 21 trials against
+/// the generations' 3, is timed from what the generations measured.
 #[derive(Debug, Default)]
 struct Watchdog {
     /// Each worker's last answer (any outcome).
     last_answer: BTreeMap<String, Instant>,
-    /// Seconds per genome of the last answered batches, from their clock's start.
+    /// Seconds per genome-trial of the last answered batches, from their clock's start.
     costs: VecDeque<f64>,
     /// Workers whose batch timed out and that have not answered since: sent nothing more.
     suspect: BTreeSet<String>,
@@ -236,8 +247,7 @@ struct Watchdog {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct WatchdogMemo {
     step_index: usize,
-    picking: bool,
-    /// Seconds per genome of the last answered batches.
+    /// Seconds per genome-trial of the last answered batches.
     costs: Vec<f64>,
 }
 
@@ -255,16 +265,17 @@ impl Watchdog {
         self.last_answer.get(&b.worker).map_or(b.sent, |&t| t.max(b.sent))
     }
 
-    fn limit(&self, floor: Duration, genomes: usize) -> Duration {
+    /// The limit of a batch of `trials` genome-trials ([`InFlight::trials`]).
+    fn limit(&self, floor: Duration, trials: f64) -> Duration {
         let cost = self.costs.iter().copied().fold(0.0, f64::max);
-        floor.max(Duration::from_secs_f64(SLACK * cost * genomes as f64))
+        floor.max(Duration::from_secs_f64(SLACK * cost * trials))
     }
 
     /// Worker `w` answered batch `b` (or an earlier one, late) now.
     fn answered(&mut self, w: &str, b: Option<&InFlight>, ok: bool) {
         let now = Instant::now();
         if let (Some(b), true) = (b, ok) {
-            let cost = (now - self.clock_start(b)).as_secs_f64() / b.indices.len().max(1) as f64;
+            let cost = (now - self.clock_start(b)).as_secs_f64() / b.trials();
             self.costs.push_back(cost);
             if self.costs.len() > COSTS_KEPT {
                 self.costs.pop_front();
@@ -274,27 +285,19 @@ impl Watchdog {
         self.suspect.remove(w);
     }
 
-    /// The work per genome changed by `ratio` (step (vi)'s final pick walks each genome more
-    /// trials than its generations did): what the watchdog learned scales with it.
-    fn scale_costs(&mut self, ratio: f64) {
-        if ratio.is_finite() && ratio > 0.0 {
-            self.costs.iter_mut().for_each(|c| *c *= ratio);
-        }
-    }
-
-    /// What the watchdog has learned, for `watchdog.json` beside the checkpoint: the cost of the
-    /// genomes of the step (and pick) in progress.
+    /// What the watchdog has learned, for `watchdog.json` beside the checkpoint: the cost of a
+    /// trial of the step in progress.
     fn memo(&self, fit: &StagedFit) -> WatchdogMemo {
-        WatchdogMemo { step_index: fit.step_index(), picking: fit.is_picking(), costs: self.costs.iter().copied().collect() }
+        WatchdogMemo { step_index: fit.step_index(), costs: self.costs.iter().copied().collect() }
     }
 
-    /// A watchdog that knows `memo`'s costs if they are of the step (and pick) `fit` is in:
+    /// A watchdog that knows `memo`'s costs if they are of the step `fit` is in:
     /// a resumed coordinator then does not time out the first batches of a step whose batches
     /// take longer than `batch_timeout_s` (measured: resumed into step (vi)'s final pick without
     /// it, its first four batches were re-queued after 60 s, session 16).
     fn resumed(memo: WatchdogMemo, fit: &StagedFit) -> Watchdog {
         let mut w = Watchdog::default();
-        if (memo.step_index, memo.picking) == (fit.step_index(), fit.is_picking()) {
+        if memo.step_index == fit.step_index() {
             let kept: Vec<f64> = memo.costs.into_iter().filter(|c| c.is_finite() && *c >= 0.0).collect();
             w.costs = kept[kept.len().saturating_sub(COSTS_KEPT)..].iter().copied().collect();
         }
@@ -315,7 +318,7 @@ impl Watchdog {
             .filter_map(|id| in_flight.get(id).map(|b| (*id, b)))
             .filter_map(|(id, b)| {
                 let waited = now - self.clock_start(b);
-                (waited > self.limit(floor, b.indices.len())).then_some((id, waited))
+                (waited > self.limit(floor, b.trials())).then_some((id, waited))
             })
             .collect()
     }
@@ -404,7 +407,8 @@ impl Dispatcher<'_> {
                     genomes: indices.iter().map(|&i| fit.genome(i).to_hex()).collect(),
                 };
                 self.busy.entry(w.clone()).or_default().insert(batch_id);
-                self.in_flight.insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now(), step: fit.step_index(), generation: fit.generation() });
+                let trials = trials_per_genome(fit.problem());
+                self.in_flight.insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now(), step: fit.step_index(), generation: fit.generation(), trials });
                 let (tx, key, timeout, w) = (self.tx.clone(), keys::ga_worker_eval(w), QUERY_BACKSTOP, w.clone());
                 let sent = send_to_worker(self.session, &key, encode(&batch), timeout);
                 tokio::spawn(async move {
@@ -495,11 +499,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 let (label, step) = (fit.current().label.clone(), fit.current().step);
                 let generation = fit.generation();
                 let picked = fit.is_picking();
-                let trials_before = trials_per_genome(fit.problem());
                 let adv = fit.advance();
-                if fit.is_picking() && !picked {
-                    d.watchdog.scale_costs(trials_per_genome(fit.problem()) / trials_before);
-                }
                 failures.clear();
                 let step_done = matches!(adv, Advance::StepDone { .. });
                 let stats = match &adv {
@@ -657,10 +657,11 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     let w = flight.worker.clone();
                     tracing::warn!(
                         batch_id = id,
-                        "batch re-queued: no answer from {w} {:.2} s after it could start the batch (limit {:.2} s for {} genomes); no more batches to {w} until it answers",
+                        "batch re-queued: no answer from {w} {:.2} s after it could start the batch (limit {:.2} s for {} genomes of {} trials); no more batches to {w} until it answers",
                         waited.as_secs_f64(),
-                        d.watchdog.limit(opts.batch_timeout, flight.indices.len()).as_secs_f64(),
-                        flight.indices.len()
+                        d.watchdog.limit(opts.batch_timeout, flight.trials()).as_secs_f64(),
+                        flight.indices.len(),
+                        flight.trials
                     );
                     c.reject(&keys::ga_worker_eval(&w), &format!("batch {id} unanswered after {:.2} s: re-queued", waited.as_secs_f64()));
                     if let Some(b) = d.busy.get_mut(&w) {
@@ -708,9 +709,9 @@ fn refusal(batch_id: u64, refusal: Refusal, error: String) -> Vec<u8> {
     encode(&EvalRefusal { batch_id, refusal, error })
 }
 
-/// Trials a genome of `p` walks (1 for a fitting step: only ratios are used).
-fn trials_per_genome(p: &EvalProblem) -> f64 {
-    p.walk.map_or(1.0, |w| crate::walking::replica_trials(1.0, &w).len() as f64)
+/// Trials a genome of `p` walks (1 for a fitting step's simulation of the network).
+fn trials_per_genome(p: &EvalProblem) -> usize {
+    p.walk.map_or(1, |w| crate::walking::replica_trials(1.0, &w).len())
 }
 
 fn requeue(queue: &mut VecDeque<usize>, indices: Vec<usize>) {
@@ -797,27 +798,29 @@ mod tests {
     use super::*;
 
     /// A resumed coordinator's watchdog knows the costs its run had measured, if they are of the
-    /// step (and pick) the fit is in, so its batch limits are the run's; a memo of another step,
-    /// or of the generations when the fit is in the pick, teaches it nothing; bad costs are
-    /// dropped, and at most the last [`COSTS_KEPT`] are kept.
+    /// step the fit is in, so its batch limits are the run's; a memo of another step teaches it
+    /// nothing; bad costs are dropped, and at most the last [`COSTS_KEPT`] are kept. Costs are per
+    /// genome-trial: a batch of genomes that walk 7 times the trials gets 7 times the limit.
     #[test]
     fn a_resumed_watchdog_knows_the_costs_of_its_step() {
         let fit = crate::engine::StagedFit::new(test_config()).unwrap();
         let floor = Duration::from_secs(60);
         let mut w = Watchdog::default();
-        assert_eq!(w.limit(floor, 25), floor, "nothing measured: the floor");
+        assert_eq!(w.limit(floor, 75.0), floor, "nothing measured: the floor");
         w.costs.extend([2.0, 3.0]);
         let memo = w.memo(&fit);
-        assert_eq!((memo.step_index, memo.picking), (0, false));
+        assert_eq!(memo.step_index, 0);
         let back: WatchdogMemo = serde_json::from_slice(&serde_json::to_vec(&memo).unwrap()).unwrap();
         let r = Watchdog::resumed(back.clone(), &fit);
-        assert_eq!(r.limit(floor, 25), Duration::from_secs_f64(SLACK * 3.0 * 25.0), "the run's limit: 4 × 3 s × 25 genomes");
-        assert_eq!(Watchdog::resumed(WatchdogMemo { step_index: 1, ..back.clone() }, &fit).limit(floor, 25), floor, "another step's costs");
-        assert_eq!(Watchdog::resumed(WatchdogMemo { picking: true, ..back.clone() }, &fit).limit(floor, 25), floor, "the pick's costs");
+        assert_eq!(r.limit(floor, 75.0), Duration::from_secs_f64(SLACK * 3.0 * 75.0), "the run's limit: 4 × 3 s × 25 genomes × 3 trials");
+        assert_eq!(r.limit(floor, 525.0), Duration::from_secs_f64(SLACK * 3.0 * 525.0), "the pick's 21 trials: 7 times the limit");
+        assert_eq!(Watchdog::resumed(WatchdogMemo { step_index: 1, ..back.clone() }, &fit).limit(floor, 75.0), floor, "another step's costs");
         let many = WatchdogMemo { costs: (0..40).map(|i| i as f64).chain([f64::NAN, -1.0]).collect(), ..back };
         let r = Watchdog::resumed(many, &fit);
         assert_eq!(r.costs.len(), COSTS_KEPT);
         assert_eq!((r.costs.front(), r.costs.back()), (Some(&24.0), Some(&39.0)), "the last 16 finite, non-negative costs");
+        let batch = InFlight { indices: vec![0; 25], worker: "w".into(), sent: Instant::now(), step: 5, generation: 0, trials: 21 };
+        assert_eq!(batch.trials(), 525.0);
     }
 
     /// A small fit of the embedded gait data (steps (i)–(v), no step (vi)).
