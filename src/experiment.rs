@@ -326,6 +326,9 @@ impl Experiment {
         }
         biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
         biomim_protocol::ga::check_path_weight("walk.ga_path_m_per_m", self.walk.ga_path_m_per_m)?;
+        for (i, &deg) in self.walk.slopes_deg.iter().enumerate() {
+            biomim_protocol::ga::check_slope_deg(&format!("walk.slopes_deg[{i}]"), deg)?;
+        }
         if self.walk.seed_genome.is_some() && !self.walk.ga_step {
             return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
         }
@@ -386,6 +389,26 @@ mod tests {
         assert_eq!(e.ga.bits, 12);
         let f = e.fit_config(None).unwrap();
         assert_eq!(f.targets.joints.len(), 9);
+    }
+
+    /// A slope of the walking experiment out of range, or not a number, is refused when the
+    /// config is read (before, the walk failed on it after the whole fit), naming the entry.
+    #[test]
+    fn a_bad_slope_is_named_when_the_config_is_read() {
+        let (e, _, _) = Experiment::load(None).unwrap();
+        assert!(e.check().is_ok());
+        for (slopes, says) in [(vec![-6.0, 31.0], "walk.slopes_deg[1] = 31 must be in [-30, 30]"), (vec![f64::NAN], "walk.slopes_deg[0] = NaN must be in [-30, 30]")] {
+            let mut bad = e.clone();
+            bad.walk.slopes_deg = slopes;
+            assert_eq!(bad.check().unwrap_err(), says);
+        }
+        let text = PAPER_TOML.replace("slopes_deg = [-6.0, -3.0, 0.0, 3.0, 6.0]", "slopes_deg = [-6.0, -30.5]");
+        assert_ne!(text, PAPER_TOML);
+        let path = std::env::temp_dir().join(format!("biomim-bad-slope-{}.toml", std::process::id()));
+        std::fs::write(&path, text).unwrap();
+        let err = Experiment::load(Some(&path)).unwrap_err().to_string();
+        let _ = std::fs::remove_file(&path);
+        assert!(err.contains("walk.slopes_deg[1] = -30.5 must be in [-30, 30]") && err.contains("biomim-bad-slope"), "{err}");
     }
 
     /// `walk.ga_heading_m_per_rad` reaches step (vi)'s problem only, and a bad one is named.
@@ -646,20 +669,8 @@ mod tests {
         let mut p: Experiment = toml::from_str(PAPER_TOML).unwrap();
         let w = &mut p.walk;
         (w.ga_heading_m_per_rad, w.ga_path_m_per_m, w.stabilization_iterations, w.seed_genome, w.generations) = (0.0, 0.0, 1, None, 27);
-        (w.ga_pick_candidates, w.ga_pick_trials) = (0, 0);
+        (w.ga_pick_candidates, w.ga_pick_trials, w.ga_slope_deg, w.hip_rotation) = (0, 0, 0.0, false);
         p
-    }
-
-    /// `experiments/paper.toml` is path.toml (session 15) with the final pick (session 16), so
-    /// the default's step (vi) is the path run's, picked.
-    #[test]
-    fn the_paper_config_is_the_path_config_with_a_final_pick() {
-        let mut paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
-        let path: Experiment = toml::from_str(include_str!("../experiments/path.toml")).unwrap();
-        assert_eq!((paper.walk.ga_pick_candidates, paper.walk.ga_pick_trials), (20, 21));
-        assert_eq!(paper.fit_config(None).unwrap().walk.unwrap().pick, Some(biomim_ga::engine::PickConfig { candidates: 20, trials: 21 }));
-        (paper.name, paper.walk.ga_pick_candidates, paper.walk.ga_pick_trials) = (path.name.clone(), 0, 0);
-        assert_eq!(paper, path);
     }
 
     /// `experiments/hip_rotation.toml` is the paper config of sessions 8–15 but for its name
@@ -704,6 +715,46 @@ mod tests {
         assert_eq!((straight.walk.ga_path_m_per_m, straight.walk.seed_genome.as_deref(), straight.walk.generations), (0.0, None, 27));
         (path.name, path.walk.ga_path_m_per_m, path.walk.seed_genome, path.walk.generations) = (straight.name.clone(), 0.0, None, 27);
         assert_eq!(path, straight);
+    }
+
+    /// experiments/slopes.toml is session 16's default (path.toml with the final pick) but for
+    /// its name, step (vi)'s slope trials, its seed (session 16's walker, that run's pick) and its
+    /// 4 generations (session 17).
+    #[test]
+    fn the_slopes_config_is_the_path_config_with_a_pick_slope_trials_and_a_seed() {
+        let path: Experiment = toml::from_str(include_str!("../experiments/path.toml")).unwrap();
+        let mut slopes: Experiment = toml::from_str(include_str!("../experiments/slopes.toml")).unwrap();
+        slopes.check().unwrap();
+        assert_eq!((slopes.name.as_str(), slopes.walk.ga_slope_deg, slopes.walk.generations), ("slopes", 3.0, 4));
+        assert_eq!((slopes.walk.ga_pick_candidates, slopes.walk.ga_pick_trials), (20, 21));
+        assert_eq!(slopes.walk.ga_problem().slope_replicas_deg, 3.0);
+        assert_eq!(slopes.walk.seed_genome.as_deref(), Some("684c0f42e6eb424d5201597380323de6542040946cff668f4e5db6b1e"), "session 16's default walker (README)");
+        let w = &mut slopes.walk;
+        (w.ga_slope_deg, w.seed_genome, w.generations, w.ga_pick_candidates, w.ga_pick_trials) = (0.0, path.walk.seed_genome.clone(), 8, 0, 0);
+        slopes.name = path.name.clone();
+        assert_eq!(slopes, path);
+    }
+
+    /// experiments/paper.toml is slopes.toml but for its name, hip rotation and its seed:
+    /// slopes.toml's with the heading servo's genes 19-21 at the codes nearest k_psi 0.5, its
+    /// damping 0.05 and k_s 0.3 (the gains `biomim walk --heading-servo 0.5,0.05,0.3` tried on
+    /// session 16's walker), so the default's step (vi) is the slope trials' with the servo.
+    #[test]
+    fn the_paper_config_is_the_slopes_config_with_the_heading_servo() {
+        let slopes: Experiment = toml::from_str(include_str!("../experiments/slopes.toml")).unwrap();
+        let mut paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        assert!(paper.walk.hip_rotation);
+        let (seed, own) = (paper.walk.seed_genome.clone().unwrap(), slopes.walk.seed_genome.clone().unwrap());
+        assert!(seed.starts_with(&own), "the first 19 genes are slopes.toml's seed");
+        let coding = biomim_ga::genome::Coding { bits: paper.ga.bits, range: paper.ga.range };
+        let g = biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
+        let f = biomim_ga::walking::WalkTuning::decode(&g.values(&coding)).unwrap().feedback;
+        for (got, want) in [(f.yaw, 0.5), (f.yaw_rate, 0.05), (f.steer, 0.3)] {
+            assert!((got - want).abs() < 3e-4, "servo gain {got}, set as {want}");
+        }
+        assert_eq!(paper.fit_config(None).unwrap().walk.unwrap().pick, Some(biomim_ga::engine::PickConfig { candidates: 20, trials: 21 }));
+        (paper.name, paper.walk.hip_rotation, paper.walk.seed_genome) = (slopes.name.clone(), false, Some(own));
+        assert_eq!(paper, slopes);
     }
 
     #[test]

@@ -123,6 +123,11 @@ enum Cmd {
         /// (default 8: every 0.5 %). More give a steadier share of starts that walk.
         #[arg(long)]
         sweep: Option<usize>,
+        /// The slope trials' angles, degrees, uphill positive, each within ±30 (e.g.
+        /// `-6,-5,-4,-3,-2,-1,1,2,3,4,5,6`), instead of the run's `walk.slopes_deg`; walk.md says
+        /// so. Each slope starts 2 m ahead.
+        #[arg(long, value_delimiter = ',', value_name = "DEG,...", allow_negative_numbers = true)]
+        slopes: Option<Vec<f64>>,
         /// Give the free biped hip rotation joints and the controller a heading servo with these
         /// gains: the share (0 to 1) of the way to the wanted heading the hips turn, rad of
         /// stance-hip rotation per rad/s of turning, and rad of wanted heading per m off the
@@ -502,6 +507,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             speed_scale,
             ground_half_width,
             sweep,
+            slopes,
             heading_servo,
             friction_in_bias_pass,
             stabilization_iterations,
@@ -535,6 +541,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(n) = sweep {
                 setup.sweep = walk_cmd::sweep_offsets(n)?;
+            }
+            if let Some(v) = slopes {
+                setup.set_slopes(&v).map_err(|e| anyhow!("--slopes: {e}"))?;
             }
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;

@@ -36,6 +36,9 @@ pub struct WalkSetup {
     /// when `biomim walk --friction-in-bias-pass` or `--stabilization-iterations` set another
     /// ([`WalkSetup::set_solver`]); None: the run's.
     pub solver_set_from: Option<(bool, u32)>,
+    /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
+    /// ([`WalkSetup::set_slopes`]); None: the run's.
+    pub slopes_set_from: Option<Vec<f64>>,
 }
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
@@ -204,7 +207,19 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
     let settings =
         EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s * tuning.tempo, tau_scale_s: c.tau_scale_s * tuning.tempo };
     let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
-    Ok(WalkSetup { params, structure, settings, tuning, tuning_source, exp, ground_half_width_m: None, sweep: SWEEP.to_vec(), heading_servo_set: false, solver_set_from: None })
+    Ok(WalkSetup {
+        params,
+        structure,
+        settings,
+        tuning,
+        tuning_source,
+        exp,
+        ground_half_width_m: None,
+        sweep: SWEEP.to_vec(),
+        heading_servo_set: false,
+        solver_set_from: None,
+        slopes_set_from: None,
+    })
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -255,7 +270,7 @@ pub fn plan(s: &WalkSetup, seconds: Option<f64>) -> Result<Vec<PlannedTrial>> {
         add(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f);
     }
     for &slope in &w.slopes_deg {
-        add(format!("slope {slope:+.0}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
+        add(format!("slope {slope:+}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
     }
     for &phase in &w.push_phases {
         let push = Push { phase, after_strides: 2, impulse: [w.push_impulse_n_s, 0.0, 0.0] };
@@ -588,6 +603,10 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             None => " (as in step (vi)'s trials)".to_string(),
         }
     )?;
+    if let Some(run) = &s.slopes_set_from {
+        let list = |v: &[f64]| if v.is_empty() { "none".to_string() } else { v.iter().map(|d| format!("{d:+}°")).collect::<Vec<_>>().join(", ") };
+        writeln!(md, "The slope trials' angles were **set by `biomim walk --slopes`**: {} (the run's own: {}).\n", list(&s.exp.walk.slopes_deg), list(run))?;
+    }
     writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | heading range (°) | sideways (m) |")?;
     writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let num = |x: f64, d: usize| if x.is_finite() { format!("{x:.d$}") } else { "–".into() };
@@ -726,6 +745,19 @@ impl WalkSetup {
         }
     }
 
+    /// The slope trials' angles, degrees (`biomim walk --slopes`), instead of the run's
+    /// `walk.slopes_deg`; each checked as the config key is. walk.md says what the run had.
+    pub fn set_slopes(&mut self, slopes_deg: &[f64]) -> Result<(), String> {
+        for &deg in slopes_deg {
+            biomim_protocol::ga::check_slope_deg("a slope", deg)?;
+        }
+        let run = std::mem::replace(&mut self.exp.walk.slopes_deg, slopes_deg.to_vec());
+        if self.slopes_set_from.is_none() && run != slopes_deg {
+            self.slopes_set_from = Some(run);
+        }
+        Ok(())
+    }
+
     /// The controller side of the flat, feedback trial.
     pub fn controller(&self) -> biomim_physics::service::ControllerSetup {
         biomim_physics::service::ControllerSetup {
@@ -785,7 +817,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("biomim-best-so-far-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let text = crate::experiment::PAPER_TOML.replace("generations = 8 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
+        let text = crate::experiment::PAPER_TOML.replace("generations = 4 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
         let mut e: Experiment = toml::from_str(&text).unwrap();
         (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
         assert_eq!((e.walk.population, e.walk.generations), (10, 3));

@@ -22,9 +22,10 @@ fn small_run_with(dir: &Path, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
         let w = &mut v["walk"];
         (w["population"], w["generations"], w["ga_trial_s"]) = (8.into(), 2.into(), 4.0.into());
         // From drawn genomes (the default's seed is a free biped's), the GA's own pick (the
-        // pick has its own test, tests/distributed_ga.rs).
+        // pick has its own test, tests/distributed_ga.rs), flat trials only and no hip rotation
+        // (the default's since session 17; the hip-rotation test below sets its own).
         let t = w.as_table_mut().expect("[walk]");
-        for k in ["seed_genome", "ga_pick_candidates", "ga_pick_trials"] {
+        for k in ["seed_genome", "ga_pick_candidates", "ga_pick_trials", "hip_rotation", "ga_slope_deg"] {
             t.remove(k);
         }
         edit(w);
@@ -123,6 +124,19 @@ fn the_free_biped_walks_alike_over_the_bus() {
     let md = read(&ga.join("walk.md"));
     let says = "1 stabilization sweep(s) per physics step, friction solved in the stabilization sweep only (**set by `biomim walk`: step (vi) tuned this walker on 1 stabilization sweep(s), friction solved in every sweep**)";
     assert!(md.contains(says), "{md}");
+    // Other slopes than the run's (`--slopes`): one trial each, labelled with its angle (a
+    // fraction in full), and the report names the run's own; a slope out of range is refused
+    // before any trial, naming the flag and the value.
+    let mut p = Proc::biomim(&dir, "walk-slopes", &["walk", &from, "--seconds", "1", "--sweep", "2", "--slopes", "-1.5,2"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    let slope_rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| slope")).collect();
+    assert_eq!(slope_rows.len(), 2, "{md}");
+    assert!(slope_rows[0].starts_with("| slope -1.5° from 2 m on") && slope_rows[1].starts_with("| slope +2° from 2 m on"), "{slope_rows:?}");
+    assert!(md.contains("**set by `biomim walk --slopes`**: -1.5°, +2° (the run's own: -6°, -3°, +0°, +3°, +6°)"), "{md}");
+    let mut bad = Proc::biomim(&dir, "walk-bad-slope", &["walk", &from, "--seconds", "1", "--slopes", "3,40"]);
+    assert_ne!(bad.wait(Duration::from_secs(60)), 0);
+    assert!(bad.stderr().contains("--slopes: a slope = 40 must be in [-30, 30]"), "{}", bad.logs());
     // A codec the simulator does not have: a clear error naming it.
     let mut bad = Proc::biomim(&dir, "physics-bad-codec", &["service", "physics", "--from", &from, "--connect", &ep, "--lockstep-codec", "xml"]);
     assert_ne!(bad.wait(Duration::from_secs(30)), 0);

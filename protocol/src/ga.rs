@@ -282,6 +282,17 @@ pub fn forty_metre_ground() -> f64 {
     20.0
 }
 
+/// Checks a ground slope, degrees (uphill positive): finite and within ±30° (the biped's own
+/// bound, `BipedConfig::check` in sim/biped), so that a config or flag is refused when it is read
+/// rather than when the walk reaches that trial.
+pub fn check_slope_deg(what: &str, deg: f64) -> Result<(), String> {
+    if deg.is_finite() && deg.abs() <= 30.0 {
+        Ok(())
+    } else {
+        Err(format!("{what} = {deg} must be in [-30, 30]"))
+    }
+}
+
 /// Checks a ground half width, m (the config key, the biped's field and `biomim walk
 /// --ground-half-width` alike); `what` names it in the error.
 pub fn check_ground_half_width(what: &str, w: f64) -> Result<(), String> {
@@ -345,9 +356,7 @@ impl WalkProblem {
         if !(1..=Self::REPLICAS_MAX).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..={}", self.replicas, Self::REPLICAS_MAX));
         }
-        if !(self.slope_deg.is_finite() && self.slope_deg.abs() <= 30.0) {
-            return Err(format!("walk.slope_deg = {} must be in [-30, 30]", self.slope_deg));
-        }
+        check_slope_deg("walk.slope_deg", self.slope_deg)?;
         if !(self.friction.is_finite() && (0.0..=5.0).contains(&self.friction)) {
             return Err(format!("walk.friction = {} must be in [0, 5]", self.friction));
         }
@@ -556,6 +565,10 @@ pub struct Pick {
     /// Flat trials per candidate (start speeds drawn within ±2 % of its tuned one), plus the
     /// step's slope trials if it has them.
     pub trials: u32,
+    /// The step's slope trials' angle, degrees: each candidate also walks onto a slope of this
+    /// many degrees down and one up (`walk.ga_slope_deg`); 0 (absent): none.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub slope_deg: f64,
     /// The draw the pick's start speeds come from (no generation of the step walks it).
     pub draw: u64,
     /// In the order they were scored: the last generation's by rank, then the hall of fame's.
@@ -574,8 +587,9 @@ impl Pick {
         } else {
             format!("the GA's best of the last generation: {:.4} on them", ga.pick_error)
         };
+        let slopes = if self.slope_deg > 0.0 { format!(" and slopes of ∓{}°", self.slope_deg) } else { String::new() };
         Some(format!(
-            "candidate {} of {}, {}, error {:.4} on the pick's {} start speeds, {:.4} in the GA; {ga_best}",
+            "candidate {} of {}, {}, error {:.4} on the pick's {} start speeds{slopes}, {:.4} in the GA; {ga_best}",
             self.winner + 1,
             self.candidates.len(),
             w.from,
@@ -628,11 +642,17 @@ mod walk_problem_tests {
     #[test]
     fn a_pick_says_what_won_and_what_the_gas_best_did() {
         let c = |from: &str, ga_error: f64, pick_error: f64| PickCandidate { genome: "ab".into(), from: from.into(), ga_error, pick_error };
-        let mut p = Pick { trials: 21, draw: 7, candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)], winner: 1 };
+        let mut p = Pick { trials: 21, slope_deg: 0.0, draw: 7, candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)], winner: 1 };
         let line = p.summary().unwrap();
         assert_eq!(line, "candidate 2 of 2, hall of fame, error 0.0106 on the pick's 21 start speeds, 0.0105 in the GA; the GA's best of the last generation: 0.0107 on them");
         p.winner = 0;
         assert!(p.summary().unwrap().ends_with("the GA's best of the last generation itself"), "{:?}", p.summary());
+        // A step with slope trials says its pick walked them too, and its record keeps the
+        // angle; one without writes no `slope_deg` (the record of every run before it).
+        assert!(!serde_json::to_string(&p).unwrap().contains("slope_deg"));
+        p.slope_deg = 3.0;
+        assert!(p.summary().unwrap().contains("on the pick's 21 start speeds and slopes of ∓3°, 0.0104 in the GA"), "{:?}", p.summary());
+        assert_eq!(serde_json::from_str::<Pick>(&serde_json::to_string(&p).unwrap()).unwrap(), p);
         p.winner = 2;
         assert_eq!(p.summary(), None);
     }

@@ -578,7 +578,7 @@ impl StagedFit {
             .zip(errs)
             .map(|((g, (&ga_error, from)), &pick_error)| PickCandidate { genome: g.to_hex(), from: from.clone(), ga_error, pick_error })
             .collect();
-        Pick { trials: w.replicas, draw: w.draw, candidates, winner }
+        Pick { trials: w.replicas, slope_deg: w.slope_replicas_deg, draw: w.draw, candidates, winner }
     }
 
     fn finish_step(&mut self, best: usize, best_error: f64) -> StepResult {

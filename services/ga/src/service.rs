@@ -530,9 +530,14 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     c.set_work(format!("step {label} generation {generation}: best error {:.4}", stats.min));
                 }
                 if fit.is_picking() {
-                    let (n, trials) = (fit.pending().len(), fit.problem().walk.map_or(0, |w| w.replicas));
-                    tracing::info!("step {label}: final pick, {n} candidates re-scored on {trials} start speeds each");
-                    c.set_work(format!("step {label}: final pick, {n} candidates on {trials} trials each"));
+                    let (n, w) = (fit.pending().len(), fit.problem().walk);
+                    // The start speeds, and the step's two slope trials when it has them.
+                    let trials = w.map_or(String::new(), |w| match w.slope_replicas_deg > 0.0 {
+                        true => format!("{} start speeds and slopes of ∓{}°", w.replicas, w.slope_replicas_deg),
+                        false => format!("{} start speeds", w.replicas),
+                    });
+                    tracing::info!("step {label}: final pick, {n} candidates re-scored on {trials} each");
+                    c.set_work(format!("step {label}: final pick, {n} candidates on {trials} each"));
                 }
                 if let Advance::StepDone { result, .. } = adv {
                     let s = step_summary(&fit, &result, &opts.run_id);
