@@ -126,7 +126,7 @@ enum Cmd {
         /// The slope trials' angles, degrees, uphill positive, each within ±30 (e.g.
         /// `-6,-5,-4,-3,-2,-1,1,2,3,4,5,6`), instead of the run's `walk.slopes_deg`; walk.md says
         /// so. Each slope starts 2 m ahead.
-        #[arg(long, value_delimiter = ',', value_name = "DEG,...", allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', value_name = "DEG,...", allow_hyphen_values = true)]
         slopes: Option<Vec<f64>>,
         /// Give the free biped hip rotation joints and the controller a heading servo with these
         /// gains: the share (0 to 1) of the way to the wanted heading the hips turn, rad of
