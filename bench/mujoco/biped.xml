@@ -8,7 +8,7 @@
     <geom name="floor" type="plane" size="0 0 1" zaxis="-0.0 1.0 0.0" friction="0.9 0.005 0.0001" contype="1" conaffinity="1"/>
     <body name="pelvis" pos="0.0 0.9775 0.0">
       <freejoint name="root"/>
-      <geom name="pelvis" type="box" size="0.08 0.05 0.167125" mass="5.819"/>
+      <geom name="pelvis" type="box" size="0.08 0.05 0.167125" mass="4.819"/>
       <body name="waist_1" pos="0.0 0.05 0.0">
         <joint name="waist_tilt" type="hinge" axis="0 0 1" range="-0.5235987755982988 0.5235987755982988" limited="true"/>
         <inertial pos="0 0 0" mass="3.0" diaginertia="0.05 0.05 0.05"/>
@@ -23,7 +23,11 @@
           </body>
         </body>
       </body>
-      <body name="hip_r" pos="0.0 -0.05 -0.167125">
+      <body name="hip_yaw_r" pos="0.0 -0.05 -0.167125">
+        <joint name="hip_rot_r" type="hinge" axis="0.0 1.0 0.0" range="-0.6981317007977318 0.6981317007977318" limited="true"/>
+        <inertial pos="0 0 0" mass="0.5" diaginertia="0.05 0.05 0.05"/>
+        <geom name="hip_yaw_r" type="box" size="0.03 0.03 0.03" mass="0.5" contype="0" conaffinity="0"/>
+      <body name="hip_r" pos="0 0 0">
         <joint name="hip_abd_r" type="hinge" axis="1.0 0.0 0.0" range="-0.5235987755982988 0.7853981633974483" limited="true"/>
         <inertial pos="0 0 0" mass="1.0" diaginertia="0.05 0.05 0.05"/>
         <geom name="hip_r" type="box" size="0.03 0.03 0.03" mass="1.0" contype="0" conaffinity="0"/>
@@ -41,7 +45,12 @@
         </body>
       </body>
       </body>
-      <body name="hip_l" pos="0.0 -0.05 0.167125">
+      </body>
+      <body name="hip_yaw_l" pos="0.0 -0.05 0.167125">
+        <joint name="hip_rot_l" type="hinge" axis="0.0 -1.0 0.0" range="-0.6981317007977318 0.6981317007977318" limited="true"/>
+        <inertial pos="0 0 0" mass="0.5" diaginertia="0.05 0.05 0.05"/>
+        <geom name="hip_yaw_l" type="box" size="0.03 0.03 0.03" mass="0.5" contype="0" conaffinity="0"/>
+      <body name="hip_l" pos="0 0 0">
         <joint name="hip_abd_l" type="hinge" axis="-1.0 0.0 0.0" range="-0.5235987755982988 0.7853981633974483" limited="true"/>
         <inertial pos="0 0 0" mass="1.0" diaginertia="0.05 0.05 0.05"/>
         <geom name="hip_l" type="box" size="0.03 0.03 0.03" mass="1.0" contype="0" conaffinity="0"/>
@@ -59,6 +68,7 @@
         </body>
       </body>
       </body>
+      </body>
     </body>
   </worldbody>
   <actuator>
@@ -73,5 +83,7 @@
     <general name="waist_rotation" joint="waist_rotation" gear="1" gaintype="fixed" biastype="affine" gainprm="1200.0" biasprm="0 -1200.0 -200.0" ctrlrange="-0.5235987755982988 0.5235987755982988" ctrllimited="true" forcerange="-300.0 300.0" forcelimited="true"/>
     <general name="hip_abd_r" joint="hip_abd_r" gear="1" gaintype="fixed" biastype="affine" gainprm="800.0" biasprm="0 -800.0 -40.0" ctrlrange="-0.5235987755982988 0.7853981633974483" ctrllimited="true" forcerange="-200.0 200.0" forcelimited="true"/>
     <general name="hip_abd_l" joint="hip_abd_l" gear="1" gaintype="fixed" biastype="affine" gainprm="800.0" biasprm="0 -800.0 -40.0" ctrlrange="-0.5235987755982988 0.7853981633974483" ctrllimited="true" forcerange="-200.0 200.0" forcelimited="true"/>
+    <general name="hip_rot_r" joint="hip_rot_r" gear="1" gaintype="fixed" biastype="affine" gainprm="3000.0" biasprm="0 -3000.0 -150.0" ctrlrange="-0.6981317007977318 0.6981317007977318" ctrllimited="true" forcerange="-300.0 300.0" forcelimited="true"/>
+    <general name="hip_rot_l" joint="hip_rot_l" gear="1" gaintype="fixed" biastype="affine" gainprm="3000.0" biasprm="0 -3000.0 -150.0" ctrlrange="-0.6981317007977318 0.6981317007977318" ctrllimited="true" forcerange="-300.0 300.0" forcelimited="true"/>
   </actuator>
 </mujoco>
