@@ -577,6 +577,17 @@ pub struct Pick {
     pub winner: usize,
 }
 
+/// What a final pick walks each candidate on, in words: `start_speeds` drawn start speeds, and
+/// the step's two slope trials when `slope_deg` > 0 (the coordinator's status and log, and
+/// [`Pick::summary`]).
+pub fn pick_trials_text(start_speeds: u32, slope_deg: f64) -> String {
+    if slope_deg > 0.0 {
+        format!("{start_speeds} start speeds and slopes of ∓{slope_deg}°")
+    } else {
+        format!("{start_speeds} start speeds")
+    }
+}
+
 impl Pick {
     /// The pick in a line: the winner, its errors, and the GA's own best on the pick's trials
     /// (for the logs, the Rerun GA log and walk.md). None for a pick without its winner.
@@ -587,14 +598,13 @@ impl Pick {
         } else {
             format!("the GA's best of the last generation: {:.4} on them", ga.pick_error)
         };
-        let slopes = if self.slope_deg > 0.0 { format!(" and slopes of ∓{}°", self.slope_deg) } else { String::new() };
         Some(format!(
-            "candidate {} of {}, {}, error {:.4} on the pick's {} start speeds{slopes}, {:.4} in the GA; {ga_best}",
+            "candidate {} of {}, {}, error {:.4} on the pick's {}, {:.4} in the GA; {ga_best}",
             self.winner + 1,
             self.candidates.len(),
             w.from,
             w.pick_error,
-            self.trials,
+            pick_trials_text(self.trials, self.slope_deg),
             w.ga_error
         ))
     }

@@ -531,11 +531,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 }
                 if fit.is_picking() {
                     let (n, w) = (fit.pending().len(), fit.problem().walk);
-                    // The start speeds, and the step's two slope trials when it has them.
-                    let trials = w.map_or(String::new(), |w| match w.slope_replicas_deg > 0.0 {
-                        true => format!("{} start speeds and slopes of ∓{}°", w.replicas, w.slope_replicas_deg),
-                        false => format!("{} start speeds", w.replicas),
-                    });
+                    let trials = w.map_or(String::new(), |w| biomim_protocol::ga::pick_trials_text(w.replicas, w.slope_replicas_deg));
                     tracing::info!("step {label}: final pick, {n} candidates re-scored on {trials} each");
                     c.set_work(format!("step {label}: final pick, {n} candidates on {trials} each"));
                 }
