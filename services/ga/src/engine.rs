@@ -724,16 +724,7 @@ impl StagedFit {
     }
 
     fn update_hall_of_fame(&mut self, order: &[usize], errs: &[f64]) {
-        let k = self.config.ga.hall_of_fame;
-        for &i in order.iter().take(k) {
-            let g = &self.population[i];
-            if self.hall_of_fame.iter().any(|(_, h)| h == g) {
-                continue;
-            }
-            self.hall_of_fame.push((errs[i], g.clone()));
-        }
-        self.hall_of_fame.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1 .0.cmp(&b.1 .0)));
-        self.hall_of_fame.truncate(k);
+        update_hall_of_fame(&mut self.hall_of_fame, self.config.ga.hall_of_fame, &self.population, order, errs);
     }
 
     pub fn checkpoint(&self) -> Checkpoint {
@@ -827,6 +818,31 @@ fn fnv1a(s: &str) -> u64 {
 }
 
 /// Indices sorted by (error, index): a total, deterministic order.
+/// The hall of fame: the `k` best distinct genomes the step has seen, each with the error it
+/// entered with, best first (ties by genome). Every genome of the generation is a candidate, best
+/// first (`order`), as in DEAP's `HallOfFame.update`, until the rest cannot enter. Until session
+/// 18 only the generation's first `k` ranks were: a generation's best ranks hold copies (its
+/// elites, and children of two copies of one parent), so a seeded step (vi), whose later
+/// generations' first ranks were copies of a few genomes, kept generation 0's best random
+/// genomes (errors 0.17 and 0.29 against 0.013 for the rest; `experiments/slopes.toml`'s run,
+/// session 17) and re-scored them in the final pick.
+pub fn update_hall_of_fame(hall: &mut Vec<(f64, Genome)>, k: usize, population: &[Genome], order: &[usize], errs: &[f64]) {
+    for &i in order {
+        // Sorted best first: once the hall is full, a genome worse than its last cannot enter, nor
+        // can any after it (a tie can: the genome decides).
+        if hall.len() >= k && hall.last().is_some_and(|(worst, _)| errs[i] > *worst) {
+            break;
+        }
+        let g = &population[i];
+        if hall.iter().any(|(_, h)| h == g) {
+            continue;
+        }
+        hall.push((errs[i], g.clone()));
+        hall.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1 .0.cmp(&b.1 .0)));
+        hall.truncate(k);
+    }
+}
+
 pub fn ranking(errs: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..errs.len()).collect();
     order.sort_by(|&a, &b| errs[a].total_cmp(&errs[b]).then(a.cmp(&b)));
@@ -838,4 +854,38 @@ pub fn stats(errs: &[f64]) -> Stats {
     let mean = errs.iter().sum::<f64>() / n;
     let var = errs.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n;
     Stats { min: errs.iter().cloned().fold(f64::INFINITY, f64::min), mean, max: errs.iter().cloned().fold(f64::NEG_INFINITY, f64::max), std: var.sqrt() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn genome(x: u8) -> Genome {
+        Genome(vec![x])
+    }
+
+    #[test]
+    fn the_hall_of_fame_takes_the_best_distinct_genomes_past_a_generation_of_copies() {
+        // A generation whose first ranks are copies of one genome (elites and their twins), then
+        // three others; the hall (k = 3) holds an old entry of 0.5.
+        let population: Vec<Genome> = [1, 1, 1, 1, 2, 3, 4].into_iter().map(genome).collect();
+        let errs = [0.1, 0.1, 0.1, 0.1, 0.2, 0.3, 0.6];
+        let order = ranking(&errs);
+        let mut hall = vec![(0.5, genome(9))];
+        update_hall_of_fame(&mut hall, 3, &population, &order, &errs);
+        // Only the first 3 ranks (the old rule) would have left 0.5 in it beside one genome.
+        assert_eq!(hall, vec![(0.1, genome(1)), (0.2, genome(2)), (0.3, genome(3))]);
+        // A genome already in it keeps its entry; one no better than its last stays out; a tie
+        // with the last is settled by the genome.
+        let errs = [0.05, 0.9, 0.9, 0.9, 0.9, 0.9, 0.3];
+        update_hall_of_fame(&mut hall, 3, &population, &ranking(&errs), &errs);
+        assert_eq!(hall, vec![(0.1, genome(1)), (0.2, genome(2)), (0.3, genome(3))]);
+        let population: Vec<Genome> = [0, 7].into_iter().map(genome).collect();
+        update_hall_of_fame(&mut hall, 3, &population, &[0, 1], &[0.3, 0.3]);
+        assert_eq!(hall, vec![(0.1, genome(1)), (0.2, genome(2)), (0.3, genome(0))]);
+        // Not full: everything distinct enters.
+        let mut hall = Vec::new();
+        update_hall_of_fame(&mut hall, 10, &population, &ranking(&[0.4, 0.7]), &[0.4, 0.7]);
+        assert_eq!(hall, vec![(0.4, genome(0)), (0.7, genome(7))]);
+    }
 }
