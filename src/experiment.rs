@@ -757,6 +757,24 @@ mod tests {
         assert_eq!(paper, slopes);
     }
 
+    /// experiments/slopes6.toml is paper.toml but for its name, step (vi)'s slope trials (6°, the
+    /// ends of the sweep) and its seed: session 17's default walker, whose genome decodes
+    /// as one with hip rotation (session 18).
+    #[test]
+    fn the_slopes6_config_is_the_paper_config_with_six_degree_slope_trials_from_its_walker() {
+        let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let mut six: Experiment = toml::from_str(include_str!("../experiments/slopes6.toml")).unwrap();
+        six.check().unwrap();
+        assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.ga_problem().slope_replicas_deg), ("slopes6", 6.0, 6.0));
+        let seed = six.walk.seed_genome.clone().expect("a seed genome");
+        assert_eq!(seed, "684c0f4ae4eb424d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 17's default walker (README)");
+        let coding = biomim_ga::genome::Coding { bits: six.ga.bits, range: six.ga.range };
+        biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
+        assert_eq!(paper.walk.ga_slope_deg, 3.0);
+        (six.name, six.walk.ga_slope_deg, six.walk.seed_genome) = (paper.name.clone(), 3.0, paper.walk.seed_genome.clone());
+        assert_eq!(six, paper);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
