@@ -817,7 +817,6 @@ fn fnv1a(s: &str) -> u64 {
     s.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-/// Indices sorted by (error, index): a total, deterministic order.
 /// The hall of fame: the `k` best distinct genomes the step has seen, each with the error it
 /// entered with, best first (ties by genome). Every genome of the generation is a candidate, best
 /// first (`order`), as in DEAP's `HallOfFame.update`, until the rest cannot enter. Until session
@@ -843,6 +842,7 @@ pub fn update_hall_of_fame(hall: &mut Vec<(f64, Genome)>, k: usize, population: 
     }
 }
 
+/// Indices sorted by (error, index): a total, deterministic order.
 pub fn ranking(errs: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..errs.len()).collect();
     order.sort_by(|&a, &b| errs[a].total_cmp(&errs[b]).then(a.cmp(&b)));
@@ -875,8 +875,8 @@ mod tests {
         update_hall_of_fame(&mut hall, 3, &population, &order, &errs);
         // Only the first 3 ranks (the old rule) would have left 0.5 in it beside one genome.
         assert_eq!(hall, vec![(0.1, genome(1)), (0.2, genome(2)), (0.3, genome(3))]);
-        // A genome already in it keeps its entry; one no better than its last stays out; a tie
-        // with the last is settled by the genome.
+        // A genome already in it keeps its entry (genome 1, better now); a tie with the last is
+        // settled by the genome (4 stays out here, 0 goes in below).
         let errs = [0.05, 0.9, 0.9, 0.9, 0.9, 0.9, 0.3];
         update_hall_of_fame(&mut hall, 3, &population, &ranking(&errs), &errs);
         assert_eq!(hall, vec![(0.1, genome(1)), (0.2, genome(2)), (0.3, genome(3))]);
