@@ -775,6 +775,17 @@ mod tests {
         assert_eq!(six, paper);
     }
 
+    /// experiments/slopes5.toml is slopes6.toml but for its name and its slope trials (5°).
+    #[test]
+    fn the_slopes5_config_is_the_slopes6_config_with_five_degree_slope_trials() {
+        let six: Experiment = toml::from_str(include_str!("../experiments/slopes6.toml")).unwrap();
+        let mut five: Experiment = toml::from_str(include_str!("../experiments/slopes5.toml")).unwrap();
+        five.check().unwrap();
+        assert_eq!((five.name.as_str(), five.walk.ga_slope_deg, five.walk.ga_problem().slope_replicas_deg), ("slopes5", 5.0, 5.0));
+        (five.name, five.walk.ga_slope_deg) = (six.name.clone(), six.walk.ga_slope_deg);
+        assert_eq!(five, six);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
