@@ -662,6 +662,14 @@ mod tests {
         assert!(no_vi.check().unwrap_err().contains("without step (vi)"));
     }
 
+    /// A config file of experiments/ as read and checked (what `biomim run FILE` starts from):
+    /// the lineage tests below compare these.
+    fn config_file(text: &str) -> Experiment {
+        let e: Experiment = toml::from_str(text).unwrap();
+        e.check().unwrap();
+        e
+    }
+
     /// The paper config of sessions 8–15 (paper.toml at commit 3641b2b): today's with step
     /// (vi)'s session-14/15 keys and the final pick taken out, 27 generations from random
     /// genomes. hip_rotation.toml and straight.toml were made from it.
@@ -678,8 +686,7 @@ mod tests {
     #[test]
     fn the_hip_rotation_config_is_the_paper_config_but_for_its_walk_keys() {
         let paper = paper_of_sessions_8_to_15();
-        let mut rot: Experiment = toml::from_str(include_str!("../experiments/hip_rotation.toml")).unwrap();
-        rot.check().unwrap();
+        let mut rot = config_file(include_str!("../experiments/hip_rotation.toml"));
         assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8 && !rot.walk.friction_in_bias_pass);
         assert_eq!((rot.name.as_str(), paper.walk.hip_rotation, paper.walk.seed_genome.as_deref(), paper.walk.friction_in_bias_pass), ("hip-rotation", false, None, true));
         (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations, rot.walk.friction_in_bias_pass) =
@@ -692,8 +699,7 @@ mod tests {
     #[test]
     fn the_straight_config_is_the_paper_config_but_for_its_heading_term_and_solver() {
         let paper = paper_of_sessions_8_to_15();
-        let mut straight: Experiment = toml::from_str(include_str!("../experiments/straight.toml")).unwrap();
-        straight.check().unwrap();
+        let mut straight = config_file(include_str!("../experiments/straight.toml"));
         assert_eq!((straight.name.as_str(), straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations), ("straight", 6.0, 0));
         assert_eq!((paper.walk.ga_heading_m_per_rad, paper.walk.stabilization_iterations), (0.0, 1));
         (straight.name, straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations) = (paper.name.clone(), 0.0, 1);
@@ -704,9 +710,8 @@ mod tests {
     /// walker, of the straight run's 19 genes) and its 8 generations; the seed decodes.
     #[test]
     fn the_path_config_is_the_straight_config_but_for_its_path_term_and_seed() {
-        let straight: Experiment = toml::from_str(include_str!("../experiments/straight.toml")).unwrap();
-        let mut path: Experiment = toml::from_str(include_str!("../experiments/path.toml")).unwrap();
-        path.check().unwrap();
+        let straight = config_file(include_str!("../experiments/straight.toml"));
+        let mut path = config_file(include_str!("../experiments/path.toml"));
         assert_eq!((path.name.as_str(), path.walk.ga_path_m_per_m, path.walk.generations), ("path", 1.0, 8));
         assert_eq!(path.walk.ga_problem().path_m_per_m, 1.0);
         let seed = path.walk.seed_genome.clone().expect("a seed genome");
@@ -722,9 +727,8 @@ mod tests {
     /// 4 generations (session 17).
     #[test]
     fn the_slopes_config_is_the_path_config_with_a_pick_slope_trials_and_a_seed() {
-        let path: Experiment = toml::from_str(include_str!("../experiments/path.toml")).unwrap();
-        let mut slopes: Experiment = toml::from_str(include_str!("../experiments/slopes.toml")).unwrap();
-        slopes.check().unwrap();
+        let path = config_file(include_str!("../experiments/path.toml"));
+        let mut slopes = config_file(include_str!("../experiments/slopes.toml"));
         assert_eq!((slopes.name.as_str(), slopes.walk.ga_slope_deg, slopes.walk.generations), ("slopes", 3.0, 4));
         assert_eq!((slopes.walk.ga_pick_candidates, slopes.walk.ga_pick_trials), (20, 21));
         assert_eq!(slopes.walk.ga_problem().slope_replicas_deg, 3.0);
@@ -741,8 +745,8 @@ mod tests {
     /// session 16's walker), so the default's step (vi) is the slope trials' with the servo.
     #[test]
     fn the_paper_config_is_the_slopes_config_with_the_heading_servo() {
-        let slopes: Experiment = toml::from_str(include_str!("../experiments/slopes.toml")).unwrap();
-        let mut paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let slopes = config_file(include_str!("../experiments/slopes.toml"));
+        let mut paper = config_file(PAPER_TOML);
         assert!(paper.walk.hip_rotation);
         let (seed, own) = (paper.walk.seed_genome.clone().unwrap(), slopes.walk.seed_genome.clone().unwrap());
         assert!(seed.starts_with(&own), "the first 19 genes are slopes.toml's seed");
@@ -762,9 +766,8 @@ mod tests {
     /// as one with hip rotation (session 18).
     #[test]
     fn the_slopes6_config_is_the_paper_config_with_six_degree_slope_trials_from_its_walker() {
-        let paper: Experiment = toml::from_str(PAPER_TOML).unwrap();
-        let mut six: Experiment = toml::from_str(include_str!("../experiments/slopes6.toml")).unwrap();
-        six.check().unwrap();
+        let paper = config_file(PAPER_TOML);
+        let mut six = config_file(include_str!("../experiments/slopes6.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.ga_problem().slope_replicas_deg), ("slopes6", 6.0, 6.0));
         let seed = six.walk.seed_genome.clone().expect("a seed genome");
         assert_eq!(seed, "684c0f4ae4eb424d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 17's default walker (README)");
@@ -778,9 +781,8 @@ mod tests {
     /// experiments/slopes5.toml is slopes6.toml but for its name and its slope trials (5°).
     #[test]
     fn the_slopes5_config_is_the_slopes6_config_with_five_degree_slope_trials() {
-        let six: Experiment = toml::from_str(include_str!("../experiments/slopes6.toml")).unwrap();
-        let mut five: Experiment = toml::from_str(include_str!("../experiments/slopes5.toml")).unwrap();
-        five.check().unwrap();
+        let six = config_file(include_str!("../experiments/slopes6.toml"));
+        let mut five = config_file(include_str!("../experiments/slopes5.toml"));
         assert_eq!((five.name.as_str(), five.walk.ga_slope_deg, five.walk.ga_problem().slope_replicas_deg), ("slopes5", 5.0, 5.0));
         (five.name, five.walk.ga_slope_deg) = (six.name.clone(), six.walk.ga_slope_deg);
         assert_eq!(five, six);
