@@ -282,8 +282,8 @@ pub fn forty_metre_ground() -> f64 {
     20.0
 }
 
-/// Checks a ground slope, degrees (uphill positive): finite and within ±30° (the biped's own
-/// bound, `BipedConfig::check` in sim/biped), so that a config or flag is refused when it is read
+/// Checks a ground slope, degrees (uphill positive): finite and within ±30° (the biped's bound:
+/// `BipedConfig::check` in sim/biped calls this), so that a config or flag is refused when it is read
 /// rather than when the walk reaches that trial.
 pub fn check_slope_deg(what: &str, deg: f64) -> Result<(), String> {
     if deg.is_finite() && deg.abs() <= 30.0 {

@@ -291,8 +291,9 @@ impl BipedConfig {
         if !(10.0..=200.0).contains(&self.mass_kg) {
             return bad(format!("mass_kg = {} must be in [10, 200]", self.mass_kg));
         }
-        if !(-30.0..=30.0).contains(&self.slope_deg) {
-            return bad(format!("slope_deg = {} must be in [-30, 30]", self.slope_deg));
+        // The protocol's check, which a config's `walk.slopes_deg` and `--slopes` meet when read.
+        if let Err(e) = biomim_protocol::ga::check_slope_deg("slope_deg", self.slope_deg) {
+            return bad(e);
         }
         if !(self.slope_start_m.is_finite() && (0.0..=100.0).contains(&self.slope_start_m)) {
             return bad(format!("slope_start_m = {} must be in [0, 100]", self.slope_start_m));
