@@ -210,8 +210,7 @@ fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     assert_eq!(best_genomes(&a), best_genomes(&b));
     assert_eq!(a["summary"]["evaluations"], b["summary"]["evaluations"]);
     // zenoh-cli got step (vi)'s summary with the pick the run folder has.
-    cli.signal(2);
-    cli.wait(Duration::from_secs(30));
+    cli.stop(Duration::from_secs(30));
     let summaries: Vec<serde_json::Value> = cli
         .stdout()
         .lines()

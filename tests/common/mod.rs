@@ -87,6 +87,32 @@ impl Proc {
         }
     }
 
+    /// Asks the process to stop (SIGINT) and waits up to `timeout` for it; one still running
+    /// then is killed (SIGKILL) and reaped. For a client whose output is all a test reads:
+    /// zenoh-cli's `subscribe` once outlived 30 s after its SIGINT, with two workers, a
+    /// coordinator and a router busy on two cores (session 19's first CI run on a fresh machine),
+    /// although what it had received was in its stdout already. Returns whether it exited of
+    /// itself.
+    pub fn stop(&mut self, timeout: Duration) -> bool {
+        self.signal(2);
+        let t0 = Instant::now();
+        let child = self.child.as_mut().expect("process already reaped");
+        loop {
+            if child.try_wait().expect("try_wait").is_some() {
+                self.child = None;
+                return true;
+            }
+            if t0.elapsed() > timeout {
+                let _ = child.kill();
+                let _ = child.wait();
+                self.child = None;
+                eprintln!("{} still ran {timeout:?} after its SIGINT: killed", self.name);
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
     /// Sends a signal (SIGINT = 2, SIGKILL = 9, SIGTERM = 15).
     pub fn signal(&self, sig: i32) {
         if let Some(c) = &self.child {
