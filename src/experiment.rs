@@ -173,6 +173,12 @@ pub struct WalkConfig {
     /// mode; absent: the world's).
     #[serde(default)]
     pub heading_frame: bool,
+    /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
+    /// senses, uphill positive (`biomim_cpg::controller::Feedback::slope_lean`), for step (vi)'s
+    /// trials and the walking experiment alike; not a gene (absent or 0: none, every run before
+    /// the option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
+    pub slope_lean: f64,
     /// Half the ground's width across the walk, m, for step (vi)'s trials and the walking
     /// experiment alike (absent: 20, the 40 m wide world of every run so far). Session 9: on
     /// it the default walker walked 60 s from 20 of 41 starts, 13 of the 21 falls off the edge;
@@ -250,6 +256,7 @@ impl WalkConfig {
             ground_half_width_m: self.ground_half_width_m,
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
+            slope_lean: self.slope_lean,
         }
     }
 
@@ -326,6 +333,7 @@ impl Experiment {
         }
         biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
         biomim_protocol::ga::check_path_weight("walk.ga_path_m_per_m", self.walk.ga_path_m_per_m)?;
+        biomim_protocol::ga::check_slope_lean("walk.slope_lean", self.walk.slope_lean)?;
         for (i, &deg) in self.walk.slopes_deg.iter().enumerate() {
             biomim_protocol::ga::check_slope_deg(&format!("walk.slopes_deg[{i}]"), deg)?;
         }
@@ -409,6 +417,21 @@ mod tests {
         let err = Experiment::load(Some(&path)).unwrap_err().to_string();
         let _ = std::fs::remove_file(&path);
         assert!(err.contains("walk.slopes_deg[1] = -30.5 must be in [-30, 30]") && err.contains("biomim-bad-slope"), "{err}");
+    }
+
+    /// `walk.slope_lean` reaches step (vi)'s trials and the walking experiment's alike (not a
+    /// gene: every genome walks with it), and a bad one is named when the file is read.
+    #[test]
+    fn the_slope_lean_reaches_every_trial_and_a_bad_one_is_named() {
+        let text = PAPER_TOML.replace("friction = 0.9\n", "friction = 0.9\nslope_lean = 0.5\n");
+        let e = config_file(&text);
+        assert_eq!((e.walk.ga_problem().slope_lean, e.walk.problem(60.0).slope_lean), (0.5, 0.5));
+        assert_eq!(config_file(PAPER_TOML).walk.ga_problem().slope_lean, 0.0, "the default has none");
+        let mut bad = e.clone();
+        bad.walk.slope_lean = 5.5;
+        assert_eq!(bad.check().unwrap_err(), "walk.slope_lean = 5.5 must be in [-5, 5]");
+        bad.walk.slope_lean = f64::NAN;
+        assert!(bad.check().unwrap_err().contains("walk.slope_lean = NaN"));
     }
 
     /// `walk.ga_heading_m_per_rad` reaches step (vi)'s problem only, and a bad one is named.
@@ -739,14 +762,24 @@ mod tests {
         assert_eq!(slopes, path);
     }
 
-    /// experiments/paper.toml is slopes.toml but for its name, hip rotation and its seed:
+    /// The default config of session 17 (paper.toml at commit ed5ba88): today's with step (vi)'s
+    /// slope trials at 3° and its seed session 16's walker with the heading servo's gains set by
+    /// hand.
+    fn paper_of_session_17() -> Experiment {
+        let mut p = config_file(PAPER_TOML);
+        p.walk.ga_slope_deg = 3.0;
+        p.walk.seed_genome = Some("684c0f42e6eb424d5201597380323de6542040946cff668f4e5db6b1ebe894dcb0".into());
+        p
+    }
+
+    /// The default of session 17 is slopes.toml but for its name, hip rotation and its seed:
     /// slopes.toml's with the heading servo's genes 19-21 at the codes nearest k_psi 0.5, its
     /// damping 0.05 and k_s 0.3 (the gains `biomim walk --heading-servo 0.5,0.05,0.3` tried on
-    /// session 16's walker), so the default's step (vi) is the slope trials' with the servo.
+    /// session 16's walker), so that default's step (vi) is the slope trials' with the servo.
     #[test]
-    fn the_paper_config_is_the_slopes_config_with_the_heading_servo() {
+    fn the_paper_config_of_session_17_is_the_slopes_config_with_the_heading_servo() {
         let slopes = config_file(include_str!("../experiments/slopes.toml"));
-        let mut paper = config_file(PAPER_TOML);
+        let mut paper = paper_of_session_17();
         assert!(paper.walk.hip_rotation);
         let (seed, own) = (paper.walk.seed_genome.clone().unwrap(), slopes.walk.seed_genome.clone().unwrap());
         assert!(seed.starts_with(&own), "the first 19 genes are slopes.toml's seed");
@@ -761,19 +794,18 @@ mod tests {
         assert_eq!(paper, slopes);
     }
 
-    /// experiments/slopes6.toml is paper.toml but for its name, step (vi)'s slope trials (6°, the
-    /// ends of the issue's sweep) and its seed: session 17's default walker, whose genome decodes
-    /// as one with hip rotation (session 18).
+    /// experiments/slopes6.toml is session 17's default but for its name, step (vi)'s slope
+    /// trials (6°, the ends of the issue's sweep) and its seed: session 17's default walker,
+    /// whose genome decodes as one with hip rotation (session 18).
     #[test]
-    fn the_slopes6_config_is_the_paper_config_with_six_degree_slope_trials_from_its_walker() {
-        let paper = config_file(PAPER_TOML);
+    fn the_slopes6_config_is_the_paper_config_of_session_17_with_six_degree_slope_trials_from_its_walker() {
+        let paper = paper_of_session_17();
         let mut six = config_file(include_str!("../experiments/slopes6.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.ga_problem().slope_replicas_deg), ("slopes6", 6.0, 6.0));
         let seed = six.walk.seed_genome.clone().expect("a seed genome");
         assert_eq!(seed, "684c0f4ae4eb424d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 17's default walker (README)");
         let coding = biomim_ga::genome::Coding { bits: six.ga.bits, range: six.ga.range };
         biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
-        assert_eq!(paper.walk.ga_slope_deg, 3.0);
         (six.name, six.walk.ga_slope_deg, six.walk.seed_genome) = (paper.name.clone(), 3.0, paper.walk.seed_genome.clone());
         assert_eq!(six, paper);
     }
@@ -786,6 +818,18 @@ mod tests {
         assert_eq!((five.name.as_str(), five.walk.ga_slope_deg, five.walk.ga_problem().slope_replicas_deg), ("slopes5", 5.0, 5.0));
         (five.name, five.walk.ga_slope_deg) = (six.name.clone(), six.walk.ga_slope_deg);
         assert_eq!(five, six);
+    }
+
+    /// The default config since session 19 (experiments/paper.toml) is slopes5.toml but for its
+    /// name: step (vi) trains on ±5° from session 17's walker (README, "The default walker
+    /// (session 19)"), no slope lean.
+    #[test]
+    fn the_paper_config_is_the_slopes5_config() {
+        let five = config_file(include_str!("../experiments/slopes5.toml"));
+        let mut paper = config_file(PAPER_TOML);
+        assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.slope_lean), ("paper", 5.0, 0.0));
+        paper.name = five.name.clone();
+        assert_eq!(paper, five);
     }
 
     #[test]

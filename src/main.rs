@@ -136,6 +136,11 @@ enum Cmd {
         /// has both already, its gains from step (vi).
         #[arg(long, value_delimiter = ',', value_name = "YAW,YAW_RATE,STEER")]
         heading_servo: Option<Vec<f64>>,
+        /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
+        /// senses (uphill positive; 0: none), within ±5, instead of the run's `walk.slope_lean`:
+        /// for trying it on a walker tuned without it; walk.md says so.
+        #[arg(long, value_name = "K", allow_negative_numbers = true)]
+        slope_lean: Option<f64>,
         /// Walk on rapier's friction solved in every Gauss–Seidel sweep (true) or in the
         /// stabilization sweep only (false, rapier's default) instead of the run's
         /// `walk.friction_in_bias_pass`: for trying a walker on the contact solver it was not
@@ -509,6 +514,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             sweep,
             slopes,
             heading_servo,
+            slope_lean,
             friction_in_bias_pass,
             stabilization_iterations,
             best_so_far,
@@ -547,6 +553,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
+            }
+            if let Some(k) = slope_lean {
+                setup.set_slope_lean(k).map_err(|e| anyhow!("--slope-lean {k}: {e}"))?;
             }
             if let Some(n) = stabilization_iterations {
                 biomim_protocol::ga::check_stabilization_iterations("the stabilization sweeps", n).map_err(|e| anyhow!("--stabilization-iterations {n}: {e}"))?;

@@ -36,6 +36,8 @@ pub struct WalkSetup {
     /// when `biomim walk --friction-in-bias-pass` or `--stabilization-iterations` set another
     /// ([`WalkSetup::set_solver`]); None: the run's.
     pub solver_set_from: Option<(bool, u32)>,
+    /// The run's `walk.slope_lean` when `biomim walk --slope-lean` set another.
+    pub slope_lean_set_from: Option<f64>,
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
@@ -203,6 +205,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
     // The controller side measures as the trials do (`WalkTuning::trial` sets it there).
     let mut tuning = tuning;
     tuning.feedback.heading_frame = exp.walk.heading_frame;
+    tuning.feedback.slope_lean = exp.walk.slope_lean;
     let c = &exp.cpg;
     let settings =
         EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s * tuning.tempo, tau_scale_s: c.tau_scale_s * tuning.tempo };
@@ -218,6 +221,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         sweep: SWEEP.to_vec(),
         heading_servo_set: false,
         solver_set_from: None,
+        slope_lean_set_from: None,
         slopes_set_from: None,
     })
 }
@@ -592,6 +596,17 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             if s.heading_servo_set { "; **set by `--heading-servo`: step (vi) tuned this walker without hip rotation**" } else { "" }
         )?;
     }
+    if f.slope_lean != 0.0 || s.slope_lean_set_from.is_some() {
+        writeln!(
+            md,
+            "Slope lean (beyond the paper): the torso servo's lean moves by {} rad per rad of the slope the walker senses (between its last two footholds, uphill positive){}.\n",
+            f.slope_lean,
+            match s.slope_lean_set_from {
+                Some(run) => format!("; **set by `--slope-lean`: step (vi) tuned this walker with {run}**"),
+                None => String::new(),
+            }
+        )?;
+    }
     writeln!(md, "Fall rule: pelvis below half its starting height, or upper body tilted beyond 45°.\n")?;
     let half_width = ground_half_width(s);
     writeln!(
@@ -743,6 +758,18 @@ impl WalkSetup {
         if (w.friction_in_bias_pass, w.stabilization_iterations) != run {
             self.solver_set_from = Some(self.solver_set_from.unwrap_or(run));
         }
+    }
+
+    /// The controller's slope lean (`biomim walk --slope-lean`), instead of the run's
+    /// `walk.slope_lean`; checked as the config key is. walk.md says what the run had.
+    pub fn set_slope_lean(&mut self, k: f64) -> Result<(), String> {
+        biomim_protocol::ga::check_slope_lean("the slope lean", k)?;
+        let run = std::mem::replace(&mut self.exp.walk.slope_lean, k);
+        self.tuning.feedback.slope_lean = k;
+        if self.slope_lean_set_from.is_none() && run != k {
+            self.slope_lean_set_from = Some(run);
+        }
+        Ok(())
     }
 
     /// The slope trials' angles, degrees (`biomim walk --slopes`), instead of the run's

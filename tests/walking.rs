@@ -137,6 +137,19 @@ fn the_free_biped_walks_alike_over_the_bus() {
     let mut bad = Proc::biomim(&dir, "walk-bad-slope", &["walk", &from, "--seconds", "1", "--slopes", "3,40"]);
     assert_ne!(bad.wait(Duration::from_secs(60)), 0);
     assert!(bad.stderr().contains("--slopes: a slope = 40 must be in [-30, 30]"), "{}", bad.logs());
+    // A slope lean tried on this walker, tuned without one (`--slope-lean`): the report says
+    // so; one out of range is refused, naming the flag and the value.
+    let mut p = Proc::biomim(&dir, "walk-slope-lean", &["walk", &from, "--seconds", "1", "--sweep", "2", "--slope-lean", "0.5"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(
+        md.contains("Slope lean (beyond the paper): the torso servo's lean moves by 0.5 rad per rad")
+            && md.contains("**set by `--slope-lean`: step (vi) tuned this walker with 0**"),
+        "{md}"
+    );
+    let mut bad = Proc::biomim(&dir, "walk-bad-slope-lean", &["walk", &from, "--seconds", "1", "--slope-lean", "-7"]);
+    assert_ne!(bad.wait(Duration::from_secs(60)), 0);
+    assert!(bad.stderr().contains("--slope-lean -7: the slope lean = -7 must be in [-5, 5]"), "{}", bad.logs());
     // A codec the simulator does not have: a clear error naming it.
     let mut bad = Proc::biomim(&dir, "physics-bad-codec", &["service", "physics", "--from", &from, "--connect", &ep, "--lockstep-codec", "xml"]);
     assert_ne!(bad.wait(Duration::from_secs(30)), 0);

@@ -250,6 +250,10 @@ pub struct WalkProblem {
     /// it within 28–42° from 11 starts and drifted 13.5–26.3 m sideways in 60 s; README, session 14).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub path_m_per_m: f64,
+    /// The controller's slope lean, rad of lean per rad of sensed slope (`Feedback::slope_lean`;
+    /// absent or 0: none, every run before the option). Not a gene: every genome walks with it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub slope_lean: f64,
 }
 
 /// For `skip_serializing_if`: a weight at its default of 0 stays out of the message.
@@ -274,6 +278,17 @@ fn check_credit_weight(what: &str, w: f64, unit: &str) -> Result<(), String> {
         Ok(())
     } else {
         Err(format!("{what} = {w} must be in [0, 100] {unit}"))
+    }
+}
+
+/// Checks the slope lean, rad of lean per rad of sensed slope (the config key, the problem's
+/// field and `biomim walk --slope-lean` alike); `what` names it in the error. Within ±5: at 5
+/// the steepest slope a config may ask for (30°) would lean the trunk by 150°.
+pub fn check_slope_lean(what: &str, k: f64) -> Result<(), String> {
+    if k.is_finite() && k.abs() <= 5.0 {
+        Ok(())
+    } else {
+        Err(format!("{what} = {k} must be in [-5, 5]"))
     }
 }
 
@@ -353,6 +368,7 @@ impl WalkProblem {
         check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
+        check_slope_lean("walk.slope_lean", self.slope_lean)?;
         if !(1..=Self::REPLICAS_MAX).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..={}", self.replicas, Self::REPLICAS_MAX));
         }
@@ -724,5 +740,9 @@ mod walk_problem_tests {
         let p = WalkProblem { heading_m_per_rad: 0.0, stabilization_iterations: 51, ..p };
         assert!(p.check().unwrap_err().contains("walk.stabilization_iterations = 51"));
         WalkProblem { stabilization_iterations: 0, ..p }.check().unwrap();
+        let p = WalkProblem { stabilization_iterations: 0, slope_lean: -5.5, ..p };
+        assert_eq!(p.check().unwrap_err(), "walk.slope_lean = -5.5 must be in [-5, 5]");
+        assert!(WalkProblem { slope_lean: f64::NAN, ..p }.check().unwrap_err().contains("walk.slope_lean = NaN"));
+        WalkProblem { slope_lean: 1.5, ..p }.check().unwrap();
     }
 }

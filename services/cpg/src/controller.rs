@@ -57,6 +57,26 @@
 //! the target followed it round: the walker fell at 1.7 s.
 //! k_ψ = 0 (the default) leaves the rotation targets at 0.
 //!
+//! # Slope (beyond the paper)
+//! The balance layer holds one lean φ_lean whatever the ground, and walkers tuned on ±3–5°
+//! pitch over going down steeper ground (README: the default walker's trunk tilt peaks at 25°
+//! on the flat, 28–36° on −5°, 45° within 6 s on −6° as it speeds up). The slope lean
+//! (`slope_lean`, k_γ) moves the torso servo's lean with the slope the walker senses:
+//! φ_lean + k_γ·γ̂, with γ̂ the slope between the last two footholds of the foot put down
+//! last: a foothold is where a foot's ankle is when, after a swing (its load under
+//! [`SLOPE_SWING_LOAD`]), it carries [`SLOPE_PLANT_LOAD`]; γ̂ = atan(Δy / Δx), Δy its height
+//! above the same foot's foothold a stride before and Δx how far ahead of it along the pelvis'
+//! heading (at least [`SLOPE_MIN_STRIDE_M`]; within ±[`SLOPE_MAX_RAD`]; 0 until each foot's
+//! third foothold, the first being the start's). One foot against itself, a stride apart,
+//! because the walkers limp: when each foot of the ±5° walker takes over the load its left
+//! ankle is 0.15–0.20 m above flat ground, its right 0.07–0.11 m, so one foot against the
+//! other read 4–13° up and down by turns.
+//! Measured on flat ground (the ±5° walker, 60 s): every reading within 1.2° after the first
+//! three, those within 2.3°; on −3° from 2 m on, −1.4° to −4.5° after the first three. A first version took
+//! the slope from the pelvis' path (its vertical against its forward speed through a 1 s
+//! low-pass): measured (`biomim walk --slope-lean`), on flat ground, where a sound sense reads
+//! about 0, it felled the ±5° walker within 1.2 s at k_γ = 3 and within 5.5 s at 2.
+//!
 //! Waist: the CPG's waist outputs are pelvis angles in the data; the biped's waist hinges sit
 //! between pelvis and upper body, so they get the oscillating part with the opposite sign
 //! (the upper body counter-rotates to stay upright): target = −a·(θ − θ̄), a the amplitude
@@ -140,7 +160,29 @@ pub struct Feedback {
     pub yaw_rate: f64,
     #[serde(default, skip_serializing_if = "is_zero")]
     pub steer: f64,
+    /// Slope lean (beyond the paper; module docs, "Slope"): rad of the torso servo's lean per
+    /// rad of the ground's slope as the walker senses it, uphill positive, so that it leans back
+    /// going downhill (0: off, the lean fixed whatever the ground, every walker before it). Not
+    /// a gene: the config's `walk.slope_lean`. Absent from every file before it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub slope_lean: f64,
 }
+
+/// The least forward distance between two footholds of a foot, m, that the slope sense takes a
+/// slope from (strides are about 1.1 m, README; a foot put down again near where it was, as
+/// when stepping on the spot, gives no slope).
+pub const SLOPE_MIN_STRIDE_M: f64 = 0.2;
+
+/// A foot carrying less than this, body weights, is in the air (swinging).
+pub const SLOPE_SWING_LOAD: f64 = 0.05;
+
+/// A foot put down after a swing makes a foothold once it carries this much, body weights (half
+/// the body: it has taken over the stance).
+pub const SLOPE_PLANT_LOAD: f64 = 0.5;
+
+/// The most the slope sense reads, rad (30°, the steepest ground a config may ask for:
+/// `biomim_protocol::ga::check_slope_deg`).
+pub const SLOPE_MAX_RAD: f64 = std::f64::consts::FRAC_PI_6;
 
 /// The most the heading servo turns away from the walk's line to steer back onto it, rad (about
 /// 17°: a walker 1 m off the line at k_s = 0.3 heads back at 0.3 rad).
@@ -177,6 +219,7 @@ impl Default for Feedback {
             yaw: 0.0,
             yaw_rate: 0.0,
             steer: 0.0,
+            slope_lean: 0.0,
         }
     }
 }
@@ -209,6 +252,8 @@ pub struct Sensors {
     pub sideways: f64,
     /// Measured right and left hip rotation, rad, external positive (0 without the joint).
     pub rotation: [f64; 2],
+    /// Right and left ankle positions, m, world frame (+Y up; the slope sense's footholds).
+    pub ankles: [[f64; 3]; 2],
 }
 
 pub struct CpgController {
@@ -231,6 +276,16 @@ pub struct CpgController {
     rotation: [f64; 2],
     /// Each foot's heading when it was planted (the heading servo's φ_j), none while it swings.
     planted: [Option<f64>; 2],
+    /// Where each foot's ankle was when it last took over the load (the slope sense's
+    /// footholds), none before its first; kept while it swings.
+    foothold: [Option<[f64; 3]>; 2],
+    /// The slope between the last two footholds, rad, uphill positive (0 before the second).
+    slope: f64,
+    /// Whether each foot has been in the air (its load below [`SLOPE_SWING_LOAD`]) since its
+    /// last foothold.
+    swung: [bool; 2],
+    /// Footholds of each foot so far.
+    footholds: [u32; 2],
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -268,6 +323,10 @@ impl CpgController {
             last_heading: None,
             rotation: [0.0; 2],
             planted: [None; 2],
+            foothold: [None; 2],
+            slope: 0.0,
+            swung: [false; 2],
+            footholds: [0; 2],
         })
     }
 
@@ -294,6 +353,12 @@ impl CpgController {
             ("sideways", s.sideways),
             ("rotation[0]", s.rotation[0]),
             ("rotation[1]", s.rotation[1]),
+            ("ankles[0].x", s.ankles[0][0]),
+            ("ankles[0].y", s.ankles[0][1]),
+            ("ankles[0].z", s.ankles[0][2]),
+            ("ankles[1].x", s.ankles[1][0]),
+            ("ankles[1].y", s.ankles[1][1]),
+            ("ankles[1].z", s.ankles[1][2]),
         ];
         for (what, v) in checked {
             if !v.is_finite() {
@@ -333,6 +398,9 @@ impl CpgController {
         }
         let pitch_rate = self.last_pitch.map_or(0.0, |p| (s.trunk_pitch - p) / self.dt);
         self.last_pitch = Some(s.trunk_pitch);
+        let slope = self.sense_slope(s);
+        // 0 · slope is 0 exactly, so a walker without the slope lean keeps its targets bit for bit.
+        let lean = f.lean + f.slope_lean * slope;
         // Balance (torso servo, posture reflex, foot placement) is not a feed into the
         // oscillators: it stays on with the touch feedback off, so that "without feedback" means
         // without the paper's touch feed only.
@@ -340,7 +408,7 @@ impl CpgController {
             let total = s.load[0].max(0.0) + s.load[1].max(0.0);
             for (leg, hip) in [0usize, 3].into_iter().enumerate() {
                 let w = if total > 1e-3 { s.load[leg].max(0.0) / total } else { 0.0 };
-                let stance = s.hip_angles[leg] - f.torso * (s.trunk_pitch - f.lean) - f.posture_rate * pitch_rate;
+                let stance = s.hip_angles[leg] - f.torso * (s.trunk_pitch - lean) - f.posture_rate * pitch_rate;
                 let swing = t[hip] - s.trunk_pitch;
                 t[hip] = w * stance + (1.0 - w) * swing;
             }
@@ -360,6 +428,35 @@ impl CpgController {
         self.abduction = self.coronal(s);
         self.rotation = self.heading_servo(s);
         Ok(t)
+    }
+
+    /// The ground's slope between a foot's last two footholds, rad, uphill positive (module
+    /// docs, "Slope"), updated when a foot is put down after a swing.
+    fn sense_slope(&mut self, s: &Sensors) -> f64 {
+        // The heading servo's forward axis: (cos ψ, 0, −sin ψ), ψ toward −Z positive.
+        let (sin, cos) = s.heading.sin_cos();
+        for leg in 0..2 {
+            if s.load[leg] < SLOPE_SWING_LOAD {
+                self.swung[leg] = true;
+            } else if self.swung[leg] && s.load[leg] >= SLOPE_PLANT_LOAD {
+                // Put down after a swing: a foothold.
+                self.swung[leg] = false;
+                let here = s.ankles[leg];
+                // A foot's first foothold is the start's (the body is put down on it, in the
+                // pattern's posture), no stride of the gait: measured on flat ground (the ±5°
+                // walker), the first reading of each foot from it was 8.1° and 6.3° off, the
+                // next within 2.3°.
+                self.footholds[leg] += 1;
+                if let (Some(there), true) = (self.foothold[leg], self.footholds[leg] >= 3) {
+                    let ahead = (here[0] - there[0]) * cos - (here[2] - there[2]) * sin;
+                    if ahead >= SLOPE_MIN_STRIDE_M {
+                        self.slope = ((here[1] - there[1]) / ahead).atan().clamp(-SLOPE_MAX_RAD, SLOPE_MAX_RAD);
+                    }
+                }
+                self.foothold[leg] = Some(here);
+            }
+        }
+        self.slope
     }
 
     /// The hip rotation targets of the heading servo (module docs), right and left.

@@ -140,6 +140,8 @@ impl WalkTuning {
                 yaw: coronal(19, 6.0),
                 yaw_rate: coronal(20, 20.0),
                 steer: coronal(21, 12.0),
+                // The problem's, set in `trial` (not a gene).
+                slope_lean: 0.0,
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -177,7 +179,7 @@ impl WalkTuning {
             j.k *= self.stiffness_scale;
             j.c *= self.stiffness_scale;
         }
-        let feedback = Feedback { heading_frame: w.heading_frame, ..self.feedback };
+        let feedback = Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, ..self.feedback };
         TrialConfig { duration_s: w.trial_s, warm_up_s: w.warm_up_s, ramp_s: self.ramp_s, biped, feedback, push: None }
     }
 }
@@ -466,6 +468,7 @@ mod tests {
             hip_rotation: false,
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
+            slope_lean: 0.0,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);

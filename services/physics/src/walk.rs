@@ -135,6 +135,7 @@ pub fn sensors(s: &WalkerState, heading_frame: bool) -> Sensors {
         heading: heading(s.pelvis_rot),
         sideways: s.pelvis_pos[2],
         rotation,
+        ankles: s.ankles,
     }
 }
 
