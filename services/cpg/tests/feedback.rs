@@ -191,21 +191,22 @@ fn waist_targets_centre_on_zero() {
     assert!(centre.abs() < 0.02 * (hi - lo), "targets {lo}..{hi} centre on {centre}, not 0");
 }
 
-/// The slope lean (controller docs, "Slope"): walking down a 6° slope in steps of 0.55 m,
-/// from its second foothold on the torso servo holds the lean less k_γ·6°; before it, on the
-/// flat, or with k_γ = 0, the targets are those without it, bit for bit.
+/// The slope lean (controller docs, "Slope"): walking down a 6° slope in steps of 0.55 m, the
+/// right foot carrying the body first, the torso servo holds the lean less k_γ·6° once a foot
+/// has strided from a foothold that was not its first (the left foot's third, step 5); before
+/// it, on the flat, or with k_γ = 0, the targets are those without it, bit for bit.
 #[test]
 fn the_slope_lean_holds_the_trunk_further_back_going_downhill() {
     let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
     let fb = Feedback { torso: 2.0, lean: 0.1, slope_lean: 1.0, ..Feedback::default() };
     let down = -6f64.to_radians();
-    // Six steps of 50 ticks, the right foot first: the stance foot carries the body (its hip's
-    // target is then the torso servo's alone) on its foothold, the other's where it was put.
+    // Ten steps of 50 ticks: the stance foot carries the body (its hip's target is then the
+    // torso servo's alone) on its foothold, the other swings (no load) from where it was put.
     let walk = |fb: Feedback, slope: f64| {
         let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
         let mut ankles = [[0.0; 3]; 2];
         let mut stance_hip = Vec::new();
-        for step in 0..6 {
+        for step in 0..10 {
             let leg = step % 2;
             let x = 0.55 * step as f64;
             ankles[leg] = [x, x * slope.tan(), 0.0];
@@ -220,15 +221,16 @@ fn the_slope_lean_holds_the_trunk_further_back_going_downhill() {
     };
     let without = walk(Feedback { slope_lean: 0.0, ..fb }, down);
     let with = walk(fb, down);
-    // The first foothold has no other to take a slope from.
-    assert_eq!(with[..50], without[..50]);
-    // From the second: 6° less lean, under a servo of 2 rad/rad 2 · 6° less stance-hip flexion.
-    for (n, (w, wo)) in with.iter().zip(&without).enumerate().skip(50) {
+    // The right foot's start is no foothold (it never swung to it); the left's footholds at
+    // steps 1 and 3 are its first and second: no slope before step 5.
+    assert_eq!(with[..250], without[..250]);
+    // From step 5 on: 6° less lean, under a servo of 2 rad/rad 2 · 6° less stance-hip flexion.
+    for (n, (w, wo)) in with.iter().zip(&without).enumerate().skip(250) {
         assert!((w - wo - 2.0 * down).abs() < 1e-9, "tick {n}: hip target {w}, without the slope lean {wo}");
     }
     // Uphill, the other way.
     let up = walk(fb, -down);
-    assert!((up[299] - walk(Feedback { slope_lean: 0.0, ..fb }, -down)[299] + 2.0 * down).abs() < 1e-9);
+    assert!((up[499] - walk(Feedback { slope_lean: 0.0, ..fb }, -down)[499] + 2.0 * down).abs() < 1e-9);
     // On the flat: no change at all.
     assert_eq!(walk(fb, 0.0), walk(Feedback { slope_lean: 0.0, ..fb }, 0.0));
 }
