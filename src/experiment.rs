@@ -820,6 +820,22 @@ mod tests {
         assert_eq!(five, six);
     }
 
+    /// experiments/slopelean.toml is the default config but for its name, the slope lean (0.1)
+    /// and its seed: session 19's default walker, the slopes5 run's pick, whose genome decodes as
+    /// one with hip rotation.
+    #[test]
+    fn the_slopelean_config_is_the_paper_config_with_a_slope_lean_from_its_walker() {
+        let paper = config_file(PAPER_TOML);
+        let mut lean = config_file(include_str!("../experiments/slopelean.toml"));
+        assert_eq!((lean.name.as_str(), lean.walk.slope_lean, lean.walk.ga_problem().slope_lean), ("slopelean", 0.1, 0.1));
+        let seed = lean.walk.seed_genome.clone().expect("a seed genome");
+        assert_eq!(seed, "684c0f4ae4eb4a4d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 19's default walker (README)");
+        let coding = biomim_ga::genome::Coding { bits: lean.ga.bits, range: lean.ga.range };
+        biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
+        (lean.name, lean.walk.slope_lean, lean.walk.seed_genome) = (paper.name.clone(), 0.0, paper.walk.seed_genome.clone());
+        assert_eq!(lean, paper);
+    }
+
     /// The default config since session 19 (experiments/paper.toml) is slopes5.toml but for its
     /// name: step (vi) trains on ±5° from session 17's walker (README, "The default walker
     /// (session 19)"), no slope lean.

@@ -599,7 +599,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     if f.slope_lean != 0.0 || s.slope_lean_set_from.is_some() {
         writeln!(
             md,
-            "Slope lean (beyond the paper): the torso servo's lean moves by {} rad per rad of the slope the walker senses (between its last two footholds, uphill positive){}.\n",
+            "Slope lean (beyond the paper): the torso servo's lean moves by {} rad per rad of the slope the walker senses (a foot's rise over its last stride, uphill positive){}.\n",
             f.slope_lean,
             match s.slope_lean_set_from {
                 Some(run) => format!("; **set by `--slope-lean`: step (vi) tuned this walker with {run}**"),

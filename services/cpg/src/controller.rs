@@ -72,10 +72,10 @@
 //! ankle is 0.15–0.20 m above flat ground, its right 0.07–0.11 m, so one foot against the
 //! other read 4–13° up and down by turns.
 //! Measured on flat ground (the ±5° walker, 60 s): every reading within 1.2° after the first
-//! three, those within 2.3°; on −3° from 2 m on, −1.4° to −4.5° after the first three. A first version took
-//! the slope from the pelvis' path (its vertical against its forward speed through a 1 s
-//! low-pass): measured (`biomim walk --slope-lean`), on flat ground, where a sound sense reads
-//! about 0, it felled the ±5° walker within 1.2 s at k_γ = 3 and within 5.5 s at 2.
+//! three, those within 2.3°; on −3° from 2 m on, −1.4° to −4.5° after the first three. A first
+//! version took the slope from the pelvis' path (its vertical against its forward speed through
+//! a 1 s low-pass): measured (`biomim walk --slope-lean`), on flat ground, where a sound sense
+//! reads about 0, it felled the ±5° walker within 1.2 s at k_γ = 3 and within 5.5 s at 2.
 //!
 //! Waist: the CPG's waist outputs are pelvis angles in the data; the biped's waist hinges sit
 //! between pelvis and upper body, so they get the oscillating part with the opposite sign
@@ -276,10 +276,10 @@ pub struct CpgController {
     rotation: [f64; 2],
     /// Each foot's heading when it was planted (the heading servo's φ_j), none while it swings.
     planted: [Option<f64>; 2],
-    /// Where each foot's ankle was when it last took over the load (the slope sense's
-    /// footholds), none before its first; kept while it swings.
+    /// Where each foot's ankle was at its last foothold (put down after a swing: the slope
+    /// sense's), none before its first; kept while it swings.
     foothold: [Option<[f64; 3]>; 2],
-    /// The slope between the last two footholds, rad, uphill positive (0 before the second).
+    /// The slope the sense last read, rad, uphill positive (0 until a foot's third foothold).
     slope: f64,
     /// Whether each foot has been in the air (its load below [`SLOPE_SWING_LOAD`]) since its
     /// last foothold.
