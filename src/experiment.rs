@@ -794,6 +794,15 @@ mod tests {
         assert_eq!(paper, slopes);
     }
 
+    /// Checks that `e` is seeded with `hex` (`what` names the walker, in the README) and that the
+    /// seed decodes as a genome of the free biped with hip rotation.
+    fn check_hip_rotation_seed(e: &Experiment, hex: &str, what: &str) {
+        let seed = e.walk.seed_genome.as_deref().expect("a seed genome");
+        assert_eq!(seed, hex, "{what} (README)");
+        let coding = biomim_ga::genome::Coding { bits: e.ga.bits, range: e.ga.range };
+        biomim_ga::walking::genome_from_hex(seed, false, true, &coding).unwrap();
+    }
+
     /// experiments/slopes6.toml is session 17's default but for its name, step (vi)'s slope
     /// trials (6°, the ends of the sweep) and its seed: session 17's default walker,
     /// whose genome decodes as one with hip rotation (session 18).
@@ -802,10 +811,7 @@ mod tests {
         let paper = paper_of_session_17();
         let mut six = config_file(include_str!("../experiments/slopes6.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.ga_problem().slope_replicas_deg), ("slopes6", 6.0, 6.0));
-        let seed = six.walk.seed_genome.clone().expect("a seed genome");
-        assert_eq!(seed, "684c0f4ae4eb424d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 17's default walker (README)");
-        let coding = biomim_ga::genome::Coding { bits: six.ga.bits, range: six.ga.range };
-        biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
+        check_hip_rotation_seed(&six, "684c0f4ae4eb424d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 17's default walker");
         (six.name, six.walk.ga_slope_deg, six.walk.seed_genome) = (paper.name.clone(), 3.0, paper.walk.seed_genome.clone());
         assert_eq!(six, paper);
     }
@@ -828,10 +834,7 @@ mod tests {
         let paper = config_file(PAPER_TOML);
         let mut lean = config_file(include_str!("../experiments/slopelean.toml"));
         assert_eq!((lean.name.as_str(), lean.walk.slope_lean, lean.walk.ga_problem().slope_lean), ("slopelean", 0.1, 0.1));
-        let seed = lean.walk.seed_genome.clone().expect("a seed genome");
-        assert_eq!(seed, "684c0f4ae4eb4a4d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 19's default walker (README)");
-        let coding = biomim_ga::genome::Coding { bits: lean.ga.bits, range: lean.ga.range };
-        biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
+        check_hip_rotation_seed(&lean, "684c0f4ae4eb4a4d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 19's default walker");
         (lean.name, lean.walk.slope_lean, lean.walk.seed_genome) = (paper.name.clone(), 0.0, paper.walk.seed_genome.clone());
         assert_eq!(lean, paper);
     }
