@@ -839,6 +839,18 @@ mod tests {
         assert_eq!(lean, paper);
     }
 
+    /// experiments/slopes6b.toml is the default config but for its name, step (vi)'s slope trials
+    /// (6°), its 2 generations and its seed: the slopelean run's walker, the lean off.
+    #[test]
+    fn the_slopes6b_config_is_the_paper_config_on_six_degrees_from_the_slopelean_walker() {
+        let paper = config_file(PAPER_TOML);
+        let mut six = config_file(include_str!("../experiments/slopes6b.toml"));
+        assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.generations, six.walk.slope_lean), ("slopes6b", 6.0, 2, 0.0));
+        check_hip_rotation_seed(&six, "684c0f4ae4eb4a4d5201597380323de656244094ecff66bf4e5db6b1ebf094dcb0", "session 19's slopelean walker");
+        (six.name, six.walk.ga_slope_deg, six.walk.generations, six.walk.seed_genome) = (paper.name.clone(), 5.0, 4, paper.walk.seed_genome.clone());
+        assert_eq!(six, paper);
+    }
+
     /// The default config since session 19 (experiments/paper.toml) is slopes5.toml but for its
     /// name: step (vi) trains on ±5° from session 17's walker (README, "The default walker
     /// (session 19)"), no slope lean.
