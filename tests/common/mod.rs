@@ -70,18 +70,27 @@ impl Proc {
 
     /// Waits for exit; panics with the logs after `timeout`.
     pub fn wait(&mut self, timeout: Duration) -> i32 {
+        match self.wait_or_kill(timeout) {
+            Some(code) => code,
+            None => panic!("{} did not exit within {timeout:?}\n{}", self.name, self.logs()),
+        }
+    }
+
+    /// Waits up to `timeout` for exit and returns its code; a process still running then is
+    /// killed (SIGKILL) and reaped, and None returned.
+    fn wait_or_kill(&mut self, timeout: Duration) -> Option<i32> {
         let t0 = Instant::now();
         let child = self.child.as_mut().expect("process already reaped");
         loop {
             if let Some(st) = child.try_wait().expect("try_wait") {
                 self.child = None;
-                return st.code().unwrap_or(-1);
+                return Some(st.code().unwrap_or(-1));
             }
             if t0.elapsed() > timeout {
                 let _ = child.kill();
                 let _ = child.wait();
                 self.child = None;
-                panic!("{} did not exit within {timeout:?}\n{}", self.name, self.logs());
+                return None;
             }
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -95,22 +104,11 @@ impl Proc {
     /// itself.
     pub fn stop(&mut self, timeout: Duration) -> bool {
         self.signal(2);
-        let t0 = Instant::now();
-        let child = self.child.as_mut().expect("process already reaped");
-        loop {
-            if child.try_wait().expect("try_wait").is_some() {
-                self.child = None;
-                return true;
-            }
-            if t0.elapsed() > timeout {
-                let _ = child.kill();
-                let _ = child.wait();
-                self.child = None;
-                eprintln!("{} still ran {timeout:?} after its SIGINT: killed", self.name);
-                return false;
-            }
-            std::thread::sleep(Duration::from_millis(50));
+        let exited = self.wait_or_kill(timeout).is_some();
+        if !exited {
+            eprintln!("{} still ran {timeout:?} after its SIGINT: killed", self.name);
         }
+        exited
     }
 
     /// Sends a signal (SIGINT = 2, SIGKILL = 9, SIGTERM = 15).

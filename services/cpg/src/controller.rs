@@ -277,8 +277,8 @@ pub struct CpgController {
     /// Each foot's heading when it was planted (the heading servo's φ_j), none while it swings.
     planted: [Option<f64>; 2],
     /// Where each foot's ankle was at its last foothold (put down after a swing: the slope
-    /// sense's), none before its first; kept while it swings.
-    foothold: [Option<[f64; 3]>; 2],
+    /// sense's), meaningful from its first; kept while it swings.
+    foothold: [[f64; 3]; 2],
     /// The slope the sense last read, rad, uphill positive (0 until a foot's third foothold).
     slope: f64,
     /// Whether each foot has been in the air (its load below [`SLOPE_SWING_LOAD`]) since its
@@ -323,7 +323,7 @@ impl CpgController {
             last_heading: None,
             rotation: [0.0; 2],
             planted: [None; 2],
-            foothold: [None; 2],
+            foothold: [[0.0; 3]; 2],
             slope: 0.0,
             swung: [false; 2],
             footholds: [0; 2],
@@ -398,9 +398,9 @@ impl CpgController {
         }
         let pitch_rate = self.last_pitch.map_or(0.0, |p| (s.trunk_pitch - p) / self.dt);
         self.last_pitch = Some(s.trunk_pitch);
-        let slope = self.sense_slope(s);
-        // 0 · slope is 0 exactly, so a walker without the slope lean keeps its targets bit for bit.
-        let lean = f.lean + f.slope_lean * slope;
+        // Without the slope lean the sense is not run: nothing else reads it, and the tick's
+        // targets stay those of every walker before it, bit for bit.
+        let lean = if f.slope_lean != 0.0 { f.lean + f.slope_lean * self.sense_slope(s) } else { f.lean };
         // Balance (torso servo, posture reflex, foot placement) is not a feed into the
         // oscillators: it stays on with the touch feedback off, so that "without feedback" means
         // without the paper's touch feed only.
@@ -433,8 +433,6 @@ impl CpgController {
     /// The ground's slope between a foot's last two footholds, rad, uphill positive (module
     /// docs, "Slope"), updated when a foot is put down after a swing.
     fn sense_slope(&mut self, s: &Sensors) -> f64 {
-        // The heading servo's forward axis: (cos ψ, 0, −sin ψ), ψ toward −Z positive.
-        let (sin, cos) = s.heading.sin_cos();
         for leg in 0..2 {
             if s.load[leg] < SLOPE_SWING_LOAD {
                 self.swung[leg] = true;
@@ -447,13 +445,16 @@ impl CpgController {
                 // walker), the first reading of each foot from it was 8.1° and 6.3° off, the
                 // next within 2.3°.
                 self.footholds[leg] += 1;
-                if let (Some(there), true) = (self.foothold[leg], self.footholds[leg] >= 3) {
+                if self.footholds[leg] >= 3 {
+                    let there = self.foothold[leg];
+                    // The heading servo's forward axis: (cos ψ, 0, −sin ψ), ψ toward −Z positive.
+                    let (sin, cos) = s.heading.sin_cos();
                     let ahead = (here[0] - there[0]) * cos - (here[2] - there[2]) * sin;
                     if ahead >= SLOPE_MIN_STRIDE_M {
                         self.slope = ((here[1] - there[1]) / ahead).atan().clamp(-SLOPE_MAX_RAD, SLOPE_MAX_RAD);
                     }
                 }
-                self.foothold[leg] = Some(here);
+                self.foothold[leg] = here;
             }
         }
         self.slope
