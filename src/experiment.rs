@@ -693,11 +693,19 @@ mod tests {
         e
     }
 
-    /// The paper config of sessions 8–15 (paper.toml at commit 3641b2b): today's with step
+    /// The default config of session 19 (paper.toml at commit eb7d126): slopes5.toml under the
+    /// default's name; the older defaults below are built from it.
+    fn paper_of_session_19() -> Experiment {
+        let mut p = config_file(include_str!("../experiments/slopes5.toml"));
+        p.name = "paper".into();
+        p
+    }
+
+    /// The paper config of sessions 8–15 (paper.toml at commit 3641b2b): session 19's with step
     /// (vi)'s session-14/15 keys and the final pick taken out, 27 generations from random
     /// genomes. hip_rotation.toml and straight.toml were made from it.
     fn paper_of_sessions_8_to_15() -> Experiment {
-        let mut p: Experiment = toml::from_str(PAPER_TOML).unwrap();
+        let mut p = paper_of_session_19();
         let w = &mut p.walk;
         (w.ga_heading_m_per_rad, w.ga_path_m_per_m, w.stabilization_iterations, w.seed_genome, w.generations) = (0.0, 0.0, 1, None, 27);
         (w.ga_pick_candidates, w.ga_pick_trials, w.ga_slope_deg, w.hip_rotation) = (0, 0, 0.0, false);
@@ -762,11 +770,11 @@ mod tests {
         assert_eq!(slopes, path);
     }
 
-    /// The default config of session 17 (paper.toml at commit ed5ba88): today's with step (vi)'s
+    /// The default config of session 17 (paper.toml at commit ed5ba88): session 19's with step (vi)'s
     /// slope trials at 3° and its seed session 16's walker with the heading servo's gains set by
     /// hand.
     fn paper_of_session_17() -> Experiment {
-        let mut p = config_file(PAPER_TOML);
+        let mut p = paper_of_session_19();
         p.walk.ga_slope_deg = 3.0;
         p.walk.seed_genome = Some("684c0f42e6eb424d5201597380323de6542040946cff668f4e5db6b1ebe894dcb0".into());
         p
@@ -826,12 +834,12 @@ mod tests {
         assert_eq!(five, six);
     }
 
-    /// experiments/slopelean.toml is the default config but for its name, the slope lean (0.1)
-    /// and its seed: session 19's default walker, the slopes5 run's pick, whose genome decodes as
-    /// one with hip rotation.
+    /// experiments/slopelean.toml is session 19's default config (slopes5.toml) but for its
+    /// name, the slope lean (0.1) and its seed: session 19's default walker, the slopes5 run's
+    /// pick, whose genome decodes as one with hip rotation.
     #[test]
-    fn the_slopelean_config_is_the_paper_config_with_a_slope_lean_from_its_walker() {
-        let paper = config_file(PAPER_TOML);
+    fn the_slopelean_config_is_the_slopes5_config_with_a_slope_lean_from_its_walker() {
+        let paper = config_file(include_str!("../experiments/slopes5.toml"));
         let mut lean = config_file(include_str!("../experiments/slopelean.toml"));
         assert_eq!((lean.name.as_str(), lean.walk.slope_lean, lean.walk.ga_problem().slope_lean), ("slopelean", 0.1, 0.1));
         check_hip_rotation_seed(&lean, "684c0f4ae4eb4a4d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 19's default walker");
@@ -839,11 +847,12 @@ mod tests {
         assert_eq!(lean, paper);
     }
 
-    /// experiments/slopes6b.toml is the default config but for its name, step (vi)'s slope trials
-    /// (6°), its 2 generations and its seed: the slopelean run's walker, the lean off.
+    /// experiments/slopes6b.toml is session 19's default config (slopes5.toml) but for its name,
+    /// step (vi)'s slope trials (6°), its 2 generations and its seed: the slopelean run's walker,
+    /// the lean off.
     #[test]
-    fn the_slopes6b_config_is_the_paper_config_on_six_degrees_from_the_slopelean_walker() {
-        let paper = config_file(PAPER_TOML);
+    fn the_slopes6b_config_is_the_slopes5_config_on_six_degrees_from_the_slopelean_walker() {
+        let paper = config_file(include_str!("../experiments/slopes5.toml"));
         let mut six = config_file(include_str!("../experiments/slopes6b.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.generations, six.walk.slope_lean), ("slopes6b", 6.0, 2, 0.0));
         check_hip_rotation_seed(&six, "684c0f4ae4eb4a4d5201597380323de656244094ecff66bf4e5db6b1ebf094dcb0", "session 19's slopelean walker");
@@ -851,16 +860,16 @@ mod tests {
         assert_eq!(six, paper);
     }
 
-    /// The default config since session 19 (experiments/paper.toml) is slopes5.toml but for its
-    /// name: step (vi) trains on ±5° from session 17's walker (README, "The default walker
-    /// (session 19)"), no slope lean.
+    /// The default config since session 20 (experiments/paper.toml) is slopes6b.toml but for its
+    /// name: step (vi) trains on ±6° for 2 generations from the slopelean run's walker (README,
+    /// "The default walker (session 20)"), no slope lean. Session 19's default is slopes5.toml.
     #[test]
-    fn the_paper_config_is_the_slopes5_config() {
-        let five = config_file(include_str!("../experiments/slopes5.toml"));
+    fn the_paper_config_is_the_slopes6b_config() {
+        let six = config_file(include_str!("../experiments/slopes6b.toml"));
         let mut paper = config_file(PAPER_TOML);
-        assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.slope_lean), ("paper", 5.0, 0.0));
-        paper.name = five.name.clone();
-        assert_eq!(paper, five);
+        assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.generations, paper.walk.slope_lean), ("paper", 6.0, 2, 0.0));
+        paper.name = six.name.clone();
+        assert_eq!(paper, six);
     }
 
     #[test]
