@@ -844,7 +844,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("biomim-best-so-far-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let text = crate::experiment::PAPER_TOML.replace("generations = 4 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
+        let text = crate::experiment::PAPER_TOML.replace("generations = 2 ", "generations = 3 ").replace("population = 600 ", "population = 10 ");
         let mut e: Experiment = toml::from_str(&text).unwrap();
         (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
         assert_eq!((e.walk.population, e.walk.generations), (10, 3));
