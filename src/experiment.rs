@@ -839,12 +839,12 @@ mod tests {
     /// pick, whose genome decodes as one with hip rotation.
     #[test]
     fn the_slopelean_config_is_the_slopes5_config_with_a_slope_lean_from_its_walker() {
-        let paper = config_file(include_str!("../experiments/slopes5.toml"));
+        let five = config_file(include_str!("../experiments/slopes5.toml"));
         let mut lean = config_file(include_str!("../experiments/slopelean.toml"));
         assert_eq!((lean.name.as_str(), lean.walk.slope_lean, lean.walk.ga_problem().slope_lean), ("slopelean", 0.1, 0.1));
         check_hip_rotation_seed(&lean, "684c0f4ae4eb4a4d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 19's default walker");
-        (lean.name, lean.walk.slope_lean, lean.walk.seed_genome) = (paper.name.clone(), 0.0, paper.walk.seed_genome.clone());
-        assert_eq!(lean, paper);
+        (lean.name, lean.walk.slope_lean, lean.walk.seed_genome) = (five.name.clone(), 0.0, five.walk.seed_genome.clone());
+        assert_eq!(lean, five);
     }
 
     /// experiments/slopes6b.toml is session 19's default config (slopes5.toml) but for its name,
@@ -852,12 +852,12 @@ mod tests {
     /// the lean off.
     #[test]
     fn the_slopes6b_config_is_the_slopes5_config_on_six_degrees_from_the_slopelean_walker() {
-        let paper = config_file(include_str!("../experiments/slopes5.toml"));
+        let five = config_file(include_str!("../experiments/slopes5.toml"));
         let mut six = config_file(include_str!("../experiments/slopes6b.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.generations, six.walk.slope_lean), ("slopes6b", 6.0, 2, 0.0));
         check_hip_rotation_seed(&six, "684c0f4ae4eb4a4d5201597380323de656244094ecff66bf4e5db6b1ebf094dcb0", "session 19's slopelean walker");
-        (six.name, six.walk.ga_slope_deg, six.walk.generations, six.walk.seed_genome) = (paper.name.clone(), 5.0, 4, paper.walk.seed_genome.clone());
-        assert_eq!(six, paper);
+        (six.name, six.walk.ga_slope_deg, six.walk.generations, six.walk.seed_genome) = (five.name.clone(), 5.0, 4, five.walk.seed_genome.clone());
+        assert_eq!(six, five);
     }
 
     /// The default config since session 20 (experiments/paper.toml) is slopes6b.toml but for its
