@@ -202,10 +202,9 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         }
         None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
     };
-    // The controller side measures as the trials do (`WalkTuning::trial` sets it there).
+    // The controller side walks under the trials' feedback (the problem's frame and slope lean).
     let mut tuning = tuning;
-    tuning.feedback.heading_frame = exp.walk.heading_frame;
-    tuning.feedback.slope_lean = exp.walk.slope_lean;
+    tuning.feedback = tuning.feedback_under(&exp.walk.problem(exp.walk.trial_s));
     let c = &exp.cpg;
     let settings =
         EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s * tuning.tempo, tau_scale_s: c.tau_scale_s * tuning.tempo };
@@ -765,7 +764,7 @@ impl WalkSetup {
     pub fn set_slope_lean(&mut self, k: f64) -> Result<(), String> {
         biomim_protocol::ga::check_slope_lean("the slope lean", k)?;
         let run = std::mem::replace(&mut self.exp.walk.slope_lean, k);
-        self.tuning.feedback.slope_lean = k;
+        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
         if self.slope_lean_set_from.is_none() && run != k {
             self.slope_lean_set_from = Some(run);
         }

@@ -155,6 +155,13 @@ impl WalkTuning {
         EvalSettings { tau_min_s: base.tau_min_s * self.tempo, tau_scale_s: base.tau_scale_s * self.tempo, ..*base }
     }
 
+    /// The controller's feedback under problem `w`: the genes' gains with the problem's settings
+    /// that are no genes (the balance layer's frame, the slope lean). Every trial's, and the
+    /// controller `biomim walk` sets up.
+    pub fn feedback_under(&self, w: &WalkProblem) -> Feedback {
+        Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, ..self.feedback }
+    }
+
     /// The trial this tuning runs (also what `biomim walk` replays), starting in `posture`
     /// ([`biomim_physics::walk::pattern_posture`]).
     pub fn trial(&self, w: &WalkProblem, dt_s: f64, posture: [f64; 9]) -> TrialConfig {
@@ -179,7 +186,7 @@ impl WalkTuning {
             j.k *= self.stiffness_scale;
             j.c *= self.stiffness_scale;
         }
-        let feedback = Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, ..self.feedback };
+        let feedback = self.feedback_under(w);
         TrialConfig { duration_s: w.trial_s, warm_up_s: w.warm_up_s, ramp_s: self.ramp_s, biped, feedback, push: None }
     }
 }
