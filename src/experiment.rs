@@ -159,6 +159,15 @@ pub struct WalkConfig {
     /// fixed −2 %, …, +2 %, so a genome cannot pass by memorising its trials (absent: fixed).
     #[serde(default)]
     pub ga_fresh_trials: bool,
+    /// Step (vi) also walks each genome onto this many slopes drawn anew each generation,
+    /// alternately down and up, each steepness uniform over (0, `ga_slope_deg`]
+    /// (`WalkProblem::drawn_slopes`; needs `ga_fresh_trials`; absent or 0: none).
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub ga_drawn_slopes: u32,
+    /// The final pick walks each candidate onto this many slopes drawn for it the same way
+    /// (`biomim_ga::engine::PickConfig::drawn_slopes`; absent or 0: none).
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub ga_pick_drawn_slopes: u32,
     /// A step-(vi) trial that ends upright loses this much credit per radian the pelvis' heading
     /// swung over it, at most its completion credit, m/rad (`WalkProblem::heading_m_per_rad`,
     /// `biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
@@ -257,15 +266,17 @@ impl WalkConfig {
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
             slope_lean: self.slope_lean,
+            drawn_slopes: 0,
         }
     }
 
-    /// What step (vi) scores a genome on: `ga_replicas` flat trials of `ga_trial_s`, and the
-    /// two slope trials of `ga_slope_deg`.
+    /// What step (vi) scores a genome on: `ga_replicas` flat trials of `ga_trial_s`, the two
+    /// slope trials of `ga_slope_deg`, and `ga_drawn_slopes` slopes drawn within them.
     pub fn ga_problem(&self) -> biomim_protocol::ga::WalkProblem {
         biomim_protocol::ga::WalkProblem {
             replicas: self.ga_replicas,
             slope_replicas_deg: self.ga_slope_deg,
+            drawn_slopes: self.ga_drawn_slopes,
             fresh_trials: self.ga_fresh_trials,
             heading_m_per_rad: self.ga_heading_m_per_rad,
             path_m_per_m: self.ga_path_m_per_m,
@@ -340,11 +351,19 @@ impl Experiment {
         if self.walk.seed_genome.is_some() && !self.walk.ga_step {
             return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
         }
+        biomim_protocol::ga::check_drawn_slopes("walk.ga_drawn_slopes", self.walk.ga_drawn_slopes, self.walk.ga_slope_deg)?;
+        if self.walk.ga_drawn_slopes > 0 && !self.walk.ga_fresh_trials {
+            return Err(format!("walk.ga_drawn_slopes = {} needs walk.ga_fresh_trials = true: its slopes are drawn anew each generation", self.walk.ga_drawn_slopes));
+        }
+        biomim_protocol::ga::check_drawn_slopes("walk.ga_pick_drawn_slopes", self.walk.ga_pick_drawn_slopes, self.walk.ga_slope_deg)?;
         match (self.walk.ga_pick_candidates, self.walk.ga_pick_trials) {
+            (0, 0) if self.walk.ga_pick_drawn_slopes > 0 => {
+                return Err(format!("walk.ga_pick_drawn_slopes = {} without walk.ga_pick_candidates: it picks nothing", self.walk.ga_pick_drawn_slopes))
+            }
             (0, 0) => {}
             (0, t) => return Err(format!("walk.ga_pick_trials = {t} without walk.ga_pick_candidates: it picks nothing")),
             (_, _) if !self.walk.ga_step => return Err("walk.ga_pick_candidates without step (vi) (walk.ga_step = false): it picks nothing".into()),
-            (n, t) => biomim_ga::engine::PickConfig { candidates: n, trials: t }.check()?,
+            (n, t) => biomim_ga::engine::PickConfig { candidates: n, trials: t, drawn_slopes: self.walk.ga_pick_drawn_slopes }.check()?,
         }
         for (n, v) in [("distribution.batch_timeout_s", d.batch_timeout_s), ("distribution.worker_wait_s", d.worker_wait_s)] {
             if !(v.is_finite() && v > 0.0) {
@@ -379,7 +398,11 @@ impl Experiment {
                 population: self.walk.population,
                 generations: self.walk.generations,
                 seed_genome: self.walk.seed_genome.clone(),
-                pick: (self.walk.ga_pick_candidates > 0).then_some(biomim_ga::engine::PickConfig { candidates: self.walk.ga_pick_candidates, trials: self.walk.ga_pick_trials }),
+                pick: (self.walk.ga_pick_candidates > 0).then_some(biomim_ga::engine::PickConfig {
+                    candidates: self.walk.ga_pick_candidates,
+                    trials: self.walk.ga_pick_trials,
+                    drawn_slopes: self.walk.ga_pick_drawn_slopes,
+                }),
             }),
         };
         Ok(fit)
@@ -618,6 +641,76 @@ mod tests {
         assert!(no_vi.check().unwrap_err().contains("walk.ga_pick_candidates without step (vi)"));
     }
 
+    /// `walk.ga_drawn_slopes` and `walk.ga_pick_drawn_slopes`: every generation of step (vi)
+    /// walks its genomes onto slopes of its own draw within ∓`ga_slope_deg` after the flat
+    /// trials and the two ends, the pick onto its own count of its own draw, the record says how
+    /// many; bad keys are named.
+    #[test]
+    fn drawn_slopes_are_a_generations_own_and_the_picks_own() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        use biomim_ga::walking::{drawn_slopes, replica_trials};
+        let config = |ga: u32, pick: u32| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+            (e.walk.population, e.walk.generations, e.walk.ga_pick_candidates, e.walk.ga_pick_trials) = (10, 2, 3, 7);
+            (e.walk.ga_drawn_slopes, e.walk.ga_pick_drawn_slopes) = (ga, pick);
+            e
+        };
+        let e = config(2, 5);
+        e.check().unwrap();
+        assert_eq!(e.walk.ga_slope_deg, 6.0);
+        let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+        while fit.current().label != "vi" {
+            for i in fit.pending() {
+                fit.record(i, 0.5 + i as f64 * 0.01);
+            }
+            assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+        }
+        let mut slopes = Vec::new();
+        for _ in 0..2 {
+            let w = fit.problem().walk.unwrap();
+            assert_eq!((w.replicas, w.drawn_slopes), (3, 2));
+            let t = replica_trials(1.0, &w);
+            assert_eq!(t.len(), 3 + 2 + 2, "3 flat, ∓6°, 2 drawn");
+            assert_eq!(t[5..].iter().map(|&(_, s)| s).collect::<Vec<_>>(), drawn_slopes(2, 6.0, w.draw));
+            slopes.push(drawn_slopes(2, 6.0, w.draw));
+            for i in fit.pending() {
+                fit.record(i, 0.1 + i as f64 * 0.01);
+            }
+            fit.advance();
+        }
+        assert_ne!(slopes[0], slopes[1], "each generation its own slopes");
+        assert!(fit.is_picking());
+        let w = fit.problem().walk.unwrap();
+        assert_eq!((w.replicas, w.drawn_slopes, replica_trials(1.0, &w).len()), (7, 5, 7 + 2 + 5), "the pick's own count");
+        let resumed = StagedFit::restore(fit.checkpoint()).unwrap();
+        assert_eq!(resumed.problem(), fit.problem(), "a fit restored mid-pick walks the same slopes");
+        for i in fit.pending() {
+            fit.record(i, 0.2);
+        }
+        let Advance::StepDone { result, .. } = fit.advance() else { panic!("the pick ends the step") };
+        let pick = result.pick.unwrap();
+        assert_eq!((pick.drawn_slopes, pick.slope_deg, pick.draw), (5, 6.0, w.draw));
+        assert!(pick.summary().unwrap().contains("7 start speeds, slopes of ∓6° and 5 slopes drawn within them"));
+        // The pick alone may draw slopes; the generations then walk their 5 trials as before.
+        let alone = config(0, 4).fit_config(None).unwrap().walk.unwrap();
+        assert_eq!((alone.trial.drawn_slopes, alone.pick.unwrap().drawn_slopes), (0, 4));
+        // Bad keys, named.
+        let mut fixed = config(2, 0);
+        fixed.walk.ga_fresh_trials = false;
+        assert_eq!(fixed.check().unwrap_err(), "walk.ga_drawn_slopes = 2 needs walk.ga_fresh_trials = true: its slopes are drawn anew each generation");
+        let mut flat = config(2, 0);
+        flat.walk.ga_slope_deg = 0.0;
+        assert_eq!(flat.check().unwrap_err(), "walk.ga_drawn_slopes = 2 needs a slope angle to draw within (walk.ga_slope_deg > 0; it is 0)");
+        assert_eq!(config(0, 65).check().unwrap_err(), "walk.ga_pick_drawn_slopes = 65 must be in 0..=64");
+        let mut no_pick = config(0, 3);
+        (no_pick.walk.ga_pick_candidates, no_pick.walk.ga_pick_trials) = (0, 0);
+        assert_eq!(no_pick.check().unwrap_err(), "walk.ga_pick_drawn_slopes = 3 without walk.ga_pick_candidates: it picks nothing");
+        let bad = PAPER_TOML.replace("ga_fresh_trials = true ", "ga_fresh_trials = true\nga_drawn_slopes = -1 ");
+        let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
+        assert!(err.contains("ga_drawn_slopes = -1") && err.contains("expected u32"), "{err}");
+    }
+
     /// A worker that stops mid-batch (`evaluate_batch_while`'s `go` says no) stops before the
     /// next genome and returns no errors at all; one that goes on scores the batch as before.
     #[test]
@@ -797,7 +890,7 @@ mod tests {
         for (got, want) in [(f.yaw, 0.5), (f.yaw_rate, 0.05), (f.steer, 0.3)] {
             assert!((got - want).abs() < 3e-4, "servo gain {got}, set as {want}");
         }
-        assert_eq!(paper.fit_config(None).unwrap().walk.unwrap().pick, Some(biomim_ga::engine::PickConfig { candidates: 20, trials: 21 }));
+        assert_eq!(paper.fit_config(None).unwrap().walk.unwrap().pick, Some(biomim_ga::engine::PickConfig { candidates: 20, trials: 21, drawn_slopes: 0 }));
         (paper.name, paper.walk.hip_rotation, paper.walk.seed_genome) = (slopes.name.clone(), false, Some(own));
         assert_eq!(paper, slopes);
     }
@@ -870,6 +963,20 @@ mod tests {
         assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.generations, paper.walk.slope_lean), ("paper", 6.0, 2, 0.0));
         paper.name = six.name.clone();
         assert_eq!(paper, six);
+    }
+
+    /// experiments/drawnslopes.toml is session 20's default config (slopes6b.toml) but for its
+    /// name and its drawn slopes: 2 a genome a generation, 12 a candidate in the pick.
+    #[test]
+    fn the_drawnslopes_config_is_the_slopes6b_config_with_drawn_slopes() {
+        let six = config_file(include_str!("../experiments/slopes6b.toml"));
+        let mut drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
+        assert_eq!((drawn.name.as_str(), drawn.walk.ga_drawn_slopes, drawn.walk.ga_pick_drawn_slopes), ("drawnslopes", 2, 12));
+        drawn.check().unwrap();
+        let vi = drawn.fit_config(None).unwrap().walk.unwrap();
+        assert_eq!((vi.trial.drawn_slopes, vi.pick.unwrap().drawn_slopes), (2, 12));
+        (drawn.name, drawn.walk.ga_drawn_slopes, drawn.walk.ga_pick_drawn_slopes) = (six.name.clone(), 0, 0);
+        assert_eq!(drawn, six);
     }
 
     #[test]

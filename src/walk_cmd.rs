@@ -185,7 +185,11 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         Some(StepViGenome { hex, note, origin }) => {
             let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{origin}: {e}"))?;
             let w = &exp.walk;
-            let slopes = if w.ga_slope_deg > 0.0 { format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg) } else { String::new() };
+            let slopes = match (w.ga_slope_deg > 0.0, w.ga_drawn_slopes) {
+                (false, _) => String::new(),
+                (true, 0) => format!(", and 2 onto slopes of ∓{}° from 2 m on", w.ga_slope_deg),
+                (true, n) => format!(", 2 onto slopes of ∓{0}° from 2 m on, and {n} onto slopes drawn anew each generation within ∓{0}°", w.ga_slope_deg),
+            };
             let flat = match w.ga_replicas {
                 1 => format!("1 flat trial of {} s", w.ga_trial_s),
                 n => format!("{n} flat trials of {} s from start speeds spread ±2 %", w.ga_trial_s),

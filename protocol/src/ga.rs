@@ -254,6 +254,19 @@ pub struct WalkProblem {
     /// absent or 0: none, every run before the option). Not a gene: every genome walks with it.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub slope_lean: f64,
+    /// This many more trials per evaluation, at the tuned start speed onto slopes from 2 m on
+    /// whose angles are drawn from the generation's draw (`walk.fresh_trials`, needed):
+    /// alternately down and up, each steepness uniform over (0, `slope_replicas_deg`]
+    /// (`biomim_ga::walking::drawn_slopes`; absent or 0: none, every run before the option).
+    /// Scored on flat ground and the two ends of the sweep alone, session 20's GA bred walkers
+    /// that walked ∓6° and fell on −4°, −1° and +1° (README, "The heading servo's gains").
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub drawn_slopes: u32,
+}
+
+/// For `skip_serializing_if`: a count at its default of 0 stays out of the message.
+pub fn is_zero_u32(n: &u32) -> bool {
+    *n == 0
 }
 
 /// For `skip_serializing_if`: a weight at its default of 0 stays out of the message.
@@ -290,6 +303,23 @@ pub fn check_slope_lean(what: &str, k: f64) -> Result<(), String> {
     } else {
         Err(format!("{what} = {k} must be in [-5, 5]"))
     }
+}
+
+/// Most slope trials an evaluation may draw (`WalkProblem::drawn_slopes`, the config's
+/// `walk.ga_drawn_slopes` and `walk.ga_pick_drawn_slopes`): with the flat ones, at most the
+/// pick's 64 (`WalkProblem::REPLICAS_MAX`) twice over.
+pub const DRAWN_SLOPES_MAX: u32 = 64;
+
+/// Checks a count of drawn slope trials (the config keys and the problem's field alike); `what`
+/// names it in the error. They are drawn within the step's slope angle, so they need one.
+pub fn check_drawn_slopes(what: &str, n: u32, slope_deg: f64) -> Result<(), String> {
+    if n > DRAWN_SLOPES_MAX {
+        return Err(format!("{what} = {n} must be in 0..={DRAWN_SLOPES_MAX}"));
+    }
+    if n > 0 && !(slope_deg > 0.0) {
+        return Err(format!("{what} = {n} needs a slope angle to draw within (walk.ga_slope_deg > 0; it is {slope_deg})"));
+    }
+    Ok(())
 }
 
 /// Half the width of the ground of the runs made before `ground_half_width_m` existed, m.
@@ -369,6 +399,10 @@ impl WalkProblem {
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
         check_slope_lean("walk.slope_lean", self.slope_lean)?;
+        check_drawn_slopes("walk.drawn_slopes", self.drawn_slopes, self.slope_replicas_deg)?;
+        if self.drawn_slopes > 0 && !self.fresh_trials {
+            return Err(format!("walk.drawn_slopes = {} needs walk.fresh_trials: its slopes are drawn from the generation's draw", self.drawn_slopes));
+        }
         if !(1..=Self::REPLICAS_MAX).contains(&self.replicas) {
             return Err(format!("walk.replicas = {} must be in 1..={}", self.replicas, Self::REPLICAS_MAX));
         }
@@ -585,7 +619,12 @@ pub struct Pick {
     /// many degrees down and one up (`walk.ga_slope_deg`); 0 (absent): none.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub slope_deg: f64,
-    /// The draw the pick's start speeds come from (no generation of the step walks it).
+    /// Slope trials per candidate at angles drawn from the pick's draw within ∓`slope_deg`
+    /// (`walk.ga_pick_drawn_slopes`, `WalkProblem::drawn_slopes`); 0 (absent): none.
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub drawn_slopes: u32,
+    /// The draw the pick's start speeds (and drawn slopes) come from (no generation of the step
+    /// walks it).
     pub draw: u64,
     /// In the order they were scored: the last generation's by rank, then the hall of fame's.
     pub candidates: Vec<PickCandidate>,
@@ -593,14 +632,14 @@ pub struct Pick {
     pub winner: usize,
 }
 
-/// What a final pick walks each candidate on, in words: `start_speeds` drawn start speeds, and
-/// the step's two slope trials when `slope_deg` > 0 (the coordinator's status and log, and
-/// [`Pick::summary`]).
-pub fn pick_trials_text(start_speeds: u32, slope_deg: f64) -> String {
-    if slope_deg > 0.0 {
-        format!("{start_speeds} start speeds and slopes of ∓{slope_deg}°")
-    } else {
-        format!("{start_speeds} start speeds")
+/// What a final pick walks each candidate on, in words: `start_speeds` drawn start speeds, the
+/// step's two slope trials when `slope_deg` > 0, and `drawn_slopes` slopes drawn within them
+/// (the coordinator's status and log, and [`Pick::summary`]).
+pub fn pick_trials_text(start_speeds: u32, slope_deg: f64, drawn_slopes: u32) -> String {
+    match (slope_deg > 0.0, drawn_slopes) {
+        (false, _) => format!("{start_speeds} start speeds"),
+        (true, 0) => format!("{start_speeds} start speeds and slopes of ∓{slope_deg}°"),
+        (true, n) => format!("{start_speeds} start speeds, slopes of ∓{slope_deg}° and {n} slopes drawn within them"),
     }
 }
 
@@ -620,7 +659,7 @@ impl Pick {
             self.candidates.len(),
             w.from,
             w.pick_error,
-            pick_trials_text(self.trials, self.slope_deg),
+            pick_trials_text(self.trials, self.slope_deg, self.drawn_slopes),
             w.ga_error
         ))
     }
@@ -668,7 +707,8 @@ mod walk_problem_tests {
     #[test]
     fn a_pick_says_what_won_and_what_the_gas_best_did() {
         let c = |from: &str, ga_error: f64, pick_error: f64| PickCandidate { genome: "ab".into(), from: from.into(), ga_error, pick_error };
-        let mut p = Pick { trials: 21, slope_deg: 0.0, draw: 7, candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)], winner: 1 };
+        let mut p =
+            Pick { trials: 21, slope_deg: 0.0, drawn_slopes: 0, draw: 7, candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)], winner: 1 };
         let line = p.summary().unwrap();
         assert_eq!(line, "candidate 2 of 2, hall of fame, error 0.0106 on the pick's 21 start speeds, 0.0105 in the GA; the GA's best of the last generation: 0.0107 on them");
         p.winner = 0;
@@ -678,6 +718,11 @@ mod walk_problem_tests {
         assert!(!serde_json::to_string(&p).unwrap().contains("slope_deg"));
         p.slope_deg = 3.0;
         assert!(p.summary().unwrap().contains("on the pick's 21 start speeds and slopes of ∓3°, 0.0104 in the GA"), "{:?}", p.summary());
+        assert_eq!(serde_json::from_str::<Pick>(&serde_json::to_string(&p).unwrap()).unwrap(), p);
+        // Slopes drawn within the two: said, and kept in the record (absent before).
+        assert!(!serde_json::to_string(&p).unwrap().contains("drawn_slopes"));
+        p.drawn_slopes = 10;
+        assert!(p.summary().unwrap().contains("on the pick's 21 start speeds, slopes of ∓3° and 10 slopes drawn within them, 0.0104"), "{:?}", p.summary());
         assert_eq!(serde_json::from_str::<Pick>(&serde_json::to_string(&p).unwrap()).unwrap(), p);
         p.winner = 2;
         assert_eq!(p.summary(), None);
@@ -744,5 +789,16 @@ mod walk_problem_tests {
         assert_eq!(p.check().unwrap_err(), "walk.slope_lean = -5.5 must be in [-5, 5]");
         assert!(WalkProblem { slope_lean: f64::NAN, ..p }.check().unwrap_err().contains("walk.slope_lean = NaN"));
         WalkProblem { slope_lean: 1.5, ..p }.check().unwrap();
+        // Drawn slopes: within a slope angle, from a generation's draw, at most 64.
+        let p = WalkProblem { slope_lean: 0.0, drawn_slopes: 2, ..p };
+        assert_eq!(p.check().unwrap_err(), "walk.drawn_slopes = 2 needs a slope angle to draw within (walk.ga_slope_deg > 0; it is 0)");
+        let p = WalkProblem { slope_replicas_deg: 6.0, ..p };
+        assert_eq!(p.check().unwrap_err(), "walk.drawn_slopes = 2 needs walk.fresh_trials: its slopes are drawn from the generation's draw");
+        let p = WalkProblem { fresh_trials: true, ..p };
+        p.check().unwrap();
+        assert_eq!(WalkProblem { drawn_slopes: 65, ..p }.check().unwrap_err(), "walk.drawn_slopes = 65 must be in 0..=64");
+        // A problem without them writes no `drawn_slopes` (the message of every run before).
+        assert!(serde_json::to_string(&p).unwrap().contains(r#""drawn_slopes":2"#));
+        assert!(!serde_json::to_string(&WalkProblem { drawn_slopes: 0, ..p }).unwrap().contains("drawn_slopes"));
     }
 }

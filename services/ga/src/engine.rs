@@ -185,6 +185,12 @@ pub struct PickConfig {
     pub candidates: usize,
     /// Flat trials per candidate (and the step's slope trials, if it has them).
     pub trials: u32,
+    /// Slope trials per candidate at angles drawn for the pick within the step's slope angle
+    /// (`walk.ga_pick_drawn_slopes`, `WalkProblem::drawn_slopes`; absent or 0: none, whatever
+    /// the generations drew). The generations walk a few such slopes each, a different few each
+    /// generation; the pick, which names the walker, walks many on one draw.
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero_u32")]
+    pub drawn_slopes: u32,
 }
 
 impl PickConfig {
@@ -197,6 +203,9 @@ impl PickConfig {
         let max = biomim_protocol::ga::WalkProblem::REPLICAS_MAX;
         if !(1..=max).contains(&self.trials) {
             return Err(format!("walk.ga_pick_trials = {} must be in 1..={max}", self.trials));
+        }
+        if self.drawn_slopes > biomim_protocol::ga::DRAWN_SLOPES_MAX {
+            return Err(format!("walk.ga_pick_drawn_slopes = {} must be in 0..={}", self.drawn_slopes, biomim_protocol::ga::DRAWN_SLOPES_MAX));
         }
         Ok(())
     }
@@ -578,7 +587,7 @@ impl StagedFit {
             .zip(errs)
             .map(|((g, (&ga_error, from)), &pick_error)| PickCandidate { genome: g.to_hex(), from: from.clone(), ga_error, pick_error })
             .collect();
-        Pick { trials: w.replicas, slope_deg: w.slope_replicas_deg, draw: w.draw, candidates, winner }
+        Pick { trials: w.replicas, slope_deg: w.slope_replicas_deg, drawn_slopes: w.drawn_slopes, draw: w.draw, candidates, winner }
     }
 
     fn finish_step(&mut self, best: usize, best_error: f64) -> StepResult {
@@ -707,7 +716,7 @@ impl StagedFit {
         let pick = self.picking.as_ref().and(self.pick_config());
         if let Some(w) = self.problem.walk.as_mut() {
             match pick {
-                Some(p) => (w.replicas, w.fresh_trials, w.draw) = (p.trials, true, pick_draw),
+                Some(p) => (w.replicas, w.fresh_trials, w.draw, w.drawn_slopes) = (p.trials, true, pick_draw, p.drawn_slopes),
                 None => w.draw = if w.fresh_trials { draw } else { 0 },
             }
         }

@@ -531,7 +531,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 }
                 if fit.is_picking() {
                     let (n, w) = (fit.pending().len(), fit.problem().walk);
-                    let trials = w.map_or(String::new(), |w| biomim_protocol::ga::pick_trials_text(w.replicas, w.slope_replicas_deg));
+                    let trials = w.map_or(String::new(), |w| biomim_protocol::ga::pick_trials_text(w.replicas, w.slope_replicas_deg, w.drawn_slopes));
                     tracing::info!("step {label}: final pick, {n} candidates re-scored on {trials} each");
                     c.set_work(format!("step {label}: final pick, {n} candidates on {trials} each"));
                 }

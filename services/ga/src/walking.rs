@@ -300,8 +300,23 @@ pub fn replica_trials(v: f64, w: &WalkProblem) -> Vec<(f64, f64)> {
         t.push((v, -w.slope_replicas_deg));
         t.push((v, w.slope_replicas_deg));
     }
+    t.extend(drawn_slopes(w.drawn_slopes, w.slope_replicas_deg, w.draw).into_iter().map(|s| (v, s)));
     t
 }
+
+/// The angles of `n` slope trials drawn for draw `draw` (`WalkProblem::drawn_slopes`), degrees:
+/// alternately downhill and uphill (the first down), each steepness uniform over
+/// (0, `max_deg`], from a stream of the draw alone (not the start speeds', so that the count of
+/// flat replicas does not move them), so every genome of a generation walks the same slopes.
+pub fn drawn_slopes(n: u32, max_deg: f64, draw: u64) -> Vec<f64> {
+    let mut rng = crate::rng::Rng::seed(draw ^ SLOPE_STREAM);
+    // 1 − u: u is in [0, 1), so the steepness is in (0, max_deg], never flat ground.
+    (0..n).map(|k| (if k % 2 == 0 { -max_deg } else { max_deg }) * (1.0 - rng.uniform())).collect()
+}
+
+/// Mixed into a draw for its slopes' stream ("slopes" in ASCII): the same draw seeds the start
+/// speeds' stream as it is.
+const SLOPE_STREAM: u64 = 0x736c_6f70_6573;
 
 /// Start speeds of `n` replicas: spread evenly over ±2 % of `v` (just `v` for one).
 pub fn replica_speeds(v: f64, n: u32) -> Vec<f64> {
@@ -476,6 +491,7 @@ mod tests {
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
             slope_lean: 0.0,
+            drawn_slopes: 0,
         };
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);
@@ -483,5 +499,16 @@ mod tests {
         let t = replica_trials(1.0, &WalkProblem { slope_replicas_deg: 3.0, ..w });
         assert_eq!(&t[..3], &flat[..]);
         assert_eq!(&t[3..], &[(1.0, -3.0), (1.0, 3.0)]);
+        // Drawn slopes come after the two, at the tuned speed, within them, down and up by
+        // turns, the same for the same draw and other for another, whatever the flat count.
+        let d = WalkProblem { slope_replicas_deg: 6.0, drawn_slopes: 4, fresh_trials: true, draw: 11, ..w };
+        let t = replica_trials(1.0, &d);
+        assert_eq!((t.len(), &t[3..5]), (9, &[(1.0, -6.0), (1.0, 6.0)][..]));
+        let s: Vec<f64> = t[5..].iter().map(|&(v, s)| if v == 1.0 { s } else { f64::NAN }).collect();
+        assert!(s.iter().enumerate().all(|(k, &x)| x != 0.0 && x.abs() <= 6.0 && (x < 0.0) == (k % 2 == 0)), "{s:?}");
+        assert_eq!(s, drawn_slopes(4, 6.0, 11));
+        assert_eq!(replica_trials(1.0, &WalkProblem { replicas: 5, ..d })[7..], t[5..]);
+        assert_ne!(drawn_slopes(4, 6.0, 12), s);
+        assert_ne!(drawn_slopes(4, 6.0, 11)[..2], drawn_slopes(4, 6.0, 11)[2..], "each trial its own angle");
     }
 }
