@@ -690,8 +690,8 @@ mod tests {
         }
         let Advance::StepDone { result, .. } = fit.advance() else { panic!("the pick ends the step") };
         let pick = result.pick.unwrap();
-        assert_eq!((pick.drawn_slopes, pick.slope_deg, pick.draw), (5, 6.0, w.draw));
-        assert!(pick.summary().unwrap().contains("7 start speeds, slopes of ∓6° and 5 slopes drawn within them"));
+        assert_eq!((&pick.drawn_slopes_deg, pick.slope_deg, pick.draw), (&drawn_slopes(5, 6.0, w.draw), 6.0, w.draw), "the pick's record keeps its angles");
+        assert!(pick.summary().unwrap().contains("7 start speeds, slopes of ∓6° and 5 slopes drawn within them (-"), "{:?}", pick.summary());
         // The pick alone may draw slopes; the generations then walk their 5 trials as before.
         let alone = config(0, 4).fit_config(None).unwrap().walk.unwrap();
         assert_eq!((alone.trial.drawn_slopes, alone.pick.unwrap().drawn_slopes), (0, 4));

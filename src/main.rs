@@ -128,6 +128,12 @@ enum Cmd {
         /// so. Each slope starts 2 m ahead.
         #[arg(long, value_delimiter = ',', value_name = "DEG,...", allow_hyphen_values = true)]
         slopes: Option<Vec<f64>>,
+        /// Also walk onto N slopes spread evenly across the slope trials' range (the midpoints of
+        /// N equal steps from the least to the greatest of `walk.slopes_deg` or `--slopes`; 48
+        /// over the report's ±6°: every 0.25° from −5.875°), and report how many walk the whole
+        /// trial, with a 95 % interval and the ones that do not.
+        #[arg(long, value_name = "N")]
+        slope_sweep: Option<usize>,
         /// Give the free biped hip rotation joints and the controller a heading servo with these
         /// gains: the share (0 to 1) of the way to the wanted heading the hips turn, rad of
         /// stance-hip rotation per rad/s of turning, and rad of wanted heading per m off the
@@ -513,6 +519,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             ground_half_width,
             sweep,
             slopes,
+            slope_sweep,
             heading_servo,
             slope_lean,
             friction_in_bias_pass,
@@ -550,6 +557,11 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(v) = slopes {
                 setup.set_slopes(&v).map_err(|e| anyhow!("--slopes: {e}"))?;
+            }
+            if let Some(n) = slope_sweep {
+                // Checked here, before any walk, on the slopes just set.
+                walk_cmd::slope_sweep_angles(n, &setup.exp.walk.slopes_deg)?;
+                setup.slope_sweep = n;
             }
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;

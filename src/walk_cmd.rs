@@ -41,6 +41,9 @@ pub struct WalkSetup {
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
+    /// Slopes in the slope sweep (`biomim walk --slope-sweep N`, [`slope_sweep_angles`]); 0
+    /// (the default): none.
+    pub slope_sweep: usize,
 }
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
@@ -226,6 +229,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         solver_set_from: None,
         slope_lean_set_from: None,
         slopes_set_from: None,
+        slope_sweep: 0,
     })
 }
 
@@ -278,6 +282,9 @@ pub fn plan(s: &WalkSetup, seconds: Option<f64>) -> Result<Vec<PlannedTrial>> {
     }
     for &slope in &w.slopes_deg {
         add(format!("slope {slope:+}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
+    }
+    for slope in slope_sweep_angles(s.slope_sweep, &w.slopes_deg)? {
+        add(format!("{SLOPE_SWEEP_LABEL} {slope:+.3}° from 2 m on"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
     }
     for &phase in &w.push_phases {
         let push = Push { phase, after_strides: 2, impulse: [w.push_impulse_n_s, 0.0, 0.0] };
@@ -444,6 +451,61 @@ const GAIT_WINDOW_S: f64 = 4.0;
 /// start speed of step (vi)'s fixed replicas (−2 %, 0, +2 %).
 pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075, 0.0125, 0.0175];
 const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
+
+const SLOPE_SWEEP_LABEL: &str = "slope sweep, feedback,";
+
+/// The slope sweep's `n` angles, degrees (`biomim walk --slope-sweep N`): the midpoints of `n`
+/// equal steps across the slope trials' range (the least to the greatest of `slopes_deg`, the
+/// report's −6° to +6° by default), so none is flat ground for even `n`, nor an end of the range.
+/// The report's five slopes sample too little: on a 0.25° grid over ±6° session 20's default
+/// walker fell on −0.75°, −0.5° and +4.75°, between slopes it walked (README, "Slopes drawn
+/// between"). 0: no sweep.
+pub fn slope_sweep_angles(n: usize, slopes_deg: &[f64]) -> Result<Vec<f64>> {
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    if n > 400 {
+        return Err(anyhow!("--slope-sweep {n}: must be 1 to 400 slopes"));
+    }
+    let lo = slopes_deg.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = slopes_deg.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if !(lo < hi) {
+        return Err(anyhow!("--slope-sweep {n}: the slope trials ({slopes_deg:?}) span no range to sweep; give two slopes or more (`--slopes`)"));
+    }
+    Ok((0..n).map(|k| lo + (hi - lo) * (k as f64 + 0.5) / n as f64).collect())
+}
+
+/// walk.md's line on the slope sweep (`biomim walk --slope-sweep`), from its rows: how many of
+/// the slopes walk the whole trial, a 95 % interval, and each that does not with why; None
+/// without a sweep.
+fn slope_sweep_line(rows: &[WalkRow]) -> Option<String> {
+    let sweep: Vec<(&str, &TrialMetrics)> = rows.iter().filter(|r| r.trial.starts_with(SLOPE_SWEEP_LABEL)).map(|r| (r.trial.as_str(), &r.metrics)).collect();
+    let (first, last) = (sweep.first()?, sweep.last()?);
+    let walked = sweep.iter().filter(|(_, m)| walks(m)).count();
+    let (lo, hi) = wilson_interval(walked, sweep.len());
+    let angle = |label: &str| label[SLOPE_SWEEP_LABEL.len()..].trim().split(' ').next().unwrap_or_default().to_string();
+    let not: Vec<String> = sweep
+        .iter()
+        .filter(|(_, m)| !walks(m))
+        .map(|(l, m)| {
+            if m.fell {
+                format!("{} (falls at {:.1} s{})", angle(l), m.time_s, if m.off_ground { ", off the edge" } else { "" })
+            } else {
+                format!("{} (strides under {MIN_STRIDE_M} m)", angle(l))
+            }
+        })
+        .collect();
+    Some(format!(
+        "Slope sweep (feedback, onto {n} slopes from 2 m on, evenly from {} to {}, the midpoints of equal steps across the slope trials' range): **{walked} of {n}** walk the whole trial ({:.0} %; 95 % interval {:.0}–{:.0} %){}.",
+        angle(first.0),
+        angle(last.0),
+        100.0 * walked as f64 / sweep.len() as f64,
+        100.0 * lo,
+        100.0 * hi,
+        if not.is_empty() { String::new() } else { format!("; not: {}", not.join(", ")) },
+        n = sweep.len(),
+    ))
+}
 
 /// The Wilson score interval (95 %, z = 1.96) of a share of `k` in `n`: how well `k` of `n`
 /// starts that walk pins down the share of all nearby starts that would (Wilson 1927; it stays
@@ -693,6 +755,9 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             },
             if in_place > 0 { format!("; {in_place} stay up on strides under {MIN_STRIDE_M} m") } else { String::new() }
         )?;
+    }
+    if let Some(line) = slope_sweep_line(rows) {
+        writeln!(md, "\n{line}")?;
     }
     if let Some(tr) = traces {
         let ends: Vec<(Progress, biomim_dashboards::walk_figures::TrialEnd)> = tr
@@ -950,6 +1015,39 @@ mod tests {
         for bad in [0, 1, 401] {
             assert!(sweep_offsets(bad).unwrap_err().to_string().contains(&format!("--sweep {bad}")));
         }
+    }
+
+    /// The slope sweep's angles are the midpoints of equal steps across the slope trials'
+    /// range: 48 over the report's ±6° every 0.25° from −5.875°, never 0 or an end; bad counts
+    /// and a range of one slope are named.
+    #[test]
+    fn slope_sweep_angles_are_midpoints_across_the_range() {
+        let report = [-6.0, -3.0, 0.0, 3.0, 6.0];
+        assert_eq!(slope_sweep_angles(0, &report).unwrap(), Vec::<f64>::new());
+        let a = slope_sweep_angles(48, &report).unwrap();
+        assert_eq!((a.len(), a[0], a[47]), (48, -5.875, 5.875));
+        assert!(a.windows(2).all(|w| (w[1] - w[0] - 0.25).abs() < 1e-12) && !a.contains(&0.0));
+        assert_eq!(slope_sweep_angles(2, &[4.0, -2.0]).unwrap(), vec![-0.5, 2.5], "the range whatever the order");
+        assert!(slope_sweep_angles(401, &report).unwrap_err().to_string().contains("--slope-sweep 401: must be 1 to 400"));
+        let e = slope_sweep_angles(8, &[3.0]).unwrap_err().to_string();
+        assert!(e.contains("--slope-sweep 8") && e.contains("span no range"), "{e}");
+        assert!(slope_sweep_angles(8, &[]).is_err());
+    }
+
+    /// walk.md's slope-sweep line counts the slopes walked and names each that is not, with why.
+    #[test]
+    fn the_slope_sweep_line_names_what_does_not_walk() {
+        let row = |deg: &str, m: TrialMetrics| WalkRow { trial: format!("{SLOPE_SWEEP_LABEL} {deg}° from 2 m on"), metrics: m };
+        let flat = WalkRow { trial: "flat, feedback".into(), metrics: trial(false, 60.0, 55, 1.44) };
+        assert_eq!(slope_sweep_line(&[flat.clone()]), None, "no sweep, no line");
+        let off = TrialMetrics { off_ground: true, ..trial(true, 31.0, 20, 1.0) };
+        let rows = [flat, row("-1.500", trial(false, 60.0, 55, 1.44)), row("-0.500", trial(true, 6.7, 4, 1.2)), row("+0.500", trial(false, 60.0, 70, 0.1)), row("+1.500", off)];
+        let line = slope_sweep_line(&rows).unwrap();
+        assert!(line.starts_with("Slope sweep (feedback, onto 4 slopes from 2 m on, evenly from -1.500° to +1.500°,"), "{line}");
+        assert!(line.contains("**1 of 4** walk the whole trial (25 %; 95 % interval"), "{line}");
+        assert!(line.ends_with("; not: -0.500° (falls at 6.7 s), +0.500° (strides under 0.2 m), +1.500° (falls at 31.0 s, off the edge)."), "{line}");
+        let all = [row("-1.500", trial(false, 60.0, 55, 1.44)), row("+1.500", trial(false, 60.0, 55, 1.44))];
+        assert!(slope_sweep_line(&all).unwrap().ends_with("(100 %; 95 % interval 34–100 %)."), "{:?}", slope_sweep_line(&all));
     }
 
     /// The goal is a walk: 60 s, 20 strides, no fall, and strides that go somewhere. Stepping in

@@ -619,10 +619,11 @@ pub struct Pick {
     /// many degrees down and one up (`walk.ga_slope_deg`); 0 (absent): none.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub slope_deg: f64,
-    /// Slope trials per candidate at angles drawn from the pick's draw within ∓`slope_deg`
-    /// (`walk.ga_pick_drawn_slopes`, `WalkProblem::drawn_slopes`); 0 (absent): none.
-    #[serde(default, skip_serializing_if = "is_zero_u32")]
-    pub drawn_slopes: u32,
+    /// The angles, degrees, of the slope trials each candidate also walked, drawn from the
+    /// pick's draw within ∓`slope_deg` (`walk.ga_pick_drawn_slopes`, `WalkProblem::drawn_slopes`),
+    /// kept so that a reader need not draw them again; empty (absent): none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub drawn_slopes_deg: Vec<f64>,
     /// The draw the pick's start speeds (and drawn slopes) come from (no generation of the step
     /// walks it).
     pub draw: u64,
@@ -653,13 +654,18 @@ impl Pick {
         } else {
             format!("the GA's best of the last generation: {:.4} on them", ga.pick_error)
         };
+        let drawn = if self.drawn_slopes_deg.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", self.drawn_slopes_deg.iter().map(|d| format!("{d:+.1}°")).collect::<Vec<_>>().join(", "))
+        };
         Some(format!(
-            "candidate {} of {}, {}, error {:.4} on the pick's {}, {:.4} in the GA; {ga_best}",
+            "candidate {} of {}, {}, error {:.4} on the pick's {}{drawn}, {:.4} in the GA; {ga_best}",
             self.winner + 1,
             self.candidates.len(),
             w.from,
             w.pick_error,
-            pick_trials_text(self.trials, self.slope_deg, self.drawn_slopes),
+            pick_trials_text(self.trials, self.slope_deg, self.drawn_slopes_deg.len() as u32),
             w.ga_error
         ))
     }
@@ -707,8 +713,14 @@ mod walk_problem_tests {
     #[test]
     fn a_pick_says_what_won_and_what_the_gas_best_did() {
         let c = |from: &str, ga_error: f64, pick_error: f64| PickCandidate { genome: "ab".into(), from: from.into(), ga_error, pick_error };
-        let mut p =
-            Pick { trials: 21, slope_deg: 0.0, drawn_slopes: 0, draw: 7, candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)], winner: 1 };
+        let mut p = Pick {
+            trials: 21,
+            slope_deg: 0.0,
+            drawn_slopes_deg: vec![],
+            draw: 7,
+            candidates: vec![c("generation 7 rank 1", 0.0104, 0.0107), c("hall of fame", 0.0105, 0.0106)],
+            winner: 1,
+        };
         let line = p.summary().unwrap();
         assert_eq!(line, "candidate 2 of 2, hall of fame, error 0.0106 on the pick's 21 start speeds, 0.0105 in the GA; the GA's best of the last generation: 0.0107 on them");
         p.winner = 0;
@@ -721,8 +733,8 @@ mod walk_problem_tests {
         assert_eq!(serde_json::from_str::<Pick>(&serde_json::to_string(&p).unwrap()).unwrap(), p);
         // Slopes drawn within the two: said, and kept in the record (absent before).
         assert!(!serde_json::to_string(&p).unwrap().contains("drawn_slopes"));
-        p.drawn_slopes = 10;
-        assert!(p.summary().unwrap().contains("on the pick's 21 start speeds, slopes of ∓3° and 10 slopes drawn within them, 0.0104"), "{:?}", p.summary());
+        p.drawn_slopes_deg = vec![-2.25, 0.5];
+        assert!(p.summary().unwrap().contains("on the pick's 21 start speeds, slopes of ∓3° and 2 slopes drawn within them (-2.2°, +0.5°), 0.0104"), "{:?}", p.summary());
         assert_eq!(serde_json::from_str::<Pick>(&serde_json::to_string(&p).unwrap()).unwrap(), p);
         p.winner = 2;
         assert_eq!(p.summary(), None);

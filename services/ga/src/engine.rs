@@ -587,7 +587,8 @@ impl StagedFit {
             .zip(errs)
             .map(|((g, (&ga_error, from)), &pick_error)| PickCandidate { genome: g.to_hex(), from: from.clone(), ga_error, pick_error })
             .collect();
-        Pick { trials: w.replicas, slope_deg: w.slope_replicas_deg, drawn_slopes: w.drawn_slopes, draw: w.draw, candidates, winner }
+        let drawn_slopes_deg = crate::walking::drawn_slopes(w.drawn_slopes, w.slope_replicas_deg, w.draw);
+        Pick { trials: w.replicas, slope_deg: w.slope_replicas_deg, drawn_slopes_deg, draw: w.draw, candidates, winner }
     }
 
     fn finish_step(&mut self, best: usize, best_error: f64) -> StepResult {

@@ -510,5 +510,12 @@ mod tests {
         assert_eq!(replica_trials(1.0, &WalkProblem { replicas: 5, ..d })[7..], t[5..]);
         assert_ne!(drawn_slopes(4, 6.0, 12), s);
         assert_ne!(drawn_slopes(4, 6.0, 11)[..2], drawn_slopes(4, 6.0, 11)[2..], "each trial its own angle");
+        // The stream is part of every run's record: the first four slopes of the default seed's
+        // step-(vi) pick draw, as computed apart from this crate (a Python xoshiro256**; README,
+        // "Slopes drawn between"). A change here changes what every run with drawn slopes walked.
+        let pick = drawn_slopes(4, 6.0, 9_482_140_534_615_710_809);
+        for (got, want) in pick.iter().zip([-3.612545324847583, 2.905684196544928, -2.7617183656897524, 5.821140589304047]) {
+            assert!((got - want).abs() < 1e-12, "{pick:?}");
+        }
     }
 }
