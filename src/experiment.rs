@@ -516,6 +516,8 @@ mod tests {
             let (mut e, _, _) = Experiment::load(None).unwrap();
             (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
             (e.walk.population, e.walk.generations, e.walk.ga_fresh_trials) = (10, 3, fresh);
+            // Drawn slopes come from a generation's draw: without one, none.
+            e.walk.ga_drawn_slopes = if fresh { e.walk.ga_drawn_slopes } else { 0 };
             let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
             // Steps (i)–(v), one generation each, on made-up errors (the engine never scores).
             while fit.current().label != "vi" {
@@ -706,7 +708,7 @@ mod tests {
         let mut no_pick = config(0, 3);
         (no_pick.walk.ga_pick_candidates, no_pick.walk.ga_pick_trials) = (0, 0);
         assert_eq!(no_pick.check().unwrap_err(), "walk.ga_pick_drawn_slopes = 3 without walk.ga_pick_candidates: it picks nothing");
-        let bad = PAPER_TOML.replace("ga_fresh_trials = true ", "ga_fresh_trials = true\nga_drawn_slopes = -1 ");
+        let bad = PAPER_TOML.replace("ga_drawn_slopes = 2 ", "ga_drawn_slopes = -1 ");
         let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
         assert!(err.contains("ga_drawn_slopes = -1") && err.contains("expected u32"), "{err}");
     }
@@ -953,18 +955,6 @@ mod tests {
         assert_eq!(six, five);
     }
 
-    /// The default config since session 20 (experiments/paper.toml) is slopes6b.toml but for its
-    /// name: step (vi) trains on ±6° for 2 generations from the slopelean run's walker (README,
-    /// "The default walker (session 20)"), no slope lean. Session 19's default is slopes5.toml.
-    #[test]
-    fn the_paper_config_is_the_slopes6b_config() {
-        let six = config_file(include_str!("../experiments/slopes6b.toml"));
-        let mut paper = config_file(PAPER_TOML);
-        assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.generations, paper.walk.slope_lean), ("paper", 6.0, 2, 0.0));
-        paper.name = six.name.clone();
-        assert_eq!(paper, six);
-    }
-
     /// experiments/drawnslopes.toml is session 20's default config (slopes6b.toml) but for its
     /// name and its drawn slopes: 2 a genome a generation, 12 a candidate in the pick.
     #[test]
@@ -977,6 +967,33 @@ mod tests {
         assert_eq!((vi.trial.drawn_slopes, vi.pick.unwrap().drawn_slopes), (2, 12));
         (drawn.name, drawn.walk.ga_drawn_slopes, drawn.walk.ga_pick_drawn_slopes) = (six.name.clone(), 0, 0);
         assert_eq!(drawn, six);
+    }
+
+    /// experiments/servoslopes.toml is drawnslopes.toml but for its name, 4 drawn slopes a genome
+    /// and its seed: the winner of drawnslopes.toml from session 20's straighter servo walker.
+    #[test]
+    fn the_servoslopes_config_is_the_drawnslopes_config_on_four_drawn_slopes_from_the_servo_walker() {
+        let drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
+        let mut servo = config_file(include_str!("../experiments/servoslopes.toml"));
+        assert_eq!((servo.name.as_str(), servo.walk.ga_drawn_slopes, servo.walk.ga_pick_drawn_slopes), ("servoslopes", 4, 12));
+        check_hip_rotation_seed(&servo, "694c0f4ac4e34a4d5201597380323de656244994ecff66bf4e5db6b1ea18bd0cb0", "drawnslopes' winner from the servo walker");
+        (servo.name, servo.walk.ga_drawn_slopes, servo.walk.seed_genome) = (drawn.name.clone(), 2, drawn.walk.seed_genome.clone());
+        assert_eq!(servo, drawn);
+    }
+
+    /// The default config since session 21 (experiments/paper.toml) is drawnslopes.toml but for
+    /// its name: step (vi) trains on ±6° and 2 slopes drawn between a generation, its pick on 12
+    /// more, for 2 generations from the slopelean run's walker (README, "The default walker
+    /// (session 21)"), no slope lean. Session 20's default is slopes6b.toml, session 19's
+    /// slopes5.toml.
+    #[test]
+    fn the_paper_config_is_the_drawnslopes_config() {
+        let drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
+        let mut paper = config_file(PAPER_TOML);
+        assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.generations, paper.walk.slope_lean), ("paper", 6.0, 2, 0.0));
+        assert_eq!((paper.walk.ga_drawn_slopes, paper.walk.ga_pick_drawn_slopes), (2, 12));
+        paper.name = drawn.name.clone();
+        assert_eq!(paper, drawn);
     }
 
     #[test]

@@ -148,7 +148,8 @@ fn interrupted_run_resumes_to_the_identical_result() {
 /// run's step (vi) bit for bit, pick and all; the elites are scored again each generation (10
 /// genomes × 3 generations = 30 evaluations, where fixed replicas would take 10 + 9 + 9), and
 /// every candidate once more in the pick; zenoh-cli, subscribed through the router, gets step
-/// (vi)'s summary with the same pick.
+/// (vi)'s summary with the same pick. The default config's drawn slopes (since session 21: 2 a
+/// genome a generation, 12 in the pick) come along, drawn alike on every worker.
 #[test]
 fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     let dir = temp_dir("fresh-walk");
@@ -200,6 +201,7 @@ fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     assert_eq!(a["summary"]["evaluations"].as_u64(), Some(fitted + 30 + n), "elites re-scored each generation, each candidate once more");
     assert_eq!(va["logbook"].as_array().unwrap().len(), 3, "the pick is no generation");
     assert_eq!(pick.trials, 5);
+    assert_eq!((pick.slope_deg, pick.drawn_slopes_deg.len()), (6.0, 12), "the default's slope trials, drawn ones too");
     let w = &pick.candidates[pick.winner];
     assert_eq!((va["best_genome"].as_str(), va["best_error"].as_f64()), (Some(w.genome.as_str()), Some(w.pick_error)), "the winner is step vi's best");
     assert!(pick.candidates.iter().all(|c| c.pick_error >= w.pick_error), "the winner has the lowest pick error: {pick:?}");

@@ -23,9 +23,10 @@ fn small_run_with(dir: &Path, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
         (w["population"], w["generations"], w["ga_trial_s"]) = (8.into(), 2.into(), 4.0.into());
         // From drawn genomes (the default's seed is a free biped's), the GA's own pick (the
         // pick has its own test, tests/distributed_ga.rs), flat trials only and no hip rotation
-        // (the default's since session 17; the hip-rotation test below sets its own).
+        // (the default's since session 17; the hip-rotation test below sets its own), so no
+        // drawn slopes either (the default's since session 21).
         let t = w.as_table_mut().expect("[walk]");
-        for k in ["seed_genome", "ga_pick_candidates", "ga_pick_trials", "hip_rotation", "ga_slope_deg"] {
+        for k in ["seed_genome", "ga_pick_candidates", "ga_pick_trials", "hip_rotation", "ga_slope_deg", "ga_drawn_slopes", "ga_pick_drawn_slopes"] {
             t.remove(k);
         }
         edit(w);

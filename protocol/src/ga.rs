@@ -306,9 +306,9 @@ pub fn check_slope_lean(what: &str, k: f64) -> Result<(), String> {
 }
 
 /// Most slope trials an evaluation may draw (`WalkProblem::drawn_slopes`, the config's
-/// `walk.ga_drawn_slopes` and `walk.ga_pick_drawn_slopes`): with the flat ones, at most the
-/// pick's 64 (`WalkProblem::REPLICAS_MAX`) twice over.
-pub const DRAWN_SLOPES_MAX: u32 = 64;
+/// `walk.ga_drawn_slopes` and `walk.ga_pick_drawn_slopes`): as many as its flat trials may be
+/// (`WalkProblem::REPLICAS_MAX`), so an evaluation walks at most 64 + 2 + 64 trials.
+pub const DRAWN_SLOPES_MAX: u32 = WalkProblem::REPLICAS_MAX;
 
 /// Checks a count of drawn slope trials (the config keys and the problem's field alike); `what`
 /// names it in the error. They are drawn within the step's slope angle, so they need one.
