@@ -647,8 +647,9 @@ fn prepare(a: &FitArgs) -> Result<Prepared> {
         exp.cpg.compare_structures = false;
     }
     if a.no_walk_step {
-        // Step (vi)'s seed and final pick go with it (the default config has both).
-        (exp.walk.ga_step, exp.walk.seed_genome, exp.walk.ga_pick_candidates, exp.walk.ga_pick_trials) = (false, None, 0, 0);
+        // Step (vi)'s seed and final pick go with it (the default config has both), the pick's
+        // drawn slopes too (since session 21's default).
+        (exp.walk.ga_step, exp.walk.seed_genome, exp.walk.ga_pick_candidates, exp.walk.ga_pick_trials, exp.walk.ga_pick_drawn_slopes) = (false, None, 0, 0, 0);
     }
     exp.check().map_err(|e| anyhow!("experiment: {e}"))?;
     let base = a.experiment.as_deref().and_then(|p| p.parent()).map(|p| p.to_path_buf());
