@@ -456,7 +456,8 @@ const SLOPE_SWEEP_LABEL: &str = "slope sweep, feedback,";
 
 /// The slope sweep's `n` angles, degrees (`biomim walk --slope-sweep N`): the midpoints of `n`
 /// equal steps across the slope trials' range (the least to the greatest of `slopes_deg`, the
-/// report's −6° to +6° by default), so none is flat ground for even `n`, nor an end of the range.
+/// report's −6° to +6° by default), so none is an end of the range, nor, for even `n` over a
+/// range symmetric about 0, flat ground.
 /// The report's five slopes sample too little: on a 0.25° grid over ±6° session 20's default
 /// walker fell on −0.75°, −0.5° and +4.75°, between slopes it walked (README, "Slopes drawn
 /// between"). 0: no sweep.
@@ -479,26 +480,27 @@ pub fn slope_sweep_angles(n: usize, slopes_deg: &[f64]) -> Result<Vec<f64>> {
 /// the slopes walk the whole trial, a 95 % interval, and each that does not with why; None
 /// without a sweep.
 fn slope_sweep_line(rows: &[WalkRow]) -> Option<String> {
-    let sweep: Vec<(&str, &TrialMetrics)> = rows.iter().filter(|r| r.trial.starts_with(SLOPE_SWEEP_LABEL)).map(|r| (r.trial.as_str(), &r.metrics)).collect();
+    let sweep: Vec<&TrialMetrics> = rows.iter().filter(|r| r.trial.starts_with(SLOPE_SWEEP_LABEL)).map(|r| &r.metrics).collect();
     let (first, last) = (sweep.first()?, sweep.last()?);
-    let walked = sweep.iter().filter(|(_, m)| walks(m)).count();
+    let walked = sweep.iter().filter(|m| walks(m)).count();
     let (lo, hi) = wilson_interval(walked, sweep.len());
-    let angle = |label: &str| label[SLOPE_SWEEP_LABEL.len()..].trim().split(' ').next().unwrap_or_default().to_string();
+    // As the rows' labels print it.
+    let angle = |m: &TrialMetrics| format!("{:+.3}°", m.slope_deg);
     let not: Vec<String> = sweep
         .iter()
-        .filter(|(_, m)| !walks(m))
-        .map(|(l, m)| {
+        .filter(|m| !walks(m))
+        .map(|m| {
             if m.fell {
-                format!("{} (falls at {:.1} s{})", angle(l), m.time_s, if m.off_ground { ", off the edge" } else { "" })
+                format!("{} (falls at {:.1} s{})", angle(m), m.time_s, if m.off_ground { ", off the edge" } else { "" })
             } else {
-                format!("{} (strides under {MIN_STRIDE_M} m)", angle(l))
+                format!("{} (strides under {MIN_STRIDE_M} m)", angle(m))
             }
         })
         .collect();
     Some(format!(
         "Slope sweep (feedback, onto {n} slopes from 2 m on, evenly from {} to {}, the midpoints of equal steps across the slope trials' range): **{walked} of {n}** walk the whole trial ({:.0} %; 95 % interval {:.0}–{:.0} %){}.",
-        angle(first.0),
-        angle(last.0),
+        angle(first),
+        angle(last),
         100.0 * walked as f64 / sweep.len() as f64,
         100.0 * lo,
         100.0 * hi,
@@ -1037,16 +1039,16 @@ mod tests {
     /// walk.md's slope-sweep line counts the slopes walked and names each that is not, with why.
     #[test]
     fn the_slope_sweep_line_names_what_does_not_walk() {
-        let row = |deg: &str, m: TrialMetrics| WalkRow { trial: format!("{SLOPE_SWEEP_LABEL} {deg}° from 2 m on"), metrics: m };
+        let row = |deg: f64, m: TrialMetrics| WalkRow { trial: format!("{SLOPE_SWEEP_LABEL} {deg:+.3}° from 2 m on"), metrics: TrialMetrics { slope_deg: deg, ..m } };
         let flat = WalkRow { trial: "flat, feedback".into(), metrics: trial(false, 60.0, 55, 1.44) };
         assert_eq!(slope_sweep_line(&[flat.clone()]), None, "no sweep, no line");
         let off = TrialMetrics { off_ground: true, ..trial(true, 31.0, 20, 1.0) };
-        let rows = [flat, row("-1.500", trial(false, 60.0, 55, 1.44)), row("-0.500", trial(true, 6.7, 4, 1.2)), row("+0.500", trial(false, 60.0, 70, 0.1)), row("+1.500", off)];
+        let rows = [flat, row(-1.5, trial(false, 60.0, 55, 1.44)), row(-0.5, trial(true, 6.7, 4, 1.2)), row(0.5, trial(false, 60.0, 70, 0.1)), row(1.5, off)];
         let line = slope_sweep_line(&rows).unwrap();
         assert!(line.starts_with("Slope sweep (feedback, onto 4 slopes from 2 m on, evenly from -1.500° to +1.500°,"), "{line}");
         assert!(line.contains("**1 of 4** walk the whole trial (25 %; 95 % interval"), "{line}");
         assert!(line.ends_with("; not: -0.500° (falls at 6.7 s), +0.500° (strides under 0.2 m), +1.500° (falls at 31.0 s, off the edge)."), "{line}");
-        let all = [row("-1.500", trial(false, 60.0, 55, 1.44)), row("+1.500", trial(false, 60.0, 55, 1.44))];
+        let all = [row(-1.5, trial(false, 60.0, 55, 1.44)), row(1.5, trial(false, 60.0, 55, 1.44))];
         assert!(slope_sweep_line(&all).unwrap().ends_with("(100 %; 95 % interval 34–100 %)."), "{:?}", slope_sweep_line(&all));
     }
 
