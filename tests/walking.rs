@@ -138,6 +138,20 @@ fn the_free_biped_walks_alike_over_the_bus() {
     let mut bad = Proc::biomim(&dir, "walk-bad-slope", &["walk", &from, "--seconds", "1", "--slopes", "3,40"]);
     assert_ne!(bad.wait(Duration::from_secs(60)), 0);
     assert!(bad.stderr().contains("--slopes: a slope = 40 must be in [-30, 30]"), "{}", bad.logs());
+    // A slope sweep (`--slope-sweep N`) across those slopes' range: N more trials at the
+    // midpoints of equal steps, and the report's line on them; a range of one slope is refused
+    // before any trial.
+    let mut p = Proc::biomim(&dir, "walk-slope-sweep", &["walk", &from, "--seconds", "1", "--sweep", "2", "--slopes", "-1.5,2", "--slope-sweep", "3"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    let sweep_rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| slope sweep, feedback,")).collect();
+    assert_eq!(sweep_rows.len(), 3, "{md}");
+    assert!(sweep_rows[1].starts_with("| slope sweep, feedback, +0.250° from 2 m on"), "{sweep_rows:?}");
+    let line = md.lines().find(|l| l.starts_with("Slope sweep")).unwrap_or_else(|| panic!("no slope-sweep line\n{md}"));
+    assert!(line.contains("onto 3 slopes from 2 m on, evenly from -0.917° to +1.417°") && line.contains(" of 3** walk the whole trial"), "{line}");
+    let mut bad = Proc::biomim(&dir, "walk-bad-slope-sweep", &["walk", &from, "--seconds", "1", "--slopes", "3", "--slope-sweep", "2"]);
+    assert_ne!(bad.wait(Duration::from_secs(60)), 0);
+    assert!(bad.stderr().contains("--slope-sweep 2: the slope trials ([3.0]) span no range to sweep"), "{}", bad.logs());
     // A slope lean tried on this walker, tuned without one (`--slope-lean`): the report says
     // so; one out of range is refused, naming the flag and the value.
     let mut p = Proc::biomim(&dir, "walk-slope-lean", &["walk", &from, "--seconds", "1", "--sweep", "2", "--slope-lean", "0.5"]);
