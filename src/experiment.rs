@@ -131,10 +131,6 @@ fn is_zero_usize(n: &usize) -> bool {
     *n == 0
 }
 
-fn is_zero_u32(n: &u32) -> bool {
-    *n == 0
-}
-
 fn default_ga_replicas() -> u32 {
     1
 }
@@ -162,11 +158,11 @@ pub struct WalkConfig {
     /// Step (vi) also walks each genome onto this many slopes drawn anew each generation,
     /// alternately down and up, each steepness uniform over (0, `ga_slope_deg`]
     /// (`WalkProblem::drawn_slopes`; needs `ga_fresh_trials`; absent or 0: none).
-    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero_u32")]
     pub ga_drawn_slopes: u32,
     /// The final pick walks each candidate onto this many slopes drawn for it the same way
     /// (`biomim_ga::engine::PickConfig::drawn_slopes`; absent or 0: none).
-    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero_u32")]
     pub ga_pick_drawn_slopes: u32,
     /// A step-(vi) trial that ends upright loses this much credit per radian the pelvis' heading
     /// swung over it, at most its completion credit, m/rad (`WalkProblem::heading_m_per_rad`,
@@ -213,7 +209,7 @@ pub struct WalkConfig {
     #[serde(default, skip_serializing_if = "is_zero_usize")]
     pub ga_pick_candidates: usize,
     /// Flat trials per candidate of the final pick (needed with `ga_pick_candidates` > 0).
-    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero_u32")]
     pub ga_pick_trials: u32,
     /// The pelvis held to the sagittal plane (a boom), labelled as such in every report.
     pub sagittal: bool,
@@ -243,6 +239,15 @@ pub struct WalkConfig {
 }
 
 impl WalkConfig {
+    /// Drops step (vi) and what only it uses: its seed and its final pick with the pick's drawn
+    /// slopes (`biomim run --no-walk-step`). Here, beside the keys, so that a new key of the step
+    /// is dropped with it: the list kept in `main.rs` missed the pick's drawn slopes once, and
+    /// every run with the flag stopped at the config check.
+    pub fn drop_walk_step(&mut self) {
+        (self.ga_step, self.seed_genome) = (false, None);
+        (self.ga_pick_candidates, self.ga_pick_trials, self.ga_pick_drawn_slopes) = (0, 0, 0);
+    }
+
     /// One flat-ground trial of `trial_s` on this config's biped (the walking experiment's).
     pub fn problem(&self, trial_s: f64) -> biomim_protocol::ga::WalkProblem {
         biomim_protocol::ga::WalkProblem {
@@ -641,6 +646,26 @@ mod tests {
         let mut no_vi = config(3, 5);
         (no_vi.walk.ga_step, no_vi.walk.seed_genome) = (false, None);
         assert!(no_vi.check().unwrap_err().contains("walk.ga_pick_candidates without step (vi)"));
+    }
+
+    /// `--no-walk-step` on every config of `experiments/`: step (vi) goes with its seed and pick,
+    /// and what is left passes the config check and fits without it.
+    #[test]
+    fn dropping_the_walk_step_leaves_a_config_that_checks() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/experiments");
+        let mut n = 0;
+        for f in std::fs::read_dir(dir).unwrap() {
+            let path = f.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                continue;
+            }
+            let mut e = config_file(&std::fs::read_to_string(&path).unwrap());
+            e.walk.drop_walk_step();
+            e.check().unwrap_or_else(|err| panic!("{}: {err}", path.display()));
+            assert!(e.fit_config(None).unwrap().walk.is_none(), "{}", path.display());
+            n += 1;
+        }
+        assert!(n >= 10, "{n} configs");
     }
 
     /// `walk.ga_drawn_slopes` and `walk.ga_pick_drawn_slopes`: every generation of step (vi)

@@ -559,9 +559,8 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 setup.set_slopes(&v).map_err(|e| anyhow!("--slopes: {e}"))?;
             }
             if let Some(n) = slope_sweep {
-                // Checked here, before any walk, on the slopes just set.
-                walk_cmd::slope_sweep_angles(n, &setup.exp.walk.slopes_deg)?;
-                setup.slope_sweep = n;
+                // Across the slopes just set, if `--slopes` set them.
+                setup.slope_sweep = walk_cmd::slope_sweep_angles(n, &setup.exp.walk.slopes_deg)?;
             }
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
@@ -647,9 +646,7 @@ fn prepare(a: &FitArgs) -> Result<Prepared> {
         exp.cpg.compare_structures = false;
     }
     if a.no_walk_step {
-        // Step (vi)'s seed and final pick go with it (the default config has both), the pick's
-        // drawn slopes too (since session 21's default).
-        (exp.walk.ga_step, exp.walk.seed_genome, exp.walk.ga_pick_candidates, exp.walk.ga_pick_trials, exp.walk.ga_pick_drawn_slopes) = (false, None, 0, 0, 0);
+        exp.walk.drop_walk_step();
     }
     exp.check().map_err(|e| anyhow!("experiment: {e}"))?;
     let base = a.experiment.as_deref().and_then(|p| p.parent()).map(|p| p.to_path_buf());

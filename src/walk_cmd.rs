@@ -41,9 +41,9 @@ pub struct WalkSetup {
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
-    /// Slopes in the slope sweep (`biomim walk --slope-sweep N`, [`slope_sweep_angles`]); 0
-    /// (the default): none.
-    pub slope_sweep: usize,
+    /// The slope sweep's angles, degrees ([`slope_sweep_angles`], `biomim walk --slope-sweep`;
+    /// none by default).
+    pub slope_sweep: Vec<f64>,
 }
 
 /// Shortest mean stride that counts as walking, m. Stepping in place is not walking: an early
@@ -229,7 +229,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         solver_set_from: None,
         slope_lean_set_from: None,
         slopes_set_from: None,
-        slope_sweep: 0,
+        slope_sweep: Vec::new(),
     })
 }
 
@@ -283,7 +283,7 @@ pub fn plan(s: &WalkSetup, seconds: Option<f64>) -> Result<Vec<PlannedTrial>> {
     for &slope in &w.slopes_deg {
         add(format!("slope {slope:+}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
     }
-    for slope in slope_sweep_angles(s.slope_sweep, &w.slopes_deg)? {
+    for &slope in &s.slope_sweep {
         add(format!("{SLOPE_SWEEP_LABEL} {slope:+.3}° from 2 m on"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
     }
     for &phase in &w.push_phases {
@@ -483,7 +483,6 @@ fn slope_sweep_line(rows: &[WalkRow]) -> Option<String> {
     let sweep: Vec<&TrialMetrics> = rows.iter().filter(|r| r.trial.starts_with(SLOPE_SWEEP_LABEL)).map(|r| &r.metrics).collect();
     let (first, last) = (sweep.first()?, sweep.last()?);
     let walked = sweep.iter().filter(|m| walks(m)).count();
-    let (lo, hi) = wilson_interval(walked, sweep.len());
     // As the rows' labels print it.
     let angle = |m: &TrialMetrics| format!("{:+.3}°", m.slope_deg);
     let not: Vec<String> = sweep
@@ -498,15 +497,19 @@ fn slope_sweep_line(rows: &[WalkRow]) -> Option<String> {
         })
         .collect();
     Some(format!(
-        "Slope sweep (feedback, onto {n} slopes from 2 m on, evenly from {} to {}, the midpoints of equal steps across the slope trials' range): **{walked} of {n}** walk the whole trial ({:.0} %; 95 % interval {:.0}–{:.0} %){}.",
+        "Slope sweep (feedback, onto {n} slopes from 2 m on, evenly from {} to {}, the midpoints of equal steps across the slope trials' range): **{walked} of {n}** walk the whole trial ({}){}.",
         angle(first),
         angle(last),
-        100.0 * walked as f64 / sweep.len() as f64,
-        100.0 * lo,
-        100.0 * hi,
+        share_text(walked, sweep.len()),
         if not.is_empty() { String::new() } else { format!("; not: {}", not.join(", ")) },
         n = sweep.len(),
     ))
+}
+
+/// `k` of `n` as walk.md gives a sweep's share: "62 %; 95 % interval 41–79 %" ([`wilson_interval`]).
+fn share_text(k: usize, n: usize) -> String {
+    let (lo, hi) = wilson_interval(k, n);
+    format!("{:.0} %; 95 % interval {:.0}–{:.0} %", 100.0 * k as f64 / n as f64, 100.0 * lo, 100.0 * hi)
 }
 
 /// The Wilson score interval (95 %, z = 1.96) of a share of `k` in `n`: how well `k` of `n`
@@ -751,10 +754,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             format!("{:.4}", 3.5 / (sweep.len().max(2) - 1) as f64).trim_end_matches('0').trim_end_matches('.'),
             if sweep.len() % 2 == 0 { ", none a speed fixed replicas score" } else { ", the tuned one among them" },
             sweep.len(),
-            {
-                let (lo, hi) = wilson_interval(walked, sweep.len());
-                format!("{:.0} %; 95 % interval {:.0}–{:.0} %", 100.0 * walked as f64 / sweep.len() as f64, 100.0 * lo, 100.0 * hi)
-            },
+            share_text(walked, sweep.len()),
             if in_place > 0 { format!("; {in_place} stay up on strides under {MIN_STRIDE_M} m") } else { String::new() }
         )?;
     }
