@@ -201,6 +201,12 @@ pub struct WalkConfig {
     /// every genome drawn; `biomim_ga::engine::WalkStep::seed_genome`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed_genome: Option<String>,
+    /// Step (vi)'s own random seed, in place of the run's `seed` for that step alone (its
+    /// population, breeding and drawn trials; `biomim_ga::engine::WalkStep::seed`): runs with the
+    /// same steps (i)-(v) repeat step (vi) on other draws (absent: the run's `seed`, every run
+    /// before the option).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ga_seed: Option<u64>,
     /// Step (vi)'s final pick: after its last generation the step re-scores the generation's best
     /// this many distinct genomes and its hall of fame on `ga_pick_trials` start speeds of their
     /// own (drawn within ±2 %, the same for every candidate) and names the best its walker
@@ -234,6 +240,12 @@ pub struct WalkConfig {
     /// The walking experiment: trial length, the slope sweep and the pushes.
     pub trial_s: f64,
     pub slopes_deg: Vec<f64>,
+    /// The report's slope sweep: this many more slope trials, at the midpoints of equal steps
+    /// across `slopes_deg`'s range (48 over ±6°: every 0.25° from −5.875°;
+    /// `walk_cmd::slope_sweep_angles`, as `biomim walk --slope-sweep N`); walk.md counts those
+    /// walked and `walk_slopes.png` draws them (absent or 0: none, every run before the option).
+    #[serde(default, skip_serializing_if = "is_zero_usize")]
+    pub slope_sweep: usize,
     pub push_phases: Vec<f64>,
     pub push_impulse_n_s: f64,
 }
@@ -244,7 +256,7 @@ impl WalkConfig {
     /// is dropped with it: the list kept in `main.rs` missed the pick's drawn slopes once, and
     /// every run with the flag stopped at the config check.
     pub fn drop_walk_step(&mut self) {
-        (self.ga_step, self.seed_genome) = (false, None);
+        (self.ga_step, self.seed_genome, self.ga_seed) = (false, None, None);
         (self.ga_pick_candidates, self.ga_pick_trials, self.ga_pick_drawn_slopes) = (0, 0, 0);
     }
 
@@ -353,8 +365,12 @@ impl Experiment {
         for (i, &deg) in self.walk.slopes_deg.iter().enumerate() {
             biomim_protocol::ga::check_slope_deg(&format!("walk.slopes_deg[{i}]"), deg)?;
         }
+        crate::walk_cmd::slope_sweep_angles(self.walk.slope_sweep, &self.walk.slopes_deg).map_err(|e| format!("walk.slope_sweep = {}: {e}", self.walk.slope_sweep))?;
         if self.walk.seed_genome.is_some() && !self.walk.ga_step {
             return Err("walk.seed_genome without step (vi) (walk.ga_step = false): it seeds nothing".into());
+        }
+        if let (Some(s), false) = (self.walk.ga_seed, self.walk.ga_step) {
+            return Err(format!("walk.ga_seed = {s} without step (vi) (walk.ga_step = false): it seeds nothing"));
         }
         biomim_protocol::ga::check_drawn_slopes("walk.ga_drawn_slopes", self.walk.ga_drawn_slopes, self.walk.ga_slope_deg)?;
         if self.walk.ga_drawn_slopes > 0 && !self.walk.ga_fresh_trials {
@@ -403,6 +419,7 @@ impl Experiment {
                 population: self.walk.population,
                 generations: self.walk.generations,
                 seed_genome: self.walk.seed_genome.clone(),
+                seed: self.walk.ga_seed,
                 pick: (self.walk.ga_pick_candidates > 0).then_some(biomim_ga::engine::PickConfig {
                     candidates: self.walk.ga_pick_candidates,
                     trials: self.walk.ga_pick_trials,
@@ -559,6 +576,49 @@ mod tests {
         score_all(&mut fixed);
         assert_eq!(draw(&fixed), 0);
         assert_eq!(fixed.pending().len(), 9, "fixed replicas keep the elite's error");
+    }
+
+    /// `walk.ga_seed`: step (vi) draws its population and trials from its own seed, steps
+    /// (i)-(v) from the run's as without it; neighbouring seeds draw apart; a resumed fit keeps
+    /// it; without step (vi) it is refused.
+    #[test]
+    fn a_walk_seed_reseeds_step_vi_alone() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        // The first genomes of every step and step (vi)'s trial draw, scoring made-up errors.
+        let run = |ga_seed: Option<u64>| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+            (e.walk.population, e.walk.generations, e.walk.ga_seed) = (10, 2, ga_seed);
+            let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+            let mut firsts = vec![];
+            while fit.current().label != "vi" {
+                firsts.push((0..10).map(|i| fit.genome(i).to_hex()).collect::<Vec<_>>());
+                for i in fit.pending() {
+                    fit.record(i, 0.5 + i as f64 * 0.01);
+                }
+                assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+            }
+            let vi: Vec<String> = (0..10).map(|i| fit.genome(i).to_hex()).collect();
+            (firsts, vi, fit.problem().walk.unwrap().draw, fit)
+        };
+        let (own, vi_own, draw_own, _) = run(None);
+        let (two, vi_two, draw_two, fit) = run(Some(2));
+        let (three, vi_three, draw_three, _) = run(Some(3));
+        assert!(two == own && three == own, "steps (i)-(v) draw from the run's seed");
+        for (vi, draw, seed) in [(&vi_two, draw_two, 2), (&vi_three, draw_three, 3)] {
+            assert_eq!(vi[0], vi_own[0], "the seed genome starts step (vi) whatever its seed");
+            assert!((1..10).all(|i| vi[i] != vi_own[i]), "the rest is drawn from step (vi)'s seed {seed}");
+            assert_ne!(draw, draw_own, "and so are its trials");
+        }
+        // Seeds differing in their lowest bit alone draw apart (the draw sets that bit).
+        assert!((1..10).all(|i| vi_two[i] != vi_three[i]) && draw_two != draw_three);
+        assert_eq!(run(Some(2)).1, vi_two, "the same step-(vi) seed, the same draws");
+        assert_eq!(StagedFit::restore(fit.checkpoint()).unwrap().problem(), fit.problem(), "a resumed fit keeps it");
+
+        let (mut no_vi, _, _) = Experiment::load(None).unwrap();
+        no_vi.walk.drop_walk_step();
+        no_vi.walk.ga_seed = Some(7);
+        assert_eq!(no_vi.check().unwrap_err(), "walk.ga_seed = 7 without step (vi) (walk.ga_step = false): it seeds nothing");
     }
 
     /// `walk.ga_pick_candidates`: after step (vi)'s last generation the fit re-scores the
@@ -1012,12 +1072,14 @@ mod tests {
     /// (session 21)"), no slope lean. Session 20's default is slopes6b.toml, session 19's
     /// slopes5.toml.
     #[test]
-    fn the_paper_config_is_the_drawnslopes_config() {
+    fn the_paper_config_is_the_drawnslopes_config_but_for_its_slope_sweep() {
         let drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
         let mut paper = config_file(PAPER_TOML);
         assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.generations, paper.walk.slope_lean), ("paper", 6.0, 2, 0.0));
         assert_eq!((paper.walk.ga_drawn_slopes, paper.walk.ga_pick_drawn_slopes), (2, 12));
-        paper.name = drawn.name.clone();
+        // The report's slope sweep (session 22) changes no step and no walker.
+        assert_eq!((paper.walk.slope_sweep, drawn.walk.slope_sweep), (48, 0));
+        (paper.name, paper.walk.slope_sweep) = (drawn.name.clone(), 0);
         assert_eq!(paper, drawn);
     }
 

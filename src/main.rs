@@ -124,14 +124,16 @@ enum Cmd {
         #[arg(long)]
         sweep: Option<usize>,
         /// The slope trials' angles, degrees, uphill positive, each within ±30 (e.g.
-        /// `-6,-5,-4,-3,-2,-1,1,2,3,4,5,6`), instead of the run's `walk.slopes_deg`; walk.md says
-        /// so. Each slope starts 2 m ahead.
+        /// `-6,-5,-4,-3,-2,-1,1,2,3,4,5,6`), instead of the run's `walk.slopes_deg` and its slope
+        /// sweep (`walk.slope_sweep`; `--slope-sweep N` sweeps across these); walk.md says so.
+        /// Each slope starts 2 m ahead.
         #[arg(long, value_delimiter = ',', value_name = "DEG,...", allow_hyphen_values = true)]
         slopes: Option<Vec<f64>>,
-        /// Also walk onto N slopes spread evenly across the slope trials' range (the midpoints of
-        /// N equal steps from the least to the greatest of `walk.slopes_deg` or `--slopes`; 48
-        /// over the report's ±6°: every 0.25° from −5.875°), and report how many walk the whole
-        /// trial, with a 95 % interval and the ones that do not.
+        /// Walk onto N slopes spread evenly across the slope trials' range (the midpoints of N
+        /// equal steps from the least to the greatest of `walk.slopes_deg` or `--slopes`; 48 over
+        /// the report's ±6°: every 0.25° from −5.875°), and report how many walk the whole
+        /// trial, with a 95 % interval and the ones that do not, instead of the run's
+        /// `walk.slope_sweep` (0: none).
         #[arg(long, value_name = "N")]
         slope_sweep: Option<usize>,
         /// Give the free biped hip rotation joints and the controller a heading servo with these
@@ -379,7 +381,7 @@ struct FitArgs {
     experiment: Option<PathBuf>,
     /// Resume the run in this folder from its checkpoint. The run continues as its folder's
     /// config.toml says, so the flags that would make another run are refused with it.
-    #[arg(long, conflicts_with_all = ["experiment", "run_dir", "runs_dir", "seed", "generations", "population", "no_compare", "no_walk_step"])]
+    #[arg(long, conflicts_with_all = ["experiment", "run_dir", "runs_dir", "seed", "walk_seed", "generations", "population", "no_compare", "no_walk_step"])]
     resume: Option<PathBuf>,
     /// Folder that receives the run folder.
     #[arg(long, default_value = "runs")]
@@ -390,6 +392,10 @@ struct FitArgs {
     /// Override the config's seed.
     #[arg(long)]
     seed: Option<u64>,
+    /// Step (vi)'s own seed (`walk.ga_seed`): steps (i)-(v) as the run's seed draws them, step
+    /// (vi) on draws of this one.
+    #[arg(long, conflicts_with = "no_walk_step")]
+    walk_seed: Option<u64>,
     /// Override generations per step.
     #[arg(long)]
     generations: Option<u32>,
@@ -555,12 +561,15 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             if let Some(n) = sweep {
                 setup.sweep = walk_cmd::sweep_offsets(n)?;
             }
-            if let Some(v) = slopes {
-                setup.set_slopes(&v).map_err(|e| anyhow!("--slopes: {e}"))?;
+            if let Some(v) = &slopes {
+                setup.set_slopes(v).map_err(|e| anyhow!("--slopes: {e}"))?;
             }
-            if let Some(n) = slope_sweep {
+            match (slope_sweep, &slopes) {
                 // Across the slopes just set, if `--slopes` set them.
-                setup.slope_sweep = walk_cmd::slope_sweep_angles(n, &setup.exp.walk.slopes_deg)?;
+                (Some(n), _) => setup.slope_sweep = walk_cmd::slope_sweep_angles(n, &setup.exp.walk.slopes_deg).map_err(|e| anyhow!("--slope-sweep {n}: {e}"))?,
+                // `--slopes` alone: those slopes instead of the run's and its sweep (walk.slope_sweep).
+                (None, Some(_)) => setup.slope_sweep.clear(),
+                (None, None) => {}
             }
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
@@ -647,6 +656,9 @@ fn prepare(a: &FitArgs) -> Result<Prepared> {
     }
     if a.no_walk_step {
         exp.walk.drop_walk_step();
+    }
+    if let Some(s) = a.walk_seed {
+        exp.walk.ga_seed = Some(s);
     }
     exp.check().map_err(|e| anyhow!("experiment: {e}"))?;
     let base = a.experiment.as_deref().and_then(|p| p.parent()).map(|p| p.to_path_buf());

@@ -222,14 +222,14 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         settings,
         tuning,
         tuning_source,
-        exp,
         ground_half_width_m: None,
         sweep: SWEEP.to_vec(),
         heading_servo_set: false,
         solver_set_from: None,
         slope_lean_set_from: None,
         slopes_set_from: None,
-        slope_sweep: Vec::new(),
+        slope_sweep: slope_sweep_angles(exp.walk.slope_sweep, &exp.walk.slopes_deg).map_err(|e| anyhow!("walk.slope_sweep = {}: {e}", exp.walk.slope_sweep))?,
+        exp,
     })
 }
 
@@ -281,7 +281,7 @@ pub fn plan(s: &WalkSetup, seconds: Option<f64>) -> Result<Vec<PlannedTrial>> {
         add(format!("{SWEEP_LABEL} {:+.2} %", f * 100.0), base, true, None, false, 1.0 + f);
     }
     for &slope in &w.slopes_deg {
-        add(format!("slope {slope:+}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
+        add(format!("{SLOPE_LABEL} {slope:+}° from 2 m on, feedback"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
     }
     for &slope in &s.slope_sweep {
         add(format!("{SLOPE_SWEEP_LABEL} {slope:+.3}° from 2 m on"), WalkProblem { slope_deg: slope, ..base }, true, None, false, 1.0);
@@ -453,6 +453,8 @@ pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075,
 const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
 
 const SLOPE_SWEEP_LABEL: &str = "slope sweep, feedback,";
+/// The report's own slope trials' (`walk.slopes_deg`): "slope +3° from 2 m on, feedback".
+const SLOPE_LABEL: &str = "slope";
 
 /// The slope sweep's `n` angles, degrees (`biomim walk --slope-sweep N`): the midpoints of `n`
 /// equal steps across the slope trials' range (the least to the greatest of `slopes_deg`, the
@@ -461,17 +463,18 @@ const SLOPE_SWEEP_LABEL: &str = "slope sweep, feedback,";
 /// The report's five slopes sample too little: on a 0.25° grid over ±6° session 20's default
 /// walker fell on −0.75°, −0.5° and +4.75°, between slopes it walked (README, "Slopes drawn
 /// between"). 0: no sweep.
-pub fn slope_sweep_angles(n: usize, slopes_deg: &[f64]) -> Result<Vec<f64>> {
+/// The error says what is wrong; the caller names the flag or key.
+pub fn slope_sweep_angles(n: usize, slopes_deg: &[f64]) -> Result<Vec<f64>, String> {
     if n == 0 {
         return Ok(Vec::new());
     }
     if n > 400 {
-        return Err(anyhow!("--slope-sweep {n}: must be 1 to 400 slopes"));
+        return Err("must be 0 to 400 slopes".into());
     }
     let lo = slopes_deg.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = slopes_deg.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     if !(lo < hi) {
-        return Err(anyhow!("--slope-sweep {n}: the slope trials ({slopes_deg:?}) span no range to sweep; give two slopes or more (`--slopes`)"));
+        return Err(format!("the slope trials ({slopes_deg:?}) span no range to sweep: give two slopes or more"));
     }
     Ok((0..n).map(|k| lo + (hi - lo) * (k as f64 + 0.5) / n as f64).collect())
 }
@@ -762,24 +765,43 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         writeln!(md, "\n{line}")?;
     }
     if let Some(tr) = traces {
+        // The slope sweep's trials go to walk_slopes.png alone: 48 more lines over the others
+        // hid the pushes in walk_progress.png.
         let ends: Vec<(Progress, biomim_dashboards::walk_figures::TrialEnd)> = tr
             .progress
             .iter()
             .zip(rows)
+            .filter(|(_, r)| !r.trial.starts_with(SLOPE_SWEEP_LABEL))
             .map(|(p, r)| {
                 let m = &r.metrics;
                 (p.clone(), biomim_dashboards::walk_figures::TrialEnd { label: &r.trial, fell: m.fell, off_edge: m.off_ground, time_s: m.time_s, distance_m: m.distance_m })
             })
             .collect();
         // Four seconds from 10 s on: past the ramp-in and the first strides.
-        let files = biomim_dashboards::walk_figures::write_walk_figures(run_dir, &tr.gait, &tr.gait_label, GAIT_FROM_S, GAIT_WINDOW_S, &ends)?;
+        let slopes: Vec<biomim_dashboards::walk_figures::SlopePoint> = rows
+            .iter()
+            .filter(|r| r.trial.starts_with(SLOPE_LABEL) || r.trial.starts_with(SLOPE_SWEEP_LABEL))
+            .map(|r| {
+                let m = &r.metrics;
+                biomim_dashboards::walk_figures::SlopePoint {
+                    slope_deg: m.slope_deg,
+                    distance_m: m.distance_m,
+                    time_s: m.time_s,
+                    fell: m.fell,
+                    off_edge: m.off_ground,
+                    swept: r.trial.starts_with(SLOPE_SWEEP_LABEL),
+                }
+            })
+            .collect();
+        let files = biomim_dashboards::walk_figures::write_walk_figures(run_dir, &tr.gait, &tr.gait_label, GAIT_FROM_S, GAIT_WINDOW_S, &ends, &slopes)?;
         if !files.is_empty() {
             writeln!(md, "\nFigures:")?;
             for f in &files {
                 let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
                 let what = match name {
                     "walk_gait.png" => format!("{}, {GAIT_WINDOW_S:.0} s from {GAIT_FROM_S:.0} s on (or its last {GAIT_WINDOW_S:.0} s): each leg joint's angle against the CPG's target, the pelvis' and feet's headings, and the heel and toe contacts", tr.gait_label),
-                    "walk_progress.png" => "every trial's distance along the walk over time, each fall marked".to_string(),
+                    "walk_progress.png" => format!("every trial's distance along the walk over time, each fall marked{}", if s.slope_sweep.is_empty() { "" } else { " (but the slope sweep's)" }),
+                    "walk_slopes.png" => "every slope trial's distance walked and time upright against its slope (the report's slopes and the slope sweep's)".to_string(),
                     _ => String::new(),
                 };
                 writeln!(md, "- `{name}`: {what}")?;
@@ -1030,10 +1052,18 @@ mod tests {
         assert_eq!((a.len(), a[0], a[47]), (48, -5.875, 5.875));
         assert!(a.windows(2).all(|w| (w[1] - w[0] - 0.25).abs() < 1e-12) && !a.contains(&0.0));
         assert_eq!(slope_sweep_angles(2, &[4.0, -2.0]).unwrap(), vec![-0.5, 2.5], "the range whatever the order");
-        assert!(slope_sweep_angles(401, &report).unwrap_err().to_string().contains("--slope-sweep 401: must be 1 to 400"));
-        let e = slope_sweep_angles(8, &[3.0]).unwrap_err().to_string();
-        assert!(e.contains("--slope-sweep 8") && e.contains("span no range"), "{e}");
+        assert_eq!(slope_sweep_angles(401, &report).unwrap_err(), "must be 0 to 400 slopes");
+        assert_eq!(slope_sweep_angles(8, &[3.0]).unwrap_err(), "the slope trials ([3.0]) span no range to sweep: give two slopes or more");
         assert!(slope_sweep_angles(8, &[]).is_err());
+        // The config's key, named by the config check.
+        let (mut e, _, _) = crate::experiment::Experiment::load(None).unwrap();
+        e.walk.slope_sweep = 401;
+        assert_eq!(e.check().unwrap_err(), "walk.slope_sweep = 401: must be 0 to 400 slopes");
+        (e.walk.slope_sweep, e.walk.slopes_deg) = (8, vec![3.0, 3.0]);
+        assert_eq!(e.check().unwrap_err(), "walk.slope_sweep = 8: the slope trials ([3.0, 3.0]) span no range to sweep: give two slopes or more");
+        e.walk.slopes_deg = vec![];
+        e.walk.slope_sweep = 0;
+        e.check().unwrap();
     }
 
     /// walk.md's slope-sweep line counts the slopes walked and names each that is not, with why.

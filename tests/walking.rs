@@ -29,6 +29,8 @@ fn small_run_with(dir: &Path, edit: impl FnOnce(&mut toml::Value)) -> PathBuf {
         for k in ["seed_genome", "ga_pick_candidates", "ga_pick_trials", "hip_rotation", "ga_slope_deg", "ga_drawn_slopes", "ga_pick_drawn_slopes"] {
             t.remove(k);
         }
+        // The report's slope sweep, 3 slopes (the default's 48 since session 22).
+        t.insert("slope_sweep".into(), 3.into());
         edit(w);
     });
     let run_dir = dir.join("ga");
@@ -135,6 +137,7 @@ fn the_free_biped_walks_alike_over_the_bus() {
     assert_eq!(slope_rows.len(), 2, "{md}");
     assert!(slope_rows[0].starts_with("| slope -1.5° from 2 m on") && slope_rows[1].starts_with("| slope +2° from 2 m on"), "{slope_rows:?}");
     assert!(md.contains("**set by `biomim walk --slopes`**: -1.5°, +2° (the run's own: -6°, -3°, +0°, +3°, +6°)"), "{md}");
+    assert!(!md.contains("| slope sweep") && !md.contains("Slope sweep"), "`--slopes` alone walks no slope sweep (the run's walk.slope_sweep is 3)\n{md}");
     let mut bad = Proc::biomim(&dir, "walk-bad-slope", &["walk", &from, "--seconds", "1", "--slopes", "3,40"]);
     assert_ne!(bad.wait(Duration::from_secs(60)), 0);
     assert!(bad.stderr().contains("--slopes: a slope = 40 must be in [-30, 30]"), "{}", bad.logs());
@@ -437,18 +440,25 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     // (as `biomim run` walks it; three walkers in flight, a controller with the touch feed and
     // one without): the same report, bit for bit, and a recording the rerun CLI reads.
     let in_process = read(&ga.join("walk.json"));
-    // Its figures: a gait window (angles against targets, the contacts) and every trial's
-    // distance over time, named in the report.
-    assert!(md.contains("`walk_gait.png`") && md.contains("`walk_progress.png`"), "{md}");
-    let figures: Vec<Vec<u8>> = ["walk_gait.png", "walk_progress.png"].iter().map(|f| std::fs::read(ga.join(f)).unwrap_or_default()).collect();
-    for (f, b) in ["walk_gait.png", "walk_progress.png"].iter().zip(&figures) {
+    // The run's slope sweep (walk.slope_sweep = 3 across its slopes' ±6°): three more slope
+    // trials at -4°, 0° and +4°, walk.md's line on them.
+    let swept: Vec<f64> =
+        v["rows"].as_array().unwrap().iter().filter(|r| r["trial"].as_str().unwrap().starts_with("slope sweep")).map(|r| r["metrics"]["slope_deg"].as_f64().unwrap()).collect();
+    assert_eq!(swept, [-4.0, 0.0, 4.0], "{v}");
+    assert!(md.lines().any(|l| l.starts_with("Slope sweep (feedback, onto 3 slopes from 2 m on, evenly from -4.000° to +4.000°")), "{md}");
+    // Its figures: a gait window (angles against targets, the contacts), every trial's
+    // distance over time, and the slope trials' distance and time upright, named in the report.
+    const FIGURES: [&str; 3] = ["walk_gait.png", "walk_progress.png", "walk_slopes.png"];
+    assert!(FIGURES.iter().all(|f| md.contains(&format!("`{f}`"))), "{md}");
+    let figures: Vec<Vec<u8>> = FIGURES.iter().map(|f| std::fs::read(ga.join(f)).unwrap_or_default()).collect();
+    for (f, b) in FIGURES.iter().zip(&figures) {
         assert!(b.len() > 10_000 && b.starts_with(b"\x89PNG"), "{f}: {} bytes", b.len());
     }
     let mut p = Proc::biomim(&dir, "walk-bus", &["walk", &from, "--seconds", "2", "--over-bus", "--in-flight", "3"]);
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     assert!(p.stderr().contains("(over the bus)"), "{}", p.logs());
     assert_eq!(read(&ga.join("walk.json")), in_process, "the walking experiment over the bus differs from the in-process one");
-    for (f, b) in ["walk_gait.png", "walk_progress.png"].iter().zip(&figures) {
+    for (f, b) in FIGURES.iter().zip(&figures) {
         assert!(std::fs::read(ga.join(f)).unwrap_or_default() == *b, "{f} over the bus differs from the in-process one");
     }
     let rrd_s = ga.join("walk.rrd").display().to_string();

@@ -1,8 +1,9 @@
 //! The walking experiment's figures (issue 3, "a table in the run's report, and figures"):
 //! `walk_gait.png`, four seconds of the flat walk with feedback (each leg joint's angle against
 //! its CPG target, the pelvis' and feet's headings, and the gait diagram of the heel and toe
-//! contacts), and `walk_progress.png`,
-//! every trial's distance along the walk over time, each fall marked where it happened.
+//! contacts), `walk_progress.png`, every trial's distance along the walk over time, each fall
+//! marked where it happened, and `walk_slopes.png`, every slope trial's distance and time upright
+//! against its slope (the report's slopes and the slope sweep's, `walk.slope_sweep`).
 //! Fed tick by tick from the in-process loop or from the simulator service's observer.
 
 use anyhow::{anyhow, Result};
@@ -77,13 +78,33 @@ pub struct TrialEnd<'a> {
     pub distance_m: f64,
 }
 
+/// One slope trial for `walk_slopes.png`: its slope, how far and how long it walked, how it
+/// ended, and whether it is one of the slope sweep's (else one of the report's own slopes).
+pub struct SlopePoint {
+    pub slope_deg: f64,
+    pub distance_m: f64,
+    pub time_s: f64,
+    pub fell: bool,
+    pub off_edge: bool,
+    pub swept: bool,
+}
+
 const JOINT_NAMES: [&str; 3] = ["hip flexion", "knee flexion", "ankle dorsiflexion"];
 const RIGHT: RGBColor = RGBColor(31, 119, 180);
 const LEFT: RGBColor = RGBColor(255, 127, 14);
 
 /// Writes `walk_gait.png` (the window `window_s` long from `from_s`, or the trace's last
-/// `window_s` when it is shorter) and `walk_progress.png` into `dir`.
-pub fn write_walk_figures(dir: &Path, gait: &GaitTrace, gait_label: &str, from_s: f64, window_s: f64, progress: &[(Progress, TrialEnd)]) -> Result<Vec<PathBuf>> {
+/// `window_s` when it is shorter), `walk_progress.png` and, with two slope trials or more,
+/// `walk_slopes.png` into `dir`.
+pub fn write_walk_figures(
+    dir: &Path,
+    gait: &GaitTrace,
+    gait_label: &str,
+    from_s: f64,
+    window_s: f64,
+    progress: &[(Progress, TrialEnd)],
+    slopes: &[SlopePoint],
+) -> Result<Vec<PathBuf>> {
     crate::report::ensure_font()?;
     let mut written = Vec::new();
     if !gait.t.is_empty() {
@@ -94,6 +115,11 @@ pub fn write_walk_figures(dir: &Path, gait: &GaitTrace, gait_label: &str, from_s
     if !progress.is_empty() {
         let p = dir.join("walk_progress.png");
         progress_figure(&p, progress).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+        written.push(p);
+    }
+    if slopes.len() >= 2 {
+        let p = dir.join("walk_slopes.png");
+        slopes_figure(&p, slopes).map_err(|e| anyhow!("{}: {e}", p.display()))?;
         written.push(p);
     }
     Ok(written)
@@ -220,6 +246,41 @@ fn progress_figure(path: &Path, trials: &[(Progress, TrialEnd)]) -> DrawResult {
     Ok(())
 }
 
+/// Two panels over the slope (degrees, uphill positive): the distance walked and the time
+/// upright. The sweep's trials are dots, the report's own slopes squares; a fall is red (orange
+/// off the ground's edge) and a cross.
+fn slopes_figure(path: &Path, pts: &[SlopePoint]) -> DrawResult {
+    let (lo, hi) = pts.iter().fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.slope_deg), b.max(p.slope_deg)));
+    let pad = ((hi - lo) * 0.03).max(0.1);
+    let d1 = pts.iter().map(|p| p.distance_m).fold(1.0, f64::max);
+    let t1 = pts.iter().map(|p| p.time_s).fold(1.0, f64::max);
+    let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n_swept = pts.iter().filter(|p| p.swept).count();
+    let falls = pts.iter().filter(|p| p.fell).count();
+    let root = root.titled(
+        &format!("Slope trials: {} of {} stay up (dots: the sweep's {n_swept}; squares: the report's slopes; red ×: a fall, orange: off the edge)", pts.len() - falls, pts.len()),
+        ("sans-serif", 18),
+    )?;
+    let (top, bottom) = root.split_vertically(390);
+    let fell_colour = |p: &SlopePoint| if p.off_edge { RGBColor(255, 127, 14) } else { RGBColor(214, 39, 40) };
+    for (area, y1, desc, value) in [(&top, d1 * 1.08, "distance walked (m)", 0usize), (&bottom, t1 * 1.08, "time upright (s)", 1)] {
+        let mut chart = ChartBuilder::on(area).margin(12).x_label_area_size(35).y_label_area_size(55).build_cartesian_2d((lo - pad)..(hi + pad), 0.0..y1)?;
+        chart.configure_mesh().light_line_style(RGBColor(238, 238, 238)).x_desc("slope (°, uphill positive)").y_desc(desc).draw()?;
+        let y = |p: &SlopePoint| if value == 0 { p.distance_m } else { p.time_s };
+        chart.draw_series(pts.iter().filter(|p| p.swept && !p.fell).map(|p| Circle::new((p.slope_deg, y(p)), 3, RIGHT.filled())))?;
+        chart.draw_series(pts.iter().filter(|p| !p.swept).map(|p| {
+            Rectangle::new(
+                [(p.slope_deg - pad * 0.4, y(p) - y1 * 0.012), (p.slope_deg + pad * 0.4, y(p) + y1 * 0.012)],
+                if p.fell { fell_colour(p).stroke_width(2) } else { BLACK.stroke_width(2) },
+            )
+        }))?;
+        chart.draw_series(pts.iter().filter(|p| p.fell).map(|p| Cross::new((p.slope_deg, y(p)), 6, fell_colour(p).stroke_width(2))))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -280,8 +341,20 @@ mod tests {
             (p.clone(), TrialEnd { label: "flat, feedback", fell: false, off_edge: false, time_s: 6.0, distance_m: 7.7 }),
             (p, TrialEnd { label: "slope +3° from 2 m on, feedback", fell: true, off_edge: true, time_s: 5.99, distance_m: 7.7 }),
         ];
-        let files = write_walk_figures(&dir, &g, "flat, feedback", 1.0, 4.0, &ends).unwrap();
-        assert_eq!(files.len(), 2);
+        let files = write_walk_figures(&dir, &g, "flat, feedback", 1.0, 4.0, &ends, &[]).unwrap();
+        assert_eq!(files.len(), 2, "no slope figure without slope trials");
+        let slopes: Vec<SlopePoint> = (0..10)
+            .map(|k| SlopePoint {
+                slope_deg: -4.5 + k as f64,
+                distance_m: 60.0 - k as f64,
+                time_s: if k == 3 { 8.0 } else { 60.0 },
+                fell: k == 3,
+                off_edge: false,
+                swept: k % 2 == 0,
+            })
+            .collect();
+        let files = write_walk_figures(&dir, &g, "flat, feedback", 1.0, 4.0, &ends, &slopes).unwrap();
+        assert_eq!(files.iter().map(|f| f.file_name().unwrap().to_str().unwrap()).collect::<Vec<_>>(), ["walk_gait.png", "walk_progress.png", "walk_slopes.png"]);
         for f in files {
             let bytes = std::fs::read(&f).unwrap();
             assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"), "{}: {} bytes", f.display(), bytes.len());

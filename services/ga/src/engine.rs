@@ -170,6 +170,13 @@ pub struct WalkStep {
     /// its walker ([`PickConfig`]). None: the GA's best of the last generation, as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pick: Option<PickConfig>,
+    /// Step (vi)'s own random seed (`walk.ga_seed`), in place of the fit's [`FitConfig::seed`]
+    /// for this step's stream and its draws of trials (generations' and the pick's), mixed by
+    /// SplitMix64 (`StagedFit::stream_seed`): runs that share steps (i)-(v) bit for bit can then
+    /// repeat step (vi) on other draws, to tell what a setting of the step does from one draw's
+    /// luck. None: the fit's seed, every run before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
 }
 
 /// Step (vi)'s final pick. The GA ranks a generation on one draw of a few trials (3 start speeds
@@ -629,6 +636,18 @@ impl StagedFit {
         }
     }
 
+    /// The seed of a step's stream: step (vi)'s own (`walk.ga_seed`) where given, else the fit's.
+    /// Step (vi)'s own goes through one SplitMix64 step first: the trial draws below take
+    /// `seed ^ hash` and set its lowest bit, so two seeds that differ in that bit alone (2 and
+    /// 3) would draw the same pick trials, and half of the generations' (the run's own seed has
+    /// that property, kept so that no earlier run changes).
+    fn stream_seed(&self, step: StepId) -> u64 {
+        match (step, self.config.walk.as_ref().and_then(|w| w.seed)) {
+            (StepId::Walk, Some(mut s)) => biomim_rng::splitmix64(&mut s),
+            _ => self.config.seed,
+        }
+    }
+
     /// The initial population of scheduled step `pos` (paper, step (ii)): inherited genes at
     /// their parent's value + U(−p, p), new genes uniform over the code.
     fn start_step(&mut self, pos: usize) {
@@ -641,7 +660,7 @@ impl StagedFit {
         let sched = self.schedule[pos].clone();
         // Each step draws from its own stream, seeded by (seed, label): the main chain's result
         // does not depend on whether the structure comparisons ran before it.
-        self.rng = Rng::seed(self.config.seed ^ fnv1a(&sched.label));
+        self.rng = Rng::seed(self.stream_seed(sched.step) ^ fnv1a(&sched.label));
         let base = self.parent_params(pos);
         let fitted: BTreeSet<usize> = self.inherited_slots(pos).into_iter().collect();
         self.plan = plan_for(&self.config, &sched);
@@ -711,9 +730,9 @@ impl StagedFit {
     /// generation's formula gives but by a 64-bit coincidence, whether or not the generations
     /// draw theirs.
     fn draw_trials(&mut self) {
-        let label = &self.schedule[self.pos].label;
-        let draw = (self.config.seed ^ fnv1a(label)).wrapping_add((self.generation as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)) | 1;
-        let pick_draw = (self.config.seed ^ fnv1a(&format!("{label} pick"))) | 1;
+        let (label, seed) = (&self.schedule[self.pos].label, self.stream_seed(self.schedule[self.pos].step));
+        let draw = (seed ^ fnv1a(label)).wrapping_add((self.generation as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)) | 1;
+        let pick_draw = (seed ^ fnv1a(&format!("{label} pick"))) | 1;
         let pick = self.picking.as_ref().and(self.pick_config());
         if let Some(w) = self.problem.walk.as_mut() {
             match pick {
