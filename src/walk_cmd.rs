@@ -204,7 +204,8 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
                 String::new()
             };
             let path = if w.ga_path_m_per_m > 0.0 { format!(", every trial losing {} m of credit per metre it strayed from its line", w.ga_path_m_per_m) } else { String::new() };
-            let source = format!("GA step (vi){note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}");
+            let seed = w.ga_seed.map(|s| format!(" on its own seed {s} (`walk.ga_seed`)")).unwrap_or_default();
+            let source = format!("GA step (vi){seed}{note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
@@ -925,6 +926,27 @@ mod tests {
         assert!(e.contains("winner 0 of 0 candidates"), "{e}");
         let e = pick_note(Some(&vi(serde_json::json!({ "trials": "many" })))).unwrap_err().to_string();
         assert!(e.contains("invalid type"), "{e}");
+    }
+
+    /// walk.md's tuning line names step (vi)'s own seed where the run had one (`--walk-seed`),
+    /// and the config's slope sweep becomes the setup's.
+    #[test]
+    fn the_report_names_step_vi_s_own_seed_and_takes_the_configs_slope_sweep() {
+        let (mut e, _, _) = Experiment::load(None).unwrap();
+        let hex = e.walk.seed_genome.clone().unwrap();
+        let params = vec![0.1; biomim_cpg::biped::SLOT_COUNT];
+        let setup = |e: &Experiment| setup_from_parts(e.clone(), params.clone(), Some(StepViGenome::given(&hex, "a test".into())), Path::new("t")).unwrap();
+        let plain = setup(&e);
+        assert!(plain.tuning_source.starts_with("GA step (vi) (a genome given"), "{}", plain.tuning_source);
+        assert_eq!((plain.slope_sweep.len(), plain.slope_sweep[0]), (48, -5.875), "the default config's sweep");
+        (e.walk.ga_seed, e.walk.slope_sweep) = (Some(5), 0);
+        let seeded = setup(&e);
+        assert!(seeded.tuning_source.starts_with("GA step (vi) on its own seed 5 (`walk.ga_seed`) (a genome given"), "{}", seeded.tuning_source);
+        assert!(seeded.slope_sweep.is_empty());
+        e.walk.slopes_deg = vec![2.0];
+        e.walk.slope_sweep = 4;
+        let err = setup_from_parts(e, params.clone(), None, Path::new("t")).err().unwrap().to_string();
+        assert!(err.starts_with("walk.slope_sweep = 4: the slope trials ([2.0]) span no range"), "{err}");
     }
 
     /// `biomim walk RUN --best-so-far`: a run stopped in step (vi) walks the last ended
