@@ -457,7 +457,7 @@ const SLOPE_SWEEP_LABEL: &str = "slope sweep, feedback,";
 /// The report's own slope trials' (`walk.slopes_deg`): "slope +3° from 2 m on, feedback".
 const SLOPE_LABEL: &str = "slope";
 
-/// The slope sweep's `n` angles, degrees (`biomim walk --slope-sweep N`): the midpoints of `n`
+/// The slope sweep's `n` angles, degrees (`walk.slope_sweep`, `biomim walk --slope-sweep N`): the midpoints of `n`
 /// equal steps across the slope trials' range (the least to the greatest of `slopes_deg`, the
 /// report's −6° to +6° by default), so none is an end of the range, nor, for even `n` over a
 /// range symmetric about 0, flat ground.
