@@ -694,7 +694,12 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     )?;
     if let Some(run) = &s.slopes_set_from {
         let list = |v: &[f64]| if v.is_empty() { "none".to_string() } else { v.iter().map(|d| format!("{d:+}°")).collect::<Vec<_>>().join(", ") };
-        writeln!(md, "The slope trials' angles were **set by `biomim walk --slopes`**: {} (the run's own: {}).\n", list(&s.exp.walk.slopes_deg), list(run))?;
+        // `--slopes` alone walks no sweep: say so where the run has one.
+        let sweep = match (s.exp.walk.slope_sweep, s.slope_sweep.len()) {
+            (n, 0) if n > 0 => format!("; the run's slope sweep of {n} (`walk.slope_sweep`) not walked"),
+            _ => String::new(),
+        };
+        writeln!(md, "The slope trials' angles were **set by `biomim walk --slopes`**: {} (the run's own: {}){sweep}.\n", list(&s.exp.walk.slopes_deg), list(run))?;
     }
     writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | heading range (°) | sideways (m) |")?;
     writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;

@@ -136,7 +136,10 @@ fn the_free_biped_walks_alike_over_the_bus() {
     let slope_rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| slope")).collect();
     assert_eq!(slope_rows.len(), 2, "{md}");
     assert!(slope_rows[0].starts_with("| slope -1.5° from 2 m on") && slope_rows[1].starts_with("| slope +2° from 2 m on"), "{slope_rows:?}");
-    assert!(md.contains("**set by `biomim walk --slopes`**: -1.5°, +2° (the run's own: -6°, -3°, +0°, +3°, +6°)"), "{md}");
+    assert!(
+        md.contains("**set by `biomim walk --slopes`**: -1.5°, +2° (the run's own: -6°, -3°, +0°, +3°, +6°); the run's slope sweep of 3 (`walk.slope_sweep`) not walked."),
+        "{md}"
+    );
     assert!(!md.contains("| slope sweep") && !md.contains("Slope sweep"), "`--slopes` alone walks no slope sweep (the run's walk.slope_sweep is 3)\n{md}");
     let mut bad = Proc::biomim(&dir, "walk-bad-slope", &["walk", &from, "--seconds", "1", "--slopes", "3,40"]);
     assert_ne!(bad.wait(Duration::from_secs(60)), 0);
