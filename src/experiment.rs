@@ -1067,7 +1067,7 @@ mod tests {
     }
 
     /// The default config since session 21 (experiments/paper.toml) is drawnslopes.toml but for
-    /// its name: step (vi) trains on ±6° and 2 slopes drawn between a generation, its pick on 12
+    /// its name and (since session 22) its report's slope sweep: step (vi) trains on ±6° and 2 slopes drawn between a generation, its pick on 12
     /// more, for 2 generations from the slopelean run's walker (README, "The default walker
     /// (session 21)"), no slope lean. Session 20's default is slopes6b.toml, session 19's
     /// slopes5.toml.

@@ -454,7 +454,8 @@ pub const SWEEP: [f64; 8] = [-0.0175, -0.0125, -0.0075, -0.0025, 0.0025, 0.0075,
 const SWEEP_LABEL: &str = "flat, feedback, start-speed sweep";
 
 const SLOPE_SWEEP_LABEL: &str = "slope sweep, feedback,";
-/// The report's own slope trials' (`walk.slopes_deg`): "slope +3° from 2 m on, feedback".
+/// The report's own slope trials' (`walk.slopes_deg`): "slope +3° from 2 m on, feedback"; the
+/// sweep's [`SLOPE_SWEEP_LABEL`] starts with it.
 const SLOPE_LABEL: &str = "slope";
 
 /// The slope sweep's `n` angles, degrees (`walk.slope_sweep`, `biomim walk --slope-sweep N`): the midpoints of `n`
@@ -786,7 +787,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         // Four seconds from 10 s on: past the ramp-in and the first strides.
         let slopes: Vec<biomim_dashboards::walk_figures::SlopePoint> = rows
             .iter()
-            .filter(|r| r.trial.starts_with(SLOPE_LABEL) || r.trial.starts_with(SLOPE_SWEEP_LABEL))
+            // The report's slopes and the sweep's ("slope sweep, …" starts with "slope" too).
+            .filter(|r| r.trial.starts_with(SLOPE_LABEL))
             .map(|r| {
                 let m = &r.metrics;
                 biomim_dashboards::walk_figures::SlopePoint {
@@ -1096,6 +1098,8 @@ mod tests {
     /// walk.md's slope-sweep line counts the slopes walked and names each that is not, with why.
     #[test]
     fn the_slope_sweep_line_names_what_does_not_walk() {
+        // walk_slopes.png takes every row whose label starts with SLOPE_LABEL, the sweep's too.
+        assert!(SLOPE_SWEEP_LABEL.starts_with(SLOPE_LABEL));
         let row = |deg: f64, m: TrialMetrics| WalkRow { trial: format!("{SLOPE_SWEEP_LABEL} {deg:+.3}° from 2 m on"), metrics: TrialMetrics { slope_deg: deg, ..m } };
         let flat = WalkRow { trial: "flat, feedback".into(), metrics: trial(false, 60.0, 55, 1.44) };
         assert_eq!(slope_sweep_line(&[flat.clone()]), None, "no sweep, no line");
