@@ -686,7 +686,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     let half_width = ground_half_width(s);
     writeln!(
         md,
-        "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); its range is how far it swung over the trial (max − min, turns past ±180° counted whole; the gait data's pelvis rotates over 8.8°, Schwartz et al. 2008); sideways is its largest offset from the line.\n",
+        "The ground is {:.0} m wide, the walk's line down its middle{}: a walk that drifts {half_width:.0} m sideways steps off its edge and falls, marked *off the edge* below (a fall of the walk's course, not of its gait on the ground). Distance is along the line (+X). Heading is the pelvis' at the end (0°: along the line); its range is how far it swung over the trial (max − min, turns past ±180° counted whole), slow turns and all; the pelvis rotation is that range within a stride (right heel strike to the next), the mean over the strides after the first: the figure of the gait data's pelvis, which rotates over 8.9° a stride at free speed (12.8° fast; Schwartz et al. 2008); sideways is its largest offset from the line.\n",
         2.0 * half_width,
         match s.ground_half_width_m {
             Some(_) => format!(" (set by --ground-half-width; step (vi) scored its genomes on a {:.0} m wide one)", 2.0 * s.exp.walk.ground_half_width_m),
@@ -702,14 +702,14 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         };
         writeln!(md, "The slope trials' angles were **set by `biomim walk --slopes`**: {} (the run's own: {}){sweep}.\n", list(&s.exp.walk.slopes_deg), list(run))?;
     }
-    writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | heading range (°) | sideways (m) |")?;
-    writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(md, "| trial | pushed | fell | time (s) | distance (m) | speed (m/s) | strides | stride period (s) | stride length (m) | cost of transport | heading (°) | heading range (°) | pelvis rotation (°) | sideways (m) |")?;
+    writeln!(md, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let num = |x: f64, d: usize| if x.is_finite() { format!("{x:.d$}") } else { "–".into() };
     for r in rows {
         let m = &r.metrics;
         writeln!(
             md,
-            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {:.2} |",
+            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} | {} | {:.0} | {:.0} | {} | {:.2} |",
             r.trial,
             if r.trial.starts_with("push") {
                 if m.pushed {
@@ -734,6 +734,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             num(m.cost_of_transport, 2),
             m.heading_end_rad.to_degrees(),
             m.heading_range_rad.to_degrees(),
+            num(m.pelvis_rotation_rad.to_degrees(), 1),
             m.sideways_max_m
         )?;
     }
@@ -1042,6 +1043,7 @@ mod tests {
             heading_end_rad: 0.0,
             sideways_max_m: 0.0,
             heading_range_rad: 0.0,
+            pelvis_rotation_rad: f64::NAN,
             off_ground: false,
         }
     }

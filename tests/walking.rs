@@ -468,7 +468,17 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let mut verify = Proc::spawn(&dir, "rerun-verify-walk", &venv_bin("rerun"), &["rrd", "verify", &rrd_s]);
     assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());
     // The report states its ground's width, and every trial's heading and sideways offset.
-    assert!(md.contains("The ground is 40 m wide") && md.contains("| heading (°) | heading range (°) | sideways (m) |"), "{md}");
+    assert!(md.contains("The ground is 40 m wide") && md.contains("| heading (°) | heading range (°) | pelvis rotation (°) | sideways (m) |"), "{md}");
+    // The pelvis rotation within a stride: a number once two strides follow the first, within
+    // the trial's heading range; none (null) before.
+    for r in v["rows"].as_array().unwrap() {
+        let m = &r["metrics"];
+        match (m["strides"].as_u64().unwrap() >= 2, m["pelvis_rotation_rad"].as_f64()) {
+            (true, Some(x)) => assert!(x >= 0.0 && x <= m["heading_range_rad"].as_f64().unwrap() + 1e-12, "{r}"),
+            (false, None) => {}
+            _ => panic!("pelvis rotation against strides: {r}"),
+        }
+    }
     assert!(sweep.iter().all(|r| r["metrics"]["sideways_max_m"].as_f64().is_some_and(|x| x >= 0.0) && r["metrics"]["off_ground"] == false), "{v}");
     // A wider ground and a 5-start sweep on the command line, said in the report; bad values
     // are named errors.

@@ -39,7 +39,8 @@
 //! # Heading servo (free mode with hip rotation; beyond the paper)
 //! Without a hip rotation joint the pelvis' yaw is the stance foot's, and nothing turns the
 //! walker back when its feet slip round: the default walker's heading swung over 108° in its
-//! 60 s (`walk.md`, "heading range"), against the gait data's 8.8°. A biped with hip rotation
+//! 60 s (`walk.md`, "heading range"), where the gait data's pelvis rotates over 8.9° within a
+//! stride (`walk.md`'s "pelvis rotation" is that figure of a walk). A biped with hip rotation
 //! (`hip_rotation`; external positive, so a foot's heading is ψ + s_j·r_j with s_r = +1,
 //! s_l = −1) gets, with ψ the pelvis' heading (toward −Z positive) and the wanted heading
 //! ψ* = clamp(k_s·z, ±[`MAX_STEER_RAD`]) (z the pelvis' offset from the walk's line, +Z

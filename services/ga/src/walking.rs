@@ -366,6 +366,7 @@ mod tests {
             heading_end_rad: 0.0,
             sideways_max_m: 0.0,
             heading_range_rad: 0.0,
+            pelvis_rotation_rad: f64::NAN,
             off_ground: false,
         };
         // A walker: 17 m in 46 strides, upright at 60 s: 17 + 30 + 10.

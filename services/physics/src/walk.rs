@@ -61,16 +61,29 @@ pub struct TrialMetrics {
     pub sideways_max_m: f64,
     /// How far the pelvis' heading swung over the trial: the range (max − min) of its heading,
     /// unwrapped tick to tick so that a turn past ±180° counts as the turn it is, rad. The
-    /// default walker's flat walk weaves between −54° and +54° (README, session 10); in the gait
-    /// data the pelvis rotates −4.4° to +4.4° over a stride (Schwartz et al. 2008). The figure
-    /// to compare a hip rotation joint against.
+    /// default walker's flat walk weaves between −54° and +54° (README, session 10). It holds
+    /// the walk's slow turns as well as its swing within a stride: the figure to compare with
+    /// the gait data's pelvis is [`Self::pelvis_rotation_rad`].
     #[serde(default)]
     pub heading_range_rad: f64,
+    /// The pelvis' rotation within a stride: the range (max − min) of its unwrapped heading from
+    /// one right heel strike to the next, the mean over the strides after the first (as the
+    /// stride period's), rad; NaN with fewer than two such strides. The gait data's pelvis
+    /// rotation is this range over the gait cycle (Schwartz et al. 2008, `data/gait`: 8.9° at
+    /// free speed, 12.8° fast), where [`Self::heading_range_rad`] also holds the walk's slow
+    /// turns over the whole trial. Absent from a file (walk.json before session 23): NaN.
+    #[serde(default = "unknown")]
+    pub pelvis_rotation_rad: f64,
     /// Whether a foot went past the ground's side edge (`BipedConfig::ground_half_width_m`): a
     /// fall after it is the walk leaving the world, not the gait failing on it. The 40 m wide
     /// ground of every run so far ended 6 of the default walker's 21 trials so (session 9).
     #[serde(default)]
     pub off_ground: bool,
+}
+
+/// A metric a file written before it does not hold.
+fn unknown() -> f64 {
+    f64::NAN
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -296,6 +309,12 @@ pub struct TrialMonitor {
     heading_unwrapped: f64,
     heading_min: f64,
     heading_max: f64,
+    /// The unwrapped heading's least and greatest values since the last right heel strike, and
+    /// the sum and count of the completed strides' ranges after the first stride (rad).
+    stride_heading_min: f64,
+    stride_heading_max: f64,
+    stride_rotation_sum: f64,
+    stride_rotations: u32,
     ground_half_width_m: f64,
     off_ground: bool,
 }
@@ -319,6 +338,10 @@ impl TrialMonitor {
             heading_unwrapped: h0,
             heading_min: h0,
             heading_max: h0,
+            stride_heading_min: h0,
+            stride_heading_max: h0,
+            stride_rotation_sum: 0.0,
+            stride_rotations: 0,
             ground_half_width_m,
             off_ground: false,
         }
@@ -329,11 +352,6 @@ impl TrialMonitor {
         for i in 0..9 {
             self.work_j += (s.torques[i] * s.velocities[i]).abs() * dt;
         }
-        let right = s.feet[0].any();
-        if right && !self.prev_right {
-            self.strikes.push((s.time_s, s.pelvis_pos[0]));
-        }
-        self.prev_right = right;
         self.time_s = s.time_s;
         self.x = s.pelvis_pos[0];
         self.sideways_max_m = self.sideways_max_m.max((s.pelvis_pos[2] - self.start_z).abs());
@@ -345,8 +363,24 @@ impl TrialMonitor {
         let turn = biomim_protocol::physics::wrap_angle(h - self.heading);
         self.heading = h;
         self.heading_unwrapped += turn;
-        self.heading_min = self.heading_min.min(self.heading_unwrapped);
-        self.heading_max = self.heading_max.max(self.heading_unwrapped);
+        let hu = self.heading_unwrapped;
+        self.heading_min = self.heading_min.min(hu);
+        self.heading_max = self.heading_max.max(hu);
+        self.stride_heading_min = self.stride_heading_min.min(hu);
+        self.stride_heading_max = self.stride_heading_max.max(hu);
+        let right = s.feet[0].any();
+        if right && !self.prev_right {
+            // A stride ends at this strike (its heading counted in both strides it joins); the
+            // first one, from the first strike, is left out, as the stride period leaves it.
+            if self.strikes.len() >= 2 {
+                self.stride_rotation_sum += self.stride_heading_max - self.stride_heading_min;
+                self.stride_rotations += 1;
+            }
+            self.stride_heading_min = hu;
+            self.stride_heading_max = hu;
+            self.strikes.push((s.time_s, s.pelvis_pos[0]));
+        }
+        self.prev_right = right;
         // A sole's side past the edge (the feet are 0.05 m half-wide, `FOOT_HALF_WIDTH_M`).
         if s.ankles.iter().any(|a| a[2].abs() + biomim_sim_biped::FOOT_HALF_WIDTH_M > self.ground_half_width_m) {
             self.off_ground = true;
@@ -384,6 +418,7 @@ impl TrialMonitor {
             heading_end_rad: self.heading,
             sideways_max_m: self.sideways_max_m,
             heading_range_rad: self.heading_max - self.heading_min,
+            pelvis_rotation_rad: if self.stride_rotations > 0 { self.stride_rotation_sum / self.stride_rotations as f64 } else { f64::NAN },
             off_ground: self.off_ground,
         }
     }
@@ -480,6 +515,50 @@ mod tests {
         let turn: Vec<f64> = (0..=40).map(|k| k as f64 * 5.0).collect();
         assert!((range(&turn) - 200.0).abs() < 1e-6, "{}", range(&turn));
         assert_eq!(range(&[]), 0.0);
+    }
+
+    /// The pelvis' rotation within a stride: a weave of ±6° a stride gives 12° whatever the walk's
+    /// slow turn (which the trial's heading range holds), the first stride (from the first
+    /// strike) is left out, and fewer than two later strides give none (NaN).
+    #[test]
+    fn the_pelvis_rotation_is_the_heading_range_within_a_stride() {
+        let cfg = BipedConfig { mode: Mode::Free, ..BipedConfig::default() };
+        let mut s0 = Biped::new(cfg).unwrap().state();
+        s0.feet = Default::default();
+        // Ticks of 10 ms, strides of 1 s: the right foot down for the first 0.3 s of each, so
+        // strikes at ticks 1, 100, 200, ...; a swing of ±20° in the first stride, ±6° after,
+        // and `turn_deg_s` of slow turn throughout.
+        let walk = |ticks: u32, turn_deg_s: f64| {
+            let mut m = TrialMonitor::new(&s0, 70.0, 20.0);
+            let mut s = s0.clone();
+            for k in 1..=ticks {
+                let t = k as f64 * 0.01;
+                let swing = if k < 100 { 20.0 } else { 6.0 };
+                let h = swing * (std::f64::consts::TAU * t).sin() + turn_deg_s * t;
+                let half = (h / 2.0).to_radians();
+                s.pelvis_rot = [0.0, half.sin(), 0.0, half.cos()];
+                s.time_s = t;
+                s.feet[0].heel = k % 100 < 30;
+                m.update(&s, 0.01);
+            }
+            let cfg = TrialConfig { duration_s: 1.0, warm_up_s: 0.0, ramp_s: 0.0, biped: BipedConfig::default(), feedback: Feedback::default(), push: None };
+            m.metrics(&cfg, false)
+        };
+        let weave = walk(2000, 0.0);
+        assert_eq!(weave.strides, 20);
+        let deg = weave.pelvis_rotation_rad.to_degrees();
+        assert!((deg - 12.0).abs() < 0.05, "{deg}");
+        assert!((weave.heading_range_rad.to_degrees() - 40.0).abs() < 0.05, "the first stride's swing is the trial's");
+        // 3°/s over 20 s: 60° of turn in the trial's range; within a stride the weave's trough
+        // comes half a stride after its crest, 1.5° further round, so the stride's range is
+        // about 12 − 1.5 (10.536°, the extremes a little off the quarter strides).
+        let turning = walk(2000, 3.0);
+        let deg = turning.pelvis_rotation_rad.to_degrees();
+        assert!((10.50..=10.56).contains(&deg), "{deg}");
+        assert!(turning.heading_range_rad.to_degrees() > 60.0, "{turning:?}");
+        // Strikes at ticks 1 and 100 and 200: the one stride after the first.
+        assert!((walk(200, 0.0).pelvis_rotation_rad.to_degrees() - 12.0).abs() < 0.05);
+        assert!(walk(199, 0.0).pelvis_rotation_rad.is_nan());
     }
 
     /// Heading and sideways offset are tracked, and a fall after a sole's side went past the
