@@ -394,8 +394,9 @@ impl Experiment {
         Ok(())
     }
 
-    /// The staged-fit configuration, reading the gait data. `base` resolves a relative CSV path.
-    pub fn fit_config(&self, base: Option<&Path>) -> Result<FitConfig> {
+    /// The gait data's targets for the network's joints (`[gait]`: the CSV, embedded when
+    /// empty, its speed and stride period). `base` resolves a relative CSV path.
+    pub fn gait_targets(&self, base: Option<&Path>) -> Result<biomim_protocol::ga::TargetSet> {
         let (csv, name) = if self.gait.csv.is_empty() {
             (EMBEDDED_CSV.to_string(), "data/gait/schwartz2008_joint_angles.csv (embedded)".to_string())
         } else {
@@ -405,7 +406,12 @@ impl Experiment {
             };
             (std::fs::read_to_string(&p).map_err(|e| anyhow!("gait.csv {}: {e}", p.display()))?, p.display().to_string())
         };
-        let targets = load_targets(&csv, &name, &self.gait.speed, self.gait.stride_period_s)?;
+        Ok(load_targets(&csv, &name, &self.gait.speed, self.gait.stride_period_s)?)
+    }
+
+    /// The staged-fit configuration, reading the gait data. `base` resolves a relative CSV path.
+    pub fn fit_config(&self, base: Option<&Path>) -> Result<FitConfig> {
+        let targets = self.gait_targets(base)?;
         let c = &self.cpg;
         let fit = FitConfig {
             seed: self.seed,

@@ -444,6 +444,99 @@ pub async fn experiment_over_bus(
     Ok((rows, WalkTraces { gait, gait_label, progress }))
 }
 
+/// One row of walk.md's "Against the gait data" (and walk.json's `against_gait_data`).
+#[derive(Debug, Clone, Serialize)]
+pub struct GaitComparisonRow {
+    pub signal: String,
+    /// "right", "left" or "pelvis".
+    pub side: &'static str,
+    pub strides: usize,
+    pub walk_range_deg: f64,
+    pub data_range_deg: f64,
+    pub rms_deg: f64,
+    pub correlation: f64,
+    /// The same of the CPG's targets for the joint over the same strides (what the network
+    /// commanded, before the motors and the body); NaN for the pelvis, which no joint targets.
+    pub target_range_deg: f64,
+    pub target_rms_deg: f64,
+}
+
+impl GaitComparisonRow {
+    fn new(signal: &str, side: &'static str, strides: usize, c: biomim_physics::stride::Comparison, target: Option<biomim_physics::stride::Comparison>) -> Self {
+        Self {
+            signal: signal.into(),
+            side,
+            strides,
+            walk_range_deg: c.walk_range,
+            data_range_deg: c.data_range,
+            rms_deg: c.rms,
+            correlation: c.correlation,
+            target_range_deg: target.map_or(f64::NAN, |t| t.walk_range),
+            target_rms_deg: target.map_or(f64::NAN, |t| t.rms),
+        }
+    }
+}
+
+/// The recorded trial's mean gait cycle from `from_s` on against the gait data's (the CPG's
+/// fit targets): hip flexion, knee flexion and ankle dorsiflexion of each leg, normalised to
+/// its own heel strikes (a foot's first contact; the data's cycle starts at heel strike and
+/// describes one leg, so both legs meet the same curve), and the pelvis' rotation, its heading
+/// normalised to the right foot's strikes, less each stride's mean (its level is the walk's
+/// course), sign turned to the data's (internal rotation of the right side positive: at right
+/// heel strike the right hip is ahead, the pelvis facing left of its course, a negative
+/// [`biomim_protocol::physics::heading`]). The joints' angles are the CPG's convention, the fit
+/// targets' (flexion and dorsiflexion positive). An error names what is missing.
+pub fn against_gait_data(
+    g: &GaitTrace,
+    targets: &biomim_protocol::ga::TargetSet,
+    from_s: f64,
+) -> Result<(Vec<GaitComparisonRow>, Vec<biomim_dashboards::walk_figures::HumanPanel>), String> {
+    use biomim_dashboards::walk_figures::{Curve, HumanPanel};
+    use biomim_physics::stride::{compare, profile, strikes};
+    let later = |v: Vec<usize>| -> Vec<usize> { v.into_iter().filter(|&i| g.t[i] >= from_s).collect() };
+    let right = later(strikes(&g.contacts.iter().map(|c| c[0] || c[1]).collect::<Vec<_>>()));
+    let left = later(strikes(&g.contacts.iter().map(|c| c[2] || c[3]).collect::<Vec<_>>()));
+    if right.len() < 3 || left.len() < 3 {
+        return Err(format!("fewer than two strides of each foot from {from_s:.0} s on ({} and {} heel strikes)", right.len(), left.len()));
+    }
+    let data = |signal: &str| targets.joints.iter().find(|j| j.signal == signal).ok_or_else(|| format!("the gait data have no {signal}"));
+    let mut rows = Vec::new();
+    let mut panels = Vec::new();
+    for (j, (name, signal)) in [("hip flexion", "hip_flexion"), ("knee flexion", "knee_flexion"), ("ankle dorsiflexion", "ankle_dorsiflexion")].into_iter().enumerate() {
+        let d = data(signal)?;
+        let (mut walk, mut commanded) = (Vec::new(), Vec::new());
+        for (side, curve, strikes, k) in [("right", Curve::Right, &right, j), ("left", Curve::Left, &left, 3 + j)] {
+            let x: Vec<f64> = g.angles.iter().map(|a| a[k].to_degrees()).collect();
+            let p = profile(&g.t, &x, strikes, false).ok_or_else(|| format!("{side} {name}: a stride with a non-finite angle"))?;
+            // A tick that held the last targets has none (NaN): no target cycle then.
+            let tx: Vec<f64> = g.targets.iter().map(|a| a[k].to_degrees()).collect();
+            let tp = profile(&g.t, &tx, strikes, false);
+            rows.push(GaitComparisonRow::new(name, side, p.strides, compare(&p.mean, &d.mean_deg), tp.as_ref().map(|tp| compare(&tp.mean, &d.mean_deg))));
+            walk.push((curve, p.mean));
+            commanded.extend(tp.map(|tp| (curve, tp.mean)));
+        }
+        let title = name.to_string();
+        panels.push(HumanPanel { title, data_mean: d.mean_deg.clone(), data_sd: d.sd_deg.clone(), walk, targets: commanded });
+    }
+    // The pelvis' heading unwrapped tick to tick (a walk that turns past ±180° stays continuous).
+    let mut unwrapped = Vec::with_capacity(g.headings.len());
+    let mut last = None;
+    for h in g.headings.iter().map(|h| h[0]) {
+        let u = match last {
+            Some((prev, acc)) => acc + biomim_protocol::physics::wrap_angle(h - prev),
+            None => h,
+        };
+        last = Some((h, u));
+        unwrapped.push(-u.to_degrees());
+    }
+    let d = data("pelvis_rotation")?;
+    let p = profile(&g.t, &unwrapped, &right, true).ok_or_else(|| "pelvis rotation: a stride with a non-finite heading".to_string())?;
+    rows.push(GaitComparisonRow::new("pelvis rotation", "pelvis", p.strides, compare(&p.mean, &d.mean_deg), None));
+    let title = "pelvis rotation (internal rotation of the right side positive)".to_string();
+    panels.push(HumanPanel { title, data_mean: d.mean_deg.clone(), data_sd: d.sd_deg.clone(), walk: vec![(Curve::Pelvis, p.mean)], targets: Vec::new() });
+    Ok((rows, panels))
+}
+
 /// The window of `walk_gait.png`: from 10 s on (past the ramp-in), 4 s (about four strides).
 const GAIT_FROM_S: f64 = 10.0;
 const GAIT_WINDOW_S: f64 = 4.0;
@@ -772,6 +865,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     if let Some(line) = slope_sweep_line(rows) {
         writeln!(md, "\n{line}")?;
     }
+    // walk.json's `against_gait_data` (with the traces only).
+    let mut against: Option<Result<Vec<GaitComparisonRow>, String>> = None;
     if let Some(tr) = traces {
         // The slope sweep's trials go to walk_slopes.png alone: 48 more lines over the others
         // hid the pushes in walk_progress.png.
@@ -802,7 +897,33 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                 }
             })
             .collect();
-        let files = biomim_dashboards::walk_figures::write_walk_figures(run_dir, &tr.gait, &tr.gait_label, GAIT_FROM_S, GAIT_WINDOW_S, &ends, &slopes)?;
+        let mut files = biomim_dashboards::walk_figures::write_walk_figures(run_dir, &tr.gait, &tr.gait_label, GAIT_FROM_S, GAIT_WINDOW_S, &ends, &slopes)?;
+        // The recorded walk against the gait data the CPG was fitted to (beyond the paper, which
+        // compares the CPG's output alone): its mean cycle from 10 s on, past the ramp-in.
+        let g = &s.exp.gait;
+        let compared = s.exp.gait_targets(None).map_err(|e| e.to_string()).and_then(|targets| against_gait_data(&tr.gait, &targets, GAIT_FROM_S));
+        match &compared {
+            Ok((rows, panels)) => {
+                let (nr, nl) = (rows[0].strides, rows[1].strides);
+                writeln!(
+                    md,
+                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson); the CPG target's: the same of what the network commanded the joint over the same strides.\n",
+                    g.speed, tr.gait_label
+                )?;
+                writeln!(md, "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | CPG target's range (°) | its RMS difference (°) |")?;
+                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|")?;
+                let num = |x: f64| if x.is_finite() { format!("{x:.1}") } else { "–".into() };
+                for r in rows {
+                    let (range, rms) = (num(r.target_range_deg), num(r.target_rms_deg));
+                    writeln!(md, "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {range} | {rms} |", r.signal, r.side, r.walk_range_deg, r.data_range_deg, r.rms_deg, r.correlation)?;
+                }
+                let caption =
+                    format!("{} from {GAIT_FROM_S:.0} s on: right blue, left orange, pelvis green, CPG target thin; gait data ({}) black ± 1 SD grey", tr.gait_label, g.speed);
+                files.push(biomim_dashboards::walk_figures::write_human_figure(run_dir, &caption, panels)?);
+            }
+            Err(why) => writeln!(md, "\nAgainst the gait data: not compared ({}: {why}).", tr.gait_label)?,
+        }
+        against = Some(compared.map(|(rows, _)| rows));
         if !files.is_empty() {
             writeln!(md, "\nFigures:")?;
             for f in &files {
@@ -811,6 +932,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                     "walk_gait.png" => format!("{}, {GAIT_WINDOW_S:.0} s from {GAIT_FROM_S:.0} s on (or its last {GAIT_WINDOW_S:.0} s): each leg joint's angle against the CPG's target, the pelvis' and feet's headings, and the heel and toe contacts", tr.gait_label),
                     "walk_progress.png" => format!("every trial's distance along the walk over time, each fall marked{}", if s.slope_sweep.is_empty() { "" } else { " (but the slope sweep's)" }),
                     "walk_slopes.png" => "every slope trial's distance walked and time upright against its slope (the report's slopes and the slope sweep's)".to_string(),
+                    "walk_human.png" => format!("{}'s mean gait cycle against the gait data's mean ± 1 SD: hip, knee and ankle of each leg, and the pelvis' rotation", tr.gait_label),
                     _ => String::new(),
                 };
                 writeln!(md, "- `{name}`: {what}")?;
@@ -818,7 +940,14 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         }
     }
     std::fs::write(run_dir.join("walk.md"), &md).map_err(|e| anyhow!("write walk.md: {e}"))?;
-    biomim_ga::service::write_json_atomic(&run_dir.join("walk.json"), &serde_json::json!({"tuning": s.tuning, "tuning_source": s.tuning_source, "rows": rows}))?;
+    let mut json = serde_json::json!({"tuning": s.tuning, "tuning_source": s.tuning_source, "rows": rows});
+    if let Some(c) = against {
+        json["against_gait_data"] = match c {
+            Ok(rows) => serde_json::json!({"from_s": GAIT_FROM_S, "speed": s.exp.gait.speed, "rows": rows}),
+            Err(why) => serde_json::json!({"not_compared": why}),
+        };
+    }
+    biomim_ga::service::write_json_atomic(&run_dir.join("walk.json"), &json)?;
     Ok(md)
 }
 
@@ -1134,5 +1263,60 @@ mod tests {
         assert!(goal_verdict(&trial(false, 60.0, 12, 1.0)).contains("12 strides"));
         // A walk with no stride measured (NaN) is not a walk either.
         assert!(!walks(&trial(false, 60.0, 0, f64::NAN)));
+    }
+
+    /// A walk that moves as the gait data (its legs and pelvis on the data's mean curves, each
+    /// leg half a cycle from the other, targets 1° above the angles) meets them: RMS near 0,
+    /// shapes correlated, the targets 1° off, the pelvis' rotation read from its heading with the
+    /// data's sign; a walk of too few strides is named, not compared.
+    #[test]
+    fn a_walk_on_the_data_curves_matches_the_gait_data() {
+        let targets = biomim_ga::gait::load_targets(biomim_ga::gait::EMBEDDED_CSV, "embedded", "Free", 1.0).unwrap();
+        let curve = |signal: &str| targets.joints.iter().find(|j| j.signal == signal).unwrap().mean_deg.clone();
+        let at = |c: &[f64], phase: f64| {
+            let x = phase.rem_euclid(1.0) * 50.0;
+            let (i, f) = (x.floor() as usize % 50, x.fract());
+            c[i] + f * (c[(i + 1) % 50] - c[i])
+        };
+        let (hip, knee, ankle, pelvis) = (curve("hip_flexion"), curve("knee_flexion"), curve("ankle_dorsiflexion"), curve("pelvis_rotation"));
+        let mut g = GaitTrace::default();
+        // 20 s of 1 s strides at 5 ms ticks (finer than the walk's 10 ms: the interpolation
+        // error of the data's 2 % samples stays small), the walk's course turning slowly (0.5°/s:
+        // 10° over the walk, half a degree a stride).
+        for k in 0..4000 {
+            let t = k as f64 * 0.005;
+            let (r, l) = (t, t + 0.5);
+            let leg = |ph: f64| [at(&hip, ph), at(&knee, ph), at(&ankle, ph)].map(f64::to_radians);
+            let (a, b) = (leg(r), leg(l));
+            let angles = [a[0], a[1], a[2], b[0], b[1], b[2]];
+            g.t.push(t);
+            g.angles.push(angles);
+            g.targets.push(angles.map(|x| x + 1f64.to_radians()));
+            let (rd, ld) = (r.rem_euclid(1.0) < 0.6, l.rem_euclid(1.0) < 0.6);
+            g.contacts.push([rd, false, false, ld]);
+            g.headings.push([-(at(&pelvis, r) + 0.5 * t).to_radians(), 0.0, 0.0]);
+        }
+        let (rows, panels) = against_gait_data(&g, &targets, 10.0).unwrap();
+        assert_eq!(rows.len(), 7);
+        assert_eq!(panels.len(), 4);
+        let mean_pelvis = pelvis.iter().sum::<f64>() / 50.0;
+        for r in &rows {
+            assert!(r.strides >= 9, "{r:?}");
+            assert!(r.correlation > 0.99, "{r:?}");
+            if r.side == "pelvis" {
+                // Centred on each stride's mean: off by the data's own mean, and by the slow
+                // turn's 0.5°/s within a stride (at most 0.25° either way).
+                assert!(r.rms_deg < mean_pelvis.abs() + 0.3 && r.target_rms_deg.is_nan(), "{r:?}");
+            } else {
+                assert!(r.rms_deg < 0.3 && (r.walk_range_deg - r.data_range_deg).abs() < 0.3, "{r:?}");
+                assert!((r.target_rms_deg - 1.0).abs() < 0.3, "{r:?}");
+            }
+        }
+        // The pelvis' heading with its sign kept would swing against the data.
+        g.headings.iter_mut().for_each(|h| h[0] = -h[0]);
+        let (rows, _) = against_gait_data(&g, &targets, 10.0).unwrap();
+        assert!(rows[6].correlation < -0.99, "{:?}", rows[6]);
+        let e = against_gait_data(&g, &targets, 18.7).unwrap_err();
+        assert!(e.contains("fewer than two strides") && e.contains("from 19 s on"), "{e}");
     }
 }

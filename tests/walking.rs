@@ -469,6 +469,10 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());
     // The report states its ground's width, and every trial's heading and sideways offset.
     assert!(md.contains("The ground is 40 m wide") && md.contains("| heading (°) | heading range (°) | pelvis rotation (°) | sideways (m) |"), "{md}");
+    // The recorded walk against the gait data: these 2 s walks have too few strides, and the
+    // report says so (a long walk's table: the unit tests, and the README's default run).
+    assert!(md.contains("Against the gait data: not compared (flat, feedback: fewer than two strides of each foot from 10 s on"), "{md}");
+    assert!(v["against_gait_data"]["not_compared"].as_str().is_some_and(|w| w.contains("fewer than two strides")), "{}", v["against_gait_data"]);
     // The pelvis rotation within a stride: a number once two strides follow the first, within
     // the trial's heading range; none (null) before.
     for r in v["rows"].as_array().unwrap() {

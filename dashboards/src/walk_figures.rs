@@ -3,7 +3,8 @@
 //! its CPG target, the pelvis' and feet's headings, and the gait diagram of the heel and toe
 //! contacts), `walk_progress.png`, every trial's distance along the walk over time, each fall
 //! marked where it happened, and `walk_slopes.png`, every slope trial's distance and time upright
-//! against its slope (the report's slopes and the slope sweep's, `walk.slope_sweep`).
+//! against its slope (the report's slopes and the slope sweep's, `walk.slope_sweep`), and
+//! `walk_human.png`, the flat walk's mean gait cycle against the human gait data's.
 //! Fed tick by tick from the in-process loop or from the simulator service's observer.
 
 use anyhow::{anyhow, Result};
@@ -281,6 +282,74 @@ fn slopes_figure(path: &Path, pts: &[SlopePoint]) -> DrawResult {
     Ok(())
 }
 
+/// Which curve of a [`HumanPanel`] a walk's mean cycle is: a leg's (each normalised to its own
+/// heel strikes) or the pelvis'.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Curve {
+    Right,
+    Left,
+    Pelvis,
+}
+
+/// One panel of `walk_human.png`: a signal's mean gait cycle in the walk against the gait
+/// data's mean ± 1 SD, in degrees at 0, 2, …, 98 % of the cycle.
+#[derive(Debug, Clone)]
+pub struct HumanPanel {
+    pub title: String,
+    pub data_mean: Vec<f64>,
+    pub data_sd: Vec<f64>,
+    pub walk: Vec<(Curve, Vec<f64>)>,
+    /// What the CPG commanded over the same strides, drawn thin (none for the pelvis).
+    pub targets: Vec<(Curve, Vec<f64>)>,
+}
+
+/// Writes `walk_human.png` into `dir`: the panels in a 2 × 2 grid over the gait cycle (heel
+/// strike to heel strike), the data's band grey, its mean black, the walk's curves coloured (the CPG's targets thin).
+pub fn write_human_figure(dir: &Path, caption: &str, panels: &[HumanPanel]) -> Result<PathBuf> {
+    crate::report::ensure_font()?;
+    let p = dir.join("walk_human.png");
+    human_figure(&p, caption, panels).map_err(|e| anyhow!("{}: {e}", p.display()))?;
+    Ok(p)
+}
+
+fn human_figure(path: &Path, caption: &str, panels: &[HumanPanel]) -> DrawResult {
+    let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(caption, ("sans-serif", 16))?;
+    // Each cycle closed at 100 % with its 0 % sample (the cycle repeats).
+    let closed = |v: &[f64]| -> Vec<(f64, f64)> {
+        let step = 100.0 / v.len().max(1) as f64;
+        v.iter().enumerate().map(|(n, y)| (n as f64 * step, *y)).chain(v.first().map(|y| (100.0, *y))).collect()
+    };
+    for (panel, area) in panels.iter().zip(root.split_evenly((2, 2)).iter()) {
+        let hi_band: Vec<f64> = panel.data_mean.iter().zip(&panel.data_sd).map(|(m, s)| m + s).collect();
+        let lo_band: Vec<f64> = panel.data_mean.iter().zip(&panel.data_sd).map(|(m, s)| m - s).collect();
+        let all: Vec<f64> = hi_band.iter().chain(&lo_band).chain(panel.walk.iter().chain(&panel.targets).flat_map(|(_, v)| v.iter())).copied().filter(|y| y.is_finite()).collect();
+        let (lo, hi) = all.iter().fold((f64::MAX, f64::MIN), |(a, b), &y| (a.min(y), b.max(y)));
+        let (lo, hi) = if lo < hi { (lo - 3.0, hi + 3.0) } else { (-10.0, 10.0) };
+        let mut chart =
+            ChartBuilder::on(area).margin(10).x_label_area_size(30).y_label_area_size(50).caption(&panel.title, ("sans-serif", 16)).build_cartesian_2d(0.0..100.0, lo..hi)?;
+        chart.configure_mesh().light_line_style(RGBColor(238, 238, 238)).x_desc("% of the gait cycle").y_desc("deg").draw()?;
+        let mut band = closed(&hi_band);
+        band.extend(closed(&lo_band).into_iter().rev());
+        chart.draw_series(std::iter::once(Polygon::new(band, RGBColor(160, 160, 160).mix(0.35).filled())))?;
+        chart.draw_series(LineSeries::new(closed(&panel.data_mean), BLACK.stroke_width(2)))?;
+        let colour = |curve: &Curve| match curve {
+            Curve::Right => RIGHT,
+            Curve::Left => LEFT,
+            Curve::Pelvis => RGBColor(44, 160, 44),
+        };
+        for (curve, v) in &panel.targets {
+            chart.draw_series(LineSeries::new(closed(v), colour(curve).mix(0.6).stroke_width(1)))?;
+        }
+        for (curve, v) in &panel.walk {
+            chart.draw_series(LineSeries::new(closed(v), colour(curve).stroke_width(3)))?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -359,6 +428,20 @@ mod tests {
             let bytes = std::fs::read(&f).unwrap();
             assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"), "{}: {} bytes", f.display(), bytes.len());
         }
+        let cycle = |a: f64, ph: f64| -> Vec<f64> { (0..50).map(|n| a * (std::f64::consts::TAU * (n as f64 / 50.0 + ph)).sin()).collect() };
+        let panels = [
+            HumanPanel {
+                title: "hip flexion".into(),
+                data_mean: cycle(20.0, 0.0),
+                data_sd: vec![4.0; 50],
+                walk: vec![(Curve::Right, cycle(15.0, 0.05)), (Curve::Left, cycle(14.0, 0.04))],
+                targets: vec![(Curve::Right, cycle(17.0, 0.03))],
+            },
+            HumanPanel { title: "pelvis rotation".into(), data_mean: cycle(4.4, 0.25), data_sd: vec![3.8; 50], walk: vec![(Curve::Pelvis, cycle(6.0, 0.2))], targets: vec![] },
+        ];
+        let f = write_human_figure(&dir, "flat, feedback against the gait data", &panels).unwrap();
+        let bytes = std::fs::read(&f).unwrap();
+        assert!(f.ends_with("walk_human.png") && bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"), "{}: {} bytes", f.display(), bytes.len());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

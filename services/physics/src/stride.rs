@@ -1,0 +1,144 @@
+//! A walk's mean gait cycle, to set against the human gait data the CPG was fitted to
+//! (Schwartz et al. 2008, `data/gait`): each stride, heel strike to the next strike of the same
+//! foot, resampled at the data's 50 points (0, 2, …, 98 % of the cycle), then the mean and SD
+//! over the strides; and how far a mean cycle lies from the data's (range, RMS difference,
+//! correlation). Pure: fed from a recorded trial's ticks (`walk_gait.png`'s trace).
+
+/// Samples a cycle, as the data's: 0, 2, …, 98 % (the 100 % sample is the next cycle's 0 %).
+pub const SAMPLES: usize = 50;
+
+/// The ticks at which a foot strikes: `down` (any contact of the foot) goes from false to true,
+/// as [`crate::walk::TrialMonitor`] counts the right foot's strides. The first tick is no strike
+/// (what came before it is unknown).
+pub fn strikes(down: &[bool]) -> Vec<usize> {
+    (1..down.len()).filter(|&i| down[i] && !down[i - 1]).collect()
+}
+
+/// A signal's mean cycle over strides, and its SD across them at each sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    pub mean: Vec<f64>,
+    pub sd: Vec<f64>,
+    pub strides: usize,
+}
+
+/// The mean cycle of `x` (sampled at times `t`) over the strides between consecutive `strikes`
+/// (tick indices, increasing), each resampled at [`SAMPLES`] points by linear interpolation in
+/// time. With `centre`, each stride's samples less their own mean first: for a signal whose
+/// level drifts from stride to stride (the pelvis' heading as the walk turns) only its swing
+/// within the stride is compared. None with no complete stride or a non-finite sample.
+pub fn profile(t: &[f64], x: &[f64], strikes: &[usize], centre: bool) -> Option<Profile> {
+    let mut cycles: Vec<[f64; SAMPLES]> = Vec::new();
+    for w in strikes.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if b >= t.len() || b >= x.len() || t[b] <= t[a] {
+            continue;
+        }
+        let mut c = [0.0; SAMPLES];
+        let mut i = a;
+        for (n, slot) in c.iter_mut().enumerate() {
+            let tau = t[a] + (t[b] - t[a]) * n as f64 / SAMPLES as f64;
+            while i + 1 < b && t[i + 1] <= tau {
+                i += 1;
+            }
+            let f = if t[i + 1] > t[i] { (tau - t[i]) / (t[i + 1] - t[i]) } else { 0.0 };
+            *slot = x[i] + f * (x[i + 1] - x[i]);
+        }
+        if centre {
+            let m = c.iter().sum::<f64>() / SAMPLES as f64;
+            c.iter_mut().for_each(|v| *v -= m);
+        }
+        cycles.push(c);
+    }
+    if cycles.is_empty() || cycles.iter().flatten().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let n = cycles.len() as f64;
+    let mean: Vec<f64> = (0..SAMPLES).map(|k| cycles.iter().map(|c| c[k]).sum::<f64>() / n).collect();
+    let sd = (0..SAMPLES).map(|k| (cycles.iter().map(|c| (c[k] - mean[k]).powi(2)).sum::<f64>() / n).sqrt()).collect();
+    Some(Profile { mean, sd, strides: cycles.len() })
+}
+
+/// A mean cycle against the data's, both in the same unit (degrees in the report).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Comparison {
+    /// max − min over the cycle.
+    pub walk_range: f64,
+    pub data_range: f64,
+    /// Root mean square of the difference, sample by sample.
+    pub rms: f64,
+    /// Pearson's correlation of the two curves' shapes (1: the same shape whatever the offset
+    /// and scale; NaN when either is flat).
+    pub correlation: f64,
+}
+
+pub fn compare(walk: &[f64], data: &[f64]) -> Comparison {
+    let n = walk.len().min(data.len());
+    let (w, d) = (&walk[..n], &data[..n]);
+    let range = |v: &[f64]| v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / n as f64;
+    let (mw, md) = (mean(w), mean(d));
+    let cov: f64 = w.iter().zip(d).map(|(a, b)| (a - mw) * (b - md)).sum();
+    let vw: f64 = w.iter().map(|a| (a - mw).powi(2)).sum();
+    let vd: f64 = d.iter().map(|b| (b - md).powi(2)).sum();
+    let correlation = if vw > 0.0 && vd > 0.0 { cov / (vw * vd).sqrt() } else { f64::NAN };
+    let rms = (w.iter().zip(d).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n as f64).sqrt();
+    Comparison { walk_range: range(w), data_range: range(d), rms, correlation }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::TAU;
+
+    /// Strides of unequal length resample to the same cycle; a level that drifts from stride to
+    /// stride is gone when centred; the SD is the strides' spread.
+    #[test]
+    fn strides_resample_to_the_data_cycle() {
+        // 10 ms ticks; strides of 0.9 s and 1.1 s alternating, a cosine over each, the level
+        // rising 5 a stride.
+        let (mut t, mut x, mut down) = (Vec::new(), Vec::new(), Vec::new());
+        let mut t0 = 0.0;
+        for k in 0..6 {
+            let period = if k % 2 == 0 { 0.9 } else { 1.1 };
+            let ticks = (period / 0.01f64).round() as usize;
+            for i in 0..ticks {
+                let ph = i as f64 / ticks as f64;
+                t.push(t0 + i as f64 * 0.01);
+                x.push(10.0 * (TAU * ph).cos() + 5.0 * k as f64);
+                down.push(ph < 0.6);
+            }
+            t0 += ticks as f64 * 0.01;
+        }
+        let s = strikes(&down);
+        assert_eq!(s, [90, 200, 290, 400, 490], "the first tick is no strike");
+        let p = profile(&t, &x, &s, true).unwrap();
+        assert_eq!(p.strides, 4);
+        // Centred: the cosine alone (linear interpolation between 10 ms ticks off by < 0.01).
+        for n in 0..SAMPLES {
+            let want = 10.0 * (TAU * n as f64 / SAMPLES as f64).cos();
+            assert!((p.mean[n] - want).abs() < 0.01 && p.sd[n] < 0.01, "sample {n}: {} ± {} against {want}", p.mean[n], p.sd[n]);
+        }
+        // Uncentred, the strides' levels 5, 10, 15, 20: their mean 12.5 over the cosine's 10 at
+        // 0 %, their SD √31.25.
+        let raw = profile(&t, &x, &s, false).unwrap();
+        assert!((raw.mean[0] - 22.5).abs() < 1e-9 && (raw.sd[0] - 31.25f64.sqrt()).abs() < 1e-9, "{:?}", (raw.mean[0], raw.sd[0]));
+        assert!(profile(&t, &x, &s[..1], false).is_none(), "one strike is no stride");
+    }
+
+    #[test]
+    fn a_comparison_names_range_rms_and_shape() {
+        let data: Vec<f64> = (0..SAMPLES).map(|n| 4.0 * (TAU * n as f64 / SAMPLES as f64).sin()).collect();
+        let same = compare(&data, &data);
+        assert!(same.rms == 0.0 && (same.correlation - 1.0).abs() < 1e-12 && (same.walk_range - same.data_range).abs() < 1e-12);
+        // Twice as large and 3 higher: the same shape, another range, an RMS difference.
+        let big: Vec<f64> = data.iter().map(|d| 2.0 * d + 3.0).collect();
+        let c = compare(&big, &data);
+        assert!((c.correlation - 1.0).abs() < 1e-12 && (c.walk_range - 2.0 * c.data_range).abs() < 1e-9, "{c:?}");
+        // RMS of (d + 3): sqrt(mean d² + 9) = sqrt(8 + 9).
+        assert!((c.rms - 17f64.sqrt()).abs() < 1e-9, "{c:?}");
+        let flipped: Vec<f64> = data.iter().map(|d| -d).collect();
+        assert!((compare(&flipped, &data).correlation + 1.0).abs() < 1e-12);
+        assert!(compare(&[1.0; SAMPLES], &data).correlation.is_nan());
+    }
+}
