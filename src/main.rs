@@ -144,6 +144,11 @@ enum Cmd {
         /// has both already, its gains from step (vi).
         #[arg(long, value_delimiter = ',', value_name = "YAW,YAW_RATE,STEER")]
         heading_servo: Option<Vec<f64>>,
+        /// The touch feed's gains into the hip, knee and ankle oscillators, each in [0, 10]
+        /// (e.g. `0.38,0,0.85`), instead of step (vi)'s: for asking what the feed does to the
+        /// gait; walk.md says so.
+        #[arg(long, value_delimiter = ',', value_name = "HIP,KNEE,ANKLE")]
+        feed_gains: Option<Vec<f64>>,
         /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
         /// senses (uphill positive; 0: none), within ±5, instead of the run's `walk.slope_lean`:
         /// for trying it on a walker tuned without it; walk.md says so.
@@ -527,6 +532,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             slopes,
             slope_sweep,
             heading_servo,
+            feed_gains,
             slope_lean,
             friction_in_bias_pass,
             stabilization_iterations,
@@ -573,6 +579,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(g) = heading_servo {
                 setup.set_heading_servo(&g).map_err(|e| anyhow!("--heading-servo: {e}"))?;
+            }
+            if let Some(g) = feed_gains {
+                setup.set_feed_gains(&g).map_err(|e| anyhow!("--feed-gains: {e}"))?;
             }
             if let Some(k) = slope_lean {
                 setup.set_slope_lean(k).map_err(|e| anyhow!("--slope-lean {k}: {e}"))?;

@@ -38,6 +38,9 @@ pub struct WalkSetup {
     pub solver_set_from: Option<(bool, u32)>,
     /// The run's `walk.slope_lean` when `biomim walk --slope-lean` set another.
     pub slope_lean_set_from: Option<f64>,
+    /// The run's touch-feed gains (hip, knee, ankle) when `biomim walk --feed-gains` set others
+    /// ([`WalkSetup::set_feed_gains`]); None: the run's.
+    pub feed_gains_set_from: Option<[f64; 3]>,
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
@@ -228,6 +231,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         heading_servo_set: false,
         solver_set_from: None,
         slope_lean_set_from: None,
+        feed_gains_set_from: None,
         slopes_set_from: None,
         slope_sweep: slope_sweep_angles(exp.walk.slope_sweep, &exp.walk.slopes_deg).map_err(|e| anyhow!("walk.slope_sweep = {}: {e}", exp.walk.slope_sweep))?,
         exp,
@@ -738,8 +742,22 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     )?;
     writeln!(
         md,
-        "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",
-        s.tuning_source, f.hip, f.knee, f.ankle, f.trunk, f.posture, f.amplitude, t.initial_speed, t.ramp_s, t.stiffness_scale, t.tempo
+        "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}{}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",
+        s.tuning_source,
+        f.hip,
+        f.knee,
+        f.ankle,
+        match s.feed_gains_set_from {
+            Some([h, k, a]) => format!(" (**set by `--feed-gains`: step (vi) tuned hip {h:.2}, knee {k:.2}, ankle {a:.2}**)"),
+            None => String::new(),
+        },
+        f.trunk,
+        f.posture,
+        f.amplitude,
+        t.initial_speed,
+        t.ramp_s,
+        t.stiffness_scale,
+        t.tempo
     )?;
     writeln!(
         md,
@@ -998,6 +1016,28 @@ impl WalkSetup {
         self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
         if self.slope_lean_set_from.is_none() && run != k {
             self.slope_lean_set_from = Some(run);
+        }
+        Ok(())
+    }
+
+    /// The touch feed's gains into the hip, knee and ankle oscillators (`biomim walk
+    /// --feed-gains`), each in [0, 10], instead of step (vi)'s: for asking what the feed does to
+    /// the gait (the knees' and ankles' commands, walk.md's "Against the gait data"). walk.md
+    /// says what the run had.
+    pub fn set_feed_gains(&mut self, gains: &[f64]) -> Result<(), String> {
+        let &[hip, knee, ankle] = gains else {
+            return Err(format!("{} values: need three, HIP,KNEE,ANKLE", gains.len()));
+        };
+        for (name, g) in [("HIP", hip), ("KNEE", knee), ("ANKLE", ankle)] {
+            if !(g.is_finite() && (0.0..=10.0).contains(&g)) {
+                return Err(format!("{name} = {g} must be in [0, 10]"));
+            }
+        }
+        let f = &mut self.tuning.feedback;
+        let run = [f.hip, f.knee, f.ankle];
+        (f.hip, f.knee, f.ankle) = (hip, knee, ankle);
+        if self.feed_gains_set_from.is_none() && run != [hip, knee, ankle] {
+            self.feed_gains_set_from = Some(run);
         }
         Ok(())
     }

@@ -502,6 +502,17 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains("--heading-servo") && p.stderr().contains(says), "{value}: {}", p.logs());
     }
+    // The touch feed's gains (`--feed-gains`): said in the report; three gains in [0, 10].
+    let mut p = Proc::biomim(&dir, "walk-feed", &["walk", &from, "--seconds", "1", "--sweep", "2", "--feed-gains", "0.5,0,0.25"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("feedback hip 0.50, knee 0.00, ankle 0.25 (**set by `--feed-gains`: step (vi) tuned hip "), "{md}");
+    for (value, says) in [("1,2", "2 values"), ("1,11,0", "KNEE = 11 must be in [0, 10]"), ("-1,0,0", "HIP = -1")] {
+        let flag = format!("--feed-gains={value}");
+        let mut p = Proc::biomim(&dir, "walk-bad-feed", &["walk", &from, "--seconds", "1", &flag]);
+        assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+        assert!(p.stderr().contains("--feed-gains") && p.stderr().contains(says), "{value}: {}", p.logs());
+    }
     // Over the bus: no walker in flight is a named error, and so is a trace (it walks in-process).
     let mut p = Proc::biomim(&dir, "walk-bad-in-flight", &["walk", &from, "--seconds", "1", "--over-bus", "--in-flight", "0"]);
     assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
