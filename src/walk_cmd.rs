@@ -496,7 +496,7 @@ pub fn against_gait_data(
     from_s: f64,
 ) -> Result<(Vec<GaitComparisonRow>, Vec<biomim_dashboards::walk_figures::HumanPanel>), String> {
     use biomim_dashboards::walk_figures::{Curve, HumanPanel};
-    use biomim_physics::stride::{compare, profile, strikes};
+    use biomim_physics::stride::{compare, profile, strikes, unwrapped};
     let later = |v: Vec<usize>| -> Vec<usize> { v.into_iter().filter(|&i| g.t[i] >= from_s).collect() };
     let right = later(strikes(&g.contacts.iter().map(|c| c[0] || c[1]).collect::<Vec<_>>()));
     let left = later(strikes(&g.contacts.iter().map(|c| c[2] || c[3]).collect::<Vec<_>>()));
@@ -522,19 +522,11 @@ pub fn against_gait_data(
         let title = name.to_string();
         panels.push(HumanPanel { title, data_mean: d.mean_deg.clone(), data_sd: d.sd_deg.clone(), walk, targets: commanded });
     }
-    // The pelvis' heading unwrapped tick to tick (a walk that turns past ±180° stays continuous).
-    let mut unwrapped = Vec::with_capacity(g.headings.len());
-    let mut last = None;
-    for h in g.headings.iter().map(|h| h[0]) {
-        let u = match last {
-            Some((prev, acc)) => acc + biomim_protocol::physics::wrap_angle(h - prev),
-            None => h,
-        };
-        last = Some((h, u));
-        unwrapped.push(-u.to_degrees());
-    }
+    // The pelvis' heading unwrapped tick to tick (a walk that turns past ±180° stays
+    // continuous), in the data's sign.
+    let rotation: Vec<f64> = unwrapped(&g.headings.iter().map(|h| h[0]).collect::<Vec<_>>()).iter().map(|u| -u.to_degrees()).collect();
     let d = data("pelvis_rotation")?;
-    let p = profile(&g.t, &unwrapped, &right, true).ok_or_else(|| "pelvis rotation: a stride with a non-finite heading".to_string())?;
+    let p = profile(&g.t, &rotation, &right, true).ok_or_else(|| "pelvis rotation: a stride with a non-finite heading".to_string())?;
     rows.push(GaitComparisonRow::new("pelvis rotation", "pelvis", p.strides, compare(&p.mean, &d.mean_deg), None));
     let title = "pelvis rotation (internal rotation of the right side positive)".to_string();
     panels.push(HumanPanel { title, data_mean: d.mean_deg.clone(), data_sd: d.sd_deg.clone(), walk: vec![(Curve::Pelvis, p.mean)], targets: Vec::new() });

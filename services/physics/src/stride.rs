@@ -14,6 +14,17 @@ pub fn strikes(down: &[bool]) -> Vec<usize> {
     (1..down.len()).filter(|&i| down[i] && !down[i - 1]).collect()
 }
 
+/// Angles (rad) unwrapped sample to sample: each step taken the short way round
+/// ([`biomim_protocol::physics::wrap_angle`]), so that a heading passing ±π goes on instead of
+/// jumping by a turn.
+pub fn unwrapped(a: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(a.len());
+    for (i, &x) in a.iter().enumerate() {
+        out.push(if i == 0 { x } else { out[i - 1] + biomim_protocol::physics::wrap_angle(x - a[i - 1]) });
+    }
+    out
+}
+
 /// A signal's mean cycle over strides, and its SD across them at each sample.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
@@ -124,6 +135,17 @@ mod tests {
         let raw = profile(&t, &x, &s, false).unwrap();
         assert!((raw.mean[0] - 22.5).abs() < 1e-9 && (raw.sd[0] - 31.25f64.sqrt()).abs() < 1e-9, "{:?}", (raw.mean[0], raw.sd[0]));
         assert!(profile(&t, &x, &s[..1], false).is_none(), "one strike is no stride");
+    }
+
+    #[test]
+    fn a_heading_past_half_a_turn_unwraps() {
+        use std::f64::consts::PI;
+        let u = unwrapped(&[3.0, PI - 0.01, -PI + 0.02, -3.0, 0.5]);
+        assert!((u[2] - (PI + 0.02)).abs() < 1e-12 && (u[3] - (2.0 * PI - 3.0)).abs() < 1e-12, "{u:?}");
+        // −3 → 0.5 is 3.5 rad one way round and 2.78 the other: the rule takes the short way
+        // (not a step a walk's tick makes).
+        assert!((u[4] - (u[3] - (2.0 * PI - 3.5))).abs() < 1e-12, "{u:?}");
+        assert!(unwrapped(&[]).is_empty());
     }
 
     #[test]
