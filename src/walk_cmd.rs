@@ -44,6 +44,9 @@ pub struct WalkSetup {
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
+    /// The gait data the run's network was fitted to ([`fitted_targets`]), for walk.md's
+    /// "Against the gait data"; why not, when they cannot be had.
+    pub gait_targets: Result<biomim_protocol::ga::TargetSet, String>,
     /// The slope sweep's angles, degrees ([`slope_sweep_angles`], `biomim walk --slope-sweep`;
     /// none by default).
     pub slope_sweep: Vec<f64>,
@@ -111,7 +114,20 @@ pub fn setup_from_run_with(run_dir: &Path, genome: Option<&str>) -> Result<WalkS
             vi.and_then(|s| s["best_genome"].as_str()).map(|hex| StepViGenome { hex: hex.to_string(), note, origin: format!("{}: step vi genome", p.display()) })
         }
     };
-    setup_from_parts(exp, params, genome, &p)
+    let targets = fitted_targets(run_dir, &exp);
+    setup_from_parts(exp, params, genome, targets, &p)
+}
+
+/// The gait data a run's network was fitted to: its `checkpoint.json`'s (`config.targets`, what
+/// the fit scored against, whatever the config's `gait.csv` names and wherever `biomim walk`
+/// runs), else, for a folder without a checkpoint, the config's `[gait]` read anew (a relative
+/// `gait.csv` then from the working directory). An error says which file failed.
+fn fitted_targets(run_dir: &Path, exp: &Experiment) -> Result<biomim_protocol::ga::TargetSet, String> {
+    if run_dir.join("checkpoint.json").is_file() {
+        let run = crate::runs::RunDir::open(run_dir).map_err(|e| e.to_string())?;
+        return run.read_checkpoint().map(|cp| cp.config.targets).map_err(|e| e.to_string());
+    }
+    exp.gait_targets(None).map_err(|e| e.to_string())
 }
 
 /// What walk.md says of a genome step (vi)'s final pick chose (`walk.ga_pick_candidates`); ""
@@ -162,7 +178,8 @@ pub fn setup_from_checkpoint(run_dir: &Path, genome: Option<&str>) -> Result<(Wa
         }
     };
     let params = fit.problem().base_params.clone();
-    Ok((setup_from_parts(exp, params, Some(genome), &p)?, at.saturating_sub(1)))
+    let targets = Ok(fit.config().targets.clone());
+    Ok((setup_from_parts(exp, params, Some(genome), targets, &p)?, at.saturating_sub(1)))
 }
 
 /// The step-(vi) genome a walk tunes with: its hex, what walk.md adds to where the tuning came
@@ -182,7 +199,7 @@ impl StepViGenome {
 
 /// A walk setup from a run's config, its fitted network's parameters and step (vi)'s genome;
 /// `p` names the file they came from.
-fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGenome>, p: &Path) -> Result<WalkSetup> {
+fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGenome>, gait_targets: Result<biomim_protocol::ga::TargetSet, String>, p: &Path) -> Result<WalkSetup> {
     if params.len() != biomim_cpg::biped::SLOT_COUNT || params.iter().any(|x| !x.is_finite()) {
         return Err(anyhow!("{}: final_params must be {} finite numbers", p.display(), biomim_cpg::biped::SLOT_COUNT));
     }
@@ -233,6 +250,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         slope_lean_set_from: None,
         feed_gains_set_from: None,
         slopes_set_from: None,
+        gait_targets,
         slope_sweep: slope_sweep_angles(exp.walk.slope_sweep, &exp.walk.slopes_deg).map_err(|e| anyhow!("walk.slope_sweep = {}: {e}", exp.walk.slope_sweep))?,
         exp,
     })
@@ -911,7 +929,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         // The recorded walk against the gait data the CPG was fitted to (beyond the paper, which
         // compares the CPG's output alone): its mean cycle from 10 s on, past the ramp-in.
         let g = &s.exp.gait;
-        let compared = s.exp.gait_targets(None).map_err(|e| e.to_string()).and_then(|targets| against_gait_data(&tr.gait, &targets, GAIT_FROM_S));
+        let compared = s.gait_targets.clone().and_then(|targets| against_gait_data(&tr.gait, &targets, GAIT_FROM_S));
         match &compared {
             Ok((rows, panels)) => {
                 let (nr, nl) = (rows[0].strides, rows[1].strides);
@@ -1104,7 +1122,9 @@ mod tests {
         let (mut e, _, _) = Experiment::load(None).unwrap();
         let hex = e.walk.seed_genome.clone().unwrap();
         let params = vec![0.1; biomim_cpg::biped::SLOT_COUNT];
-        let setup = |e: &Experiment| setup_from_parts(e.clone(), params.clone(), Some(StepViGenome::given(&hex, "a test".into())), Path::new("t")).unwrap();
+        let setup = |e: &Experiment| {
+            setup_from_parts(e.clone(), params.clone(), Some(StepViGenome::given(&hex, "a test".into())), e.gait_targets(None).map_err(|e| e.to_string()), Path::new("t")).unwrap()
+        };
         let plain = setup(&e);
         assert!(plain.tuning_source.starts_with("GA step (vi) (a genome given"), "{}", plain.tuning_source);
         assert_eq!((plain.slope_sweep.len(), plain.slope_sweep[0]), (48, -5.875), "the default config's sweep");
@@ -1114,7 +1134,7 @@ mod tests {
         assert!(seeded.slope_sweep.is_empty());
         e.walk.slopes_deg = vec![2.0];
         e.walk.slope_sweep = 4;
-        let err = setup_from_parts(e, params.clone(), None, Path::new("t")).err().unwrap().to_string();
+        let err = setup_from_parts(e, params.clone(), None, Err("a test".into()), Path::new("t")).err().unwrap().to_string();
         assert!(err.starts_with("walk.slope_sweep = 4: the slope trials ([2.0]) span no range"), "{err}");
     }
 
@@ -1350,5 +1370,31 @@ mod tests {
         assert!(rows[6].correlation < -0.99, "{:?}", rows[6]);
         let e = against_gait_data(&g, &targets, 18.7).unwrap_err();
         assert!(e.contains("fewer than two strides") && e.contains("from 19 s on"), "{e}");
+    }
+
+    /// A probe, not a check of this code (so ignored): the network of the run folder in
+    /// `BIOMIM_PROBE_RUN` under its walker's tuning, fed sensors at rest (no touch, upright) for
+    /// 10 s after a 5 s warm-up, prints each leg joint's range of targets (README, "The walk
+    /// against the gait data": what the CPG commands without the body's input).
+    /// `BIOMIM_PROBE_RUN=DIR cargo test --release -p biomim --bin biomim probe_the_cpg_at_rest -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn probe_the_cpg_at_rest_under_a_walkers_tuning() {
+        use biomim_cpg::controller::{CpgController, Sensors};
+        let run = std::env::var("BIOMIM_PROBE_RUN").expect("BIOMIM_PROBE_RUN: a run folder");
+        let s = setup_from_run(Path::new(&run)).unwrap();
+        let mut c = CpgController::new(&s.params, &s.structure, &s.settings, s.tuning.feedback).unwrap();
+        c.warm_up(5.0);
+        let (mut lo, mut hi) = ([f64::MAX; 6], [f64::MIN; 6]);
+        for _ in 0..(10.0 / s.settings.dt_s).round() as usize {
+            let t = c.tick(&Sensors::default()).unwrap();
+            for k in 0..6 {
+                (lo[k], hi[k]) = (lo[k].min(t[k].to_degrees()), hi[k].max(t[k].to_degrees()));
+            }
+        }
+        for (k, joint) in ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"].iter().enumerate() {
+            println!("{joint}: {:.0}..{:.0} deg", lo[k], hi[k]);
+        }
+        assert!(lo.iter().chain(&hi).all(|x| x.is_finite()), "{lo:?} {hi:?}");
     }
 }

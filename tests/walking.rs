@@ -473,6 +473,27 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     // report says so (a long walk's table: the unit tests, and the README's default run).
     assert!(md.contains("Against the gait data: not compared (flat, feedback: fewer than two strides of each foot from 10 s on"), "{md}");
     assert!(v["against_gait_data"]["not_compared"].as_str().is_some_and(|w| w.contains("fewer than two strides")), "{}", v["against_gait_data"]);
+    // The data it compares with are the fit's own (checkpoint.json's), not the config's CSV read
+    // anew: a run folder whose config names a CSV that is not here still gets as far as the
+    // strides; without its checkpoint the config's CSV is read, and its absence named.
+    let moved = dir.join("moved");
+    std::fs::create_dir_all(&moved).unwrap();
+    let mut results: serde_json::Value = serde_json::from_str(&read(&ga.join("results.json"))).unwrap();
+    let cfg = results["config_toml"].as_str().unwrap().replace("csv = \"\"", "csv = \"elsewhere/gait.csv\"");
+    assert!(cfg.contains("elsewhere/gait.csv"), "{cfg}");
+    results["config_toml"] = cfg.into();
+    std::fs::write(moved.join("results.json"), results.to_string()).unwrap();
+    std::fs::copy(ga.join("checkpoint.json"), moved.join("checkpoint.json")).unwrap();
+    let moved_s = moved.display().to_string();
+    for (with_checkpoint, says) in [(true, "fewer than two strides"), (false, "gait.csv elsewhere/gait.csv")] {
+        if !with_checkpoint {
+            std::fs::remove_file(moved.join("checkpoint.json")).unwrap();
+        }
+        let mut p = Proc::biomim(&dir, "walk-moved", &["walk", &moved_s, "--seconds", "1", "--sweep", "2"]);
+        assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+        let md = read(&moved.join("walk.md"));
+        assert!(md.contains("Against the gait data: not compared (flat, feedback: ") && md.contains(says), "{says}: {md}");
+    }
     // The pelvis rotation within a stride: a number once two strides follow the first, within
     // the trial's heading range; none (null) before.
     for r in v["rows"].as_array().unwrap() {
