@@ -184,6 +184,12 @@ pub struct WalkConfig {
     /// the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub slope_lean: f64,
+    /// The touch feed's rule at the loaded knee and ankle, "extend" (Taga's, through the stance)
+    /// or "phased" (by support, from the gait data; `biomim_protocol::ga::StanceFeed`), for
+    /// step (vi)'s trials and the walking experiment alike; not a gene (absent: "extend", every
+    /// run before the option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::StanceFeed::is_extend")]
+    pub stance_feed: biomim_protocol::ga::StanceFeed,
     /// Half the ground's width across the walk, m, for step (vi)'s trials and the walking
     /// experiment alike (absent: 20, the 40 m wide world of every run so far). Session 9: on
     /// it the default walker walked 60 s from 20 of 41 starts, 13 of the 21 falls off the edge;
@@ -283,6 +289,7 @@ impl WalkConfig {
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
             slope_lean: self.slope_lean,
+            stance_feed: self.stance_feed,
             drawn_slopes: 0,
         }
     }
@@ -1087,6 +1094,26 @@ mod tests {
         assert_eq!((paper.walk.slope_sweep, drawn.walk.slope_sweep), (48, 0));
         (paper.name, paper.walk.slope_sweep) = (drawn.name.clone(), 0);
         assert_eq!(paper, drawn);
+    }
+
+    /// experiments/phased.toml (session 24) is the default config but for its name, the phased
+    /// stance feed, which reaches step (vi)'s trials and the walking experiment's alike, and step
+    /// (vi) on flat ground alone for 30 generations; a stance feed no version knows is named.
+    #[test]
+    fn the_phased_config_is_the_paper_config_with_the_phased_stance_feed_on_flat_ground() {
+        use biomim_protocol::ga::StanceFeed;
+        let mut phased = config_file(include_str!("../experiments/phased.toml"));
+        assert_eq!((phased.walk.ga_problem().stance_feed, phased.walk.problem(60.0).stance_feed), (StanceFeed::Phased, StanceFeed::Phased));
+        let paper = config_file(PAPER_TOML);
+        assert_eq!((paper.walk.stance_feed, paper.walk.ga_problem().stance_feed), (StanceFeed::Extend, StanceFeed::Extend), "the default is Taga's");
+        assert_eq!((phased.walk.generations, phased.walk.ga_slope_deg, phased.walk.ga_drawn_slopes, phased.walk.ga_pick_drawn_slopes), (30, 0.0, 0, 0));
+        let w = &mut phased.walk;
+        (w.stance_feed, w.generations, w.ga_slope_deg, w.ga_drawn_slopes, w.ga_pick_drawn_slopes) = (StanceFeed::Extend, 2, 6.0, 2, 12);
+        phased.name = paper.name.clone();
+        assert_eq!(phased, paper);
+        let bad = PAPER_TOML.replace("friction = 0.9\n", "friction = 0.9\nstance_feed = \"flexed\"\n");
+        let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
+        assert!(err.contains("stance_feed") && err.contains("unknown variant `flexed`") && err.contains("expected `extend` or `phased`"), "{err}");
     }
 
     #[test]

@@ -149,6 +149,11 @@ enum Cmd {
         /// gait; walk.md says so.
         #[arg(long, value_delimiter = ',', value_name = "HIP,KNEE,ANKLE")]
         feed_gains: Option<Vec<f64>>,
+        /// The touch feed's rule at the loaded knee and ankle, `extend` (Taga's) or `phased` (by
+        /// support, as the gait data's stance), instead of the run's `walk.stance_feed`: for
+        /// asking what the rule does to a walker tuned under the other; walk.md says so.
+        #[arg(long, value_name = "extend|phased")]
+        stance_feed: Option<biomim_protocol::ga::StanceFeed>,
         /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
         /// senses (uphill positive; 0: none), within ±5, instead of the run's `walk.slope_lean`:
         /// for trying it on a walker tuned without it; walk.md says so.
@@ -533,6 +538,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             slope_sweep,
             heading_servo,
             feed_gains,
+            stance_feed,
             slope_lean,
             friction_in_bias_pass,
             stabilization_iterations,
@@ -582,6 +588,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(g) = feed_gains {
                 setup.set_feed_gains(&g).map_err(|e| anyhow!("--feed-gains: {e}"))?;
+            }
+            if let Some(rule) = stance_feed {
+                setup.set_stance_feed(rule);
             }
             if let Some(k) = slope_lean {
                 setup.set_slope_lean(k).map_err(|e| anyhow!("--slope-lean {k}: {e}"))?;

@@ -38,6 +38,8 @@ pub struct WalkSetup {
     pub solver_set_from: Option<(bool, u32)>,
     /// The run's `walk.slope_lean` when `biomim walk --slope-lean` set another.
     pub slope_lean_set_from: Option<f64>,
+    /// The run's `walk.stance_feed` when `biomim walk --stance-feed` set another.
+    pub stance_feed_set_from: Option<biomim_protocol::ga::StanceFeed>,
     /// The run's touch-feed gains (hip, knee, ankle) when `biomim walk --feed-gains` set others
     /// ([`WalkSetup::set_feed_gains`]); None: the run's.
     pub feed_gains_set_from: Option<[f64; 3]>,
@@ -249,6 +251,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         solver_set_from: None,
         slope_lean_set_from: None,
         feed_gains_set_from: None,
+        stance_feed_set_from: None,
         slopes_set_from: None,
         gait_targets,
         slope_sweep: slope_sweep_angles(exp.walk.slope_sweep, &exp.walk.slopes_deg).map_err(|e| anyhow!("walk.slope_sweep = {}: {e}", exp.walk.slope_sweep))?,
@@ -792,6 +795,21 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             if s.heading_servo_set { "; **set by `--heading-servo`: step (vi) tuned this walker without hip rotation**" } else { "" }
         )?;
     }
+    if !f.stance_feed.is_extend() || s.stance_feed_set_from.is_some() {
+        writeln!(
+            md,
+            "Stance feed: {}{}.\n",
+            match f.stance_feed {
+                biomim_protocol::ga::StanceFeed::Extend => "Taga's, every loaded joint fed toward extension through the stance",
+                biomim_protocol::ga::StanceFeed::Phased =>
+                    "phased (beyond the paper): the loaded knee fed toward extension and the loaded ankle toward dorsiflexion in single support, both the other way (knee flexion, plantarflexion) in double support, as the gait data's stance; the hip's toward extension",
+            },
+            match s.stance_feed_set_from {
+                Some(run) => format!("; **set by `--stance-feed`: step (vi) tuned this walker with {run}**"),
+                None => String::new(),
+            }
+        )?;
+    }
     if f.slope_lean != 0.0 || s.slope_lean_set_from.is_some() {
         writeln!(
             md,
@@ -1028,6 +1046,16 @@ impl WalkSetup {
             self.slope_lean_set_from = Some(run);
         }
         Ok(())
+    }
+
+    /// The touch feed's rule at the loaded knee and ankle (`biomim walk --stance-feed`),
+    /// instead of the run's `walk.stance_feed`. walk.md says what the run had.
+    pub fn set_stance_feed(&mut self, rule: biomim_protocol::ga::StanceFeed) {
+        let run = std::mem::replace(&mut self.exp.walk.stance_feed, rule);
+        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
+        if self.stance_feed_set_from.is_none() && run != rule {
+            self.stance_feed_set_from = Some(run);
+        }
     }
 
     /// The touch feed's gains into the hip, knee and ankle oscillators (`biomim walk

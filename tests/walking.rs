@@ -534,6 +534,17 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains("--feed-gains") && p.stderr().contains(says), "{value}: {}", p.logs());
     }
+    // The stance feed's rule (`--stance-feed`): said in walk.md, kept in walk.json; an unknown
+    // rule is named.
+    let mut p = Proc::biomim(&dir, "walk-stance-feed", &["walk", &from, "--seconds", "1", "--sweep", "2", "--stance-feed", "phased"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("Stance feed: phased (beyond the paper)") && md.contains("**set by `--stance-feed`: step (vi) tuned this walker with extend**"), "{md}");
+    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
+    assert_eq!(v["tuning"]["feedback"]["stance_feed"], "phased", "{v}");
+    let mut p = Proc::biomim(&dir, "walk-bad-stance-feed", &["walk", &from, "--seconds", "1", "--stance-feed", "flexed"]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
+    assert!(p.stderr().contains("--stance-feed") && p.stderr().contains(r#""flexed" is no stance feed"#), "{}", p.logs());
     // Over the bus: no walker in flight is a named error, and so is a trace (it walks in-process).
     let mut p = Proc::biomim(&dir, "walk-bad-in-flight", &["walk", &from, "--seconds", "1", "--over-bus", "--in-flight", "0"]);
     assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());

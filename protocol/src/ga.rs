@@ -170,6 +170,56 @@ impl EvalProblem {
     }
 }
 
+/// How the touch feed acts on the loaded leg's knee and ankle (`walk.stance_feed`; the
+/// controller's rule is `biomim_cpg::controller::Feedback::stance_feed`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StanceFeed {
+    /// Taga 1991 (NOTES.md): every loaded joint is fed toward extension, the ankle toward
+    /// plantarflexion, through the whole stance (every run before the option, hence the default).
+    #[default]
+    Extend,
+    /// The knee and ankle by support phase, from the gait data (the embedded Schwartz 2008 free
+    /// speed): in double support (loading response, 0–12 % of the cycle, and pre-swing, 50–62 %)
+    /// the knee flexes (5.6° → 19.3° by 12 %, 9.5° → 46.3° from 48 % to 64 %) and the ankle
+    /// plantarflexes (to −5.6° at 4 %, −19.8° at 64 %); in single support the knee extends (to
+    /// 6.2° at 40 %) and the ankle dorsiflexes (to +11.8° at 44 %). The loaded knee is fed toward
+    /// extension and the loaded ankle toward dorsiflexion while the other foot is off the
+    /// ground, both the other way while it carries half the body weight or more; the hip as
+    /// Taga's.
+    Phased,
+}
+
+impl std::str::FromStr for StanceFeed {
+    type Err = String;
+
+    /// The config's and `biomim walk --stance-feed`'s names.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "extend" => Ok(StanceFeed::Extend),
+            "phased" => Ok(StanceFeed::Phased),
+            _ => Err(format!("{s:?} is no stance feed: \"extend\" (Taga's) or \"phased\"")),
+        }
+    }
+}
+
+impl std::fmt::Display for StanceFeed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            StanceFeed::Extend => "extend",
+            StanceFeed::Phased => "phased",
+        })
+    }
+}
+
+impl StanceFeed {
+    /// For `skip_serializing_if`: Taga's rule stays out of a message or file, which then reads
+    /// as every one written before the option.
+    pub fn is_extend(&self) -> bool {
+        *self == StanceFeed::Extend
+    }
+}
+
 /// The trial a step (vi) genome is scored on.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -254,6 +304,10 @@ pub struct WalkProblem {
     /// absent or 0: none, every run before the option). Not a gene: every genome walks with it.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub slope_lean: f64,
+    /// The touch feed's rule at the loaded knee and ankle ([`StanceFeed`]; absent: Taga's, every
+    /// run before the option). Not a gene: every genome walks with it.
+    #[serde(default, skip_serializing_if = "StanceFeed::is_extend")]
+    pub stance_feed: StanceFeed,
     /// This many more trials per evaluation, at the tuned start speed onto slopes from 2 m on
     /// whose angles are drawn from the generation's draw (`walk.fresh_trials`, needed):
     /// alternately down and up, each steepness uniform over (0, `slope_replicas_deg`]
@@ -766,10 +820,15 @@ mod walk_problem_tests {
         assert_eq!(p.ground_half_width_m, 20.0, "the 40 m wide ground");
         assert_eq!((p.friction_in_bias_pass, p.stabilization_iterations), (false, 1), "rapier's contact solver defaults");
         assert_eq!((p.heading_m_per_rad, p.path_m_per_m), (0.0, 0.0), "no heading or path term");
+        assert_eq!(p.stance_feed, StanceFeed::Extend, "Taga's touch feed");
         p.check().unwrap();
         let json = serde_json::to_string(&p).unwrap();
         assert!(
-            !json.contains("friction_in_bias_pass") && !json.contains("stabilization_iterations") && !json.contains("heading_m_per_rad") && !json.contains("path_m_per_m"),
+            !json.contains("friction_in_bias_pass")
+                && !json.contains("stabilization_iterations")
+                && !json.contains("heading_m_per_rad")
+                && !json.contains("path_m_per_m")
+                && !json.contains("stance_feed"),
             "the defaults stay out of the message: {json}"
         );
     }
@@ -812,5 +871,20 @@ mod walk_problem_tests {
         // A problem without them writes no `drawn_slopes` (the message of every run before).
         assert!(serde_json::to_string(&p).unwrap().contains(r#""drawn_slopes":2"#));
         assert!(!serde_json::to_string(&WalkProblem { drawn_slopes: 0, ..p }).unwrap().contains("drawn_slopes"));
+    }
+
+    /// The phased stance feed goes on the bus by name; a name no version knows is an error that
+    /// names it (a worker refuses the batch rather than score it under Taga's rule).
+    #[test]
+    fn the_stance_feed_travels_by_name() {
+        let p: WalkProblem = serde_json::from_str(r#"{"trial_s": 60.0, "sagittal": false, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "stance_feed": "phased"}"#).unwrap();
+        assert_eq!(p.stance_feed, StanceFeed::Phased);
+        assert!(serde_json::to_string(&p).unwrap().contains(r#""stance_feed":"phased""#));
+        let e = serde_json::from_str::<WalkProblem>(r#"{"trial_s": 60.0, "sagittal": false, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "stance_feed": "flex"}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown variant `flex`") && e.contains("extend") && e.contains("phased"), "{e}");
+        assert_eq!(["extend", "phased"].map(|n| n.parse::<StanceFeed>().unwrap().to_string()), ["extend", "phased"]);
+        assert_eq!("Phased".parse::<StanceFeed>().unwrap_err(), r#""Phased" is no stance feed: "extend" (Taga's) or "phased""#);
     }
 }

@@ -9,6 +9,15 @@
 //!   flexion output (the sign of the fitted gain decides which one that is) and `−g·c_j` on the
 //!   other. A loaded leg extends and stays in stance longer; an unloaded one swings: the rhythm
 //!   entrains to contact timing.
+//! - phased (`stance_feed`, beyond the paper; [`StanceFeed::Phased`]): the knee's and ankle's
+//!   feed is `p·g·c_j` instead, p turning over with d = min(1, c_other / 0.5), how far the other
+//!   foot has taken its half of the body: the knee toward extension in single support and toward
+//!   flexion in double support (p = 1 − 2d), the ankle toward dorsiflexion in single support and
+//!   plantarflexion in double support (p = 2d − 1), as the gait data's stance (its loading
+//!   response and pre-swing flex the knee and plantarflex the ankle, its single support extends
+//!   the knee and dorsiflexes the ankle). Taga's rule plantarflexes the loaded ankle through the
+//!   whole stance; the default walker's ankle correlates −0.28 / −0.24 with the data's (README,
+//!   "The walk against the gait data").
 //! - trunk inclination θ (forward positive) feeds both hips with `g_trunk·θ` toward flexion of the
 //!   stance hip, which rotates the trunk back up (Taga's posture feedback).
 //!
@@ -89,7 +98,7 @@
 //! free biped's upper body was held at its +30° rotation limit from 0.5 s on (90 % of that walk).
 
 use crate::biped::{BipedCpg, BipedError, GAIN, JOINTS};
-use biomim_protocol::ga::{EvalSettings, Structure};
+use biomim_protocol::ga::{EvalSettings, StanceFeed, Structure};
 
 /// Feedback gains (dimensionless: feed per unit body-weight load, per rad of trunk tilt).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -167,7 +176,17 @@ pub struct Feedback {
     /// a gene: the config's `walk.slope_lean`. Absent from every file before it.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub slope_lean: f64,
+    /// The touch feed's rule at the loaded knee and ankle (module docs, "Feedback"): Taga's
+    /// extension through the stance, or phased by support. Not a gene: the config's
+    /// `walk.stance_feed`. Absent from every file before it.
+    #[serde(default, skip_serializing_if = "StanceFeed::is_extend")]
+    pub stance_feed: StanceFeed,
 }
+
+/// With [`StanceFeed::Phased`], a leg is in double support once the other foot carries this
+/// much, body weights (half the body, as [`SLOPE_PLANT_LOAD`]); the knee's and ankle's feed
+/// turns over linearly from single support (the other foot unloaded) to it.
+pub const PHASED_DOUBLE_SUPPORT_LOAD: f64 = 0.5;
 
 /// The least forward distance between two footholds of a foot, m, that the slope sense takes a
 /// slope from (strides are about 1.1 m, README; a foot put down again near where it was, as
@@ -221,6 +240,7 @@ impl Default for Feedback {
             yaw_rate: 0.0,
             steer: 0.0,
             slope_lean: 0.0,
+            stance_feed: StanceFeed::Extend,
         }
     }
 }
@@ -372,10 +392,22 @@ impl CpgController {
         if f.enabled {
             for (leg, joints) in [[0usize, 1, 2], [3, 4, 5]].iter().enumerate() {
                 let c = s.load[leg].clamp(0.0, 1.5);
-                for (&k, g) in joints.iter().zip([f.hip, f.knee, f.ankle]) {
-                    // Toward extension: raise the neuron that lowers the flexion output.
+                // +1: toward extension (Taga's), −1: toward flexion, for hip, knee and ankle.
+                let phase = match f.stance_feed {
+                    StanceFeed::Extend => [1.0; 3],
+                    StanceFeed::Phased => {
+                        // d = 0 in single support, 1 in double support (the other foot carries
+                        // half the body weight or more; module docs, "Feedback").
+                        let d = (s.load[1 - leg] / PHASED_DOUBLE_SUPPORT_LOAD).clamp(0.0, 1.0);
+                        [1.0, 1.0 - 2.0 * d, 2.0 * d - 1.0]
+                    }
+                };
+                for ((&k, g), p) in joints.iter().zip([f.hip, f.knee, f.ankle]).zip(phase) {
+                    // Toward extension: raise the neuron that lowers the flexion output (the
+                    // data's convention: knee flexion and ankle dorsiflexion positive). Taga's
+                    // phase is 1.0 exactly, so its feed is every earlier walker's, bit for bit.
                     let (e, fl) = (2 * k, 2 * k + 1);
-                    let toward = g * c * self.gain_sign[k];
+                    let toward = g * c * p * self.gain_sign[k];
                     feed[fl] += toward;
                     feed[e] -= toward;
                 }

@@ -234,3 +234,45 @@ fn the_slope_lean_holds_the_trunk_further_back_going_downhill() {
     // On the flat: no change at all.
     assert_eq!(walk(fb, 0.0), walk(Feedback { slope_lean: 0.0, ..fb }, 0.0));
 }
+
+/// The stance feed's two rules (`Feedback::stance_feed`): Taga's feeds the loaded leg's knee and
+/// ankle toward extension (less knee flexion, plantarflexion) whatever the other foot does; the
+/// phased rule does so only in double support, and in single support feeds the knee toward
+/// extension and the ankle toward dorsiflexion; the hip is fed toward extension under both.
+/// Measured as the right leg's targets 0.2 s after a load steps on, against the same controller
+/// without the touch feed.
+#[test]
+fn the_phased_stance_feed_dorsiflexes_the_ankle_in_single_support_and_flexes_the_knee_in_double() {
+    use biomim_protocol::ga::StanceFeed;
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let targets = |enabled: bool, rule: StanceFeed, load: [f64; 2]| {
+        let fb = Feedback { enabled, hip: 0.8, knee: 0.8, ankle: 0.8, trunk: 0.0, stance_feed: rule, ..Feedback::default() };
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        let mut out = [0.0; 9];
+        for _ in 0..20 {
+            out = c.tick(&Sensors { load, ..Default::default() }).unwrap();
+        }
+        out
+    };
+    // (hip, knee, ankle) of the right leg, fed less unfed: the sign of each change.
+    let change = |rule: StanceFeed, load: [f64; 2]| {
+        let (fed, free) = (targets(true, rule, load), targets(false, rule, load));
+        [0, 1, 2].map(|k| {
+            let d = fed[k] - free[k];
+            assert!(d.abs() > 1e-3, "{rule:?} {load:?}: joint {k} barely moved ({d})");
+            d.signum()
+        })
+    };
+    let (single, double) = ([1.0, 0.0], [1.0, 1.0]);
+    assert_eq!(change(StanceFeed::Extend, single), [-1.0, -1.0, -1.0], "Taga's: every loaded joint toward extension");
+    assert_eq!(change(StanceFeed::Extend, double), [-1.0, -1.0, -1.0]);
+    assert_eq!(change(StanceFeed::Phased, single), [-1.0, -1.0, 1.0], "single support: knee extends, ankle dorsiflexes");
+    assert_eq!(change(StanceFeed::Phased, double), [-1.0, 1.0, -1.0], "double support: knee flexes, ankle plantarflexes");
+    // Halfway (the other foot carrying a quarter of the body) the knee's and ankle's feed is 0.
+    let half = targets(true, StanceFeed::Phased, [1.0, 0.25]);
+    let free = targets(false, StanceFeed::Phased, [1.0, 0.25]);
+    assert!(half[0] < free[0] - 1e-3, "the hip is still fed");
+    assert_eq!((half[1], half[2]), (free[1], free[2]), "d = 1/2: no knee or ankle feed");
+    // The unloaded left leg gets no feed under either rule.
+    assert_eq!(targets(true, StanceFeed::Phased, single)[3..6], targets(false, StanceFeed::Phased, single)[3..6]);
+}

@@ -142,6 +142,7 @@ impl WalkTuning {
                 steer: coronal(21, 12.0),
                 // The problem's, set in `trial` (not a gene).
                 slope_lean: 0.0,
+                stance_feed: biomim_protocol::ga::StanceFeed::Extend,
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -156,10 +157,10 @@ impl WalkTuning {
     }
 
     /// The controller's feedback under problem `w`: the genes' gains with the problem's settings
-    /// that are no genes (the balance layer's frame, the slope lean). Every trial's, and the
+    /// that are no genes (the balance layer's frame, the slope lean, the stance feed's rule). Every trial's, and the
     /// controller `biomim walk` sets up.
     pub fn feedback_under(&self, w: &WalkProblem) -> Feedback {
-        Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, ..self.feedback }
+        Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, stance_feed: w.stance_feed, ..self.feedback }
     }
 
     /// The trial this tuning runs (also what `biomim walk` replays), starting in `posture`
@@ -492,6 +493,7 @@ mod tests {
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
             slope_lean: 0.0,
+            stance_feed: biomim_protocol::ga::StanceFeed::Extend,
             drawn_slopes: 0,
         };
         let flat = replica_trials(1.0, &w);
