@@ -598,3 +598,51 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     assert!(misses >= 1 && late_n >= 1 && late_n <= misses, "misses {misses}, late {late_n}: {v}");
     assert_eq!(v["rejected_replies"].as_u64(), Some(0), "a late answer was taken for a later tick: {v}");
 }
+
+/// The committed default walker (`tests/fixtures/default-walker`: the default run's fitted
+/// network and step-(vi) genome) walks a 15 s flat trial upright and is set against the gait
+/// data: walk.md's table, walk.json's rows and `walk_human.png`, the comparison's positive path
+/// through the binary, which the tiny runs above cannot reach (their walkers fall within 2 s);
+/// over the bus (three walkers in flight) the report is the in-process one, byte for byte. The
+/// hips' shapes are the data's (correlation above 0.9; README: 0.98 and 1.00 over the 60 s walk),
+/// the knees' and ankles' not (below 0.5; 0.10 / 0.02 and −0.28 / −0.24).
+#[test]
+fn the_default_walker_walks_and_is_set_against_the_gait_data_in_process_and_over_the_bus() {
+    let dir = temp_dir("walk-default-walker");
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker/results.json");
+    let mut reports = Vec::new();
+    for (name, bus) in [("in-process", false), ("over-bus", true)] {
+        let run = dir.join(name);
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::copy(fixture, run.join("results.json")).unwrap();
+        let r = run.display().to_string();
+        let mut args = vec!["walk", &r, "--seconds", "15", "--sweep", "2", "--slopes", "0", "--slope-sweep", "0"];
+        if bus {
+            args.extend(["--over-bus", "--in-flight", "3"]);
+        }
+        let mut p = Proc::biomim(&dir, name, &args);
+        assert_eq!(p.wait(Duration::from_secs(180)), 0, "{}", p.logs());
+        let png = std::fs::read(run.join("walk_human.png")).unwrap();
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "walk_human.png: {} bytes", png.len());
+        reports.push((read(&run.join("walk.json")), read(&run.join("walk.md"))));
+    }
+    assert_eq!(reports[0], reports[1], "the walking experiment over the bus differs from the in-process one");
+    let (json, md) = &reports[0];
+    let v: serde_json::Value = serde_json::from_str(json).unwrap();
+    let flat = &v["rows"][0];
+    assert_eq!((flat["trial"].as_str(), flat["metrics"]["fell"].as_bool()), (Some("flat, feedback"), Some(false)), "{flat}");
+    assert!(flat["metrics"]["strides"].as_u64().is_some_and(|n| n >= 10), "{flat}");
+    let rows = v["against_gait_data"]["rows"].as_array().unwrap_or_else(|| panic!("no comparison: {}", v["against_gait_data"]));
+    let corr = |signal: &str, side: &str| {
+        let r = rows.iter().find(|r| r["signal"] == signal && r["side"] == side).unwrap_or_else(|| panic!("no {signal} {side}: {rows:?}"));
+        assert!(r["strides"].as_u64().is_some_and(|n| n >= 2), "{r}");
+        r["correlation"].as_f64().unwrap()
+    };
+    for side in ["right", "left"] {
+        assert!(corr("hip flexion", side) > 0.9, "{rows:?}");
+        assert!(corr("knee flexion", side) < 0.5 && corr("ankle dorsiflexion", side) < 0.5, "{rows:?}");
+    }
+    assert!(corr("pelvis rotation", "pelvis") > 0.5, "{rows:?}");
+    assert_eq!(rows.len(), 7, "hip, knee and ankle of each leg and the pelvis: {rows:?}");
+    assert!(md.contains("Against the gait data (the CPG's fit targets: Schwartz et al. 2008, speed Free)") && md.contains("| hip flexion | right |"), "{md}");
+}
