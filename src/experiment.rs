@@ -184,8 +184,9 @@ pub struct WalkConfig {
     /// the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub slope_lean: f64,
-    /// The touch feed's rule at the loaded knee and ankle, "extend" (Taga's, through the stance)
-    /// or "phased" (by support, from the gait data; `biomim_protocol::ga::StanceFeed`), for
+    /// The touch feed's rule at the loaded knee and ankle, "extend" (Taga's, through the stance),
+    /// "phased" (by support, from the gait data) or "phased_knee" (the knee alone phased;
+    /// `biomim_protocol::ga::StanceFeed`), for
     /// step (vi)'s trials and the walking experiment alike; not a gene (absent: "extend", every
     /// run before the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::StanceFeed::is_extend")]
@@ -1113,7 +1114,22 @@ mod tests {
         assert_eq!(phased, paper);
         let bad = PAPER_TOML.replace("friction = 0.9\n", "friction = 0.9\nstance_feed = \"flexed\"\n");
         let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
-        assert!(err.contains("stance_feed") && err.contains("unknown variant `flexed`") && err.contains("expected `extend` or `phased`"), "{err}");
+        assert!(err.contains("stance_feed") && err.contains("unknown variant `flexed`") && err.contains("expected one of `extend`, `phased`, `phased_knee`"), "{err}");
+    }
+
+    /// experiments/phased_knee.toml (session 24) is phased.toml but for its name, the knee alone
+    /// phased, and its 20 generations.
+    #[test]
+    fn the_phased_knee_config_is_the_phased_config_with_the_knee_alone_phased() {
+        use biomim_protocol::ga::StanceFeed;
+        let phased = config_file(include_str!("../experiments/phased.toml"));
+        let mut knee = config_file(include_str!("../experiments/phased_knee.toml"));
+        assert_eq!(
+            (knee.name.as_str(), knee.walk.ga_problem().stance_feed, knee.walk.problem(60.0).stance_feed, knee.walk.generations),
+            ("phased_knee", StanceFeed::PhasedKnee, StanceFeed::PhasedKnee, 20)
+        );
+        (knee.name, knee.walk.stance_feed, knee.walk.generations) = (phased.name.clone(), StanceFeed::Phased, 30);
+        assert_eq!(knee, phased);
     }
 
     #[test]

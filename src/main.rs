@@ -149,10 +149,11 @@ enum Cmd {
         /// gait; walk.md says so.
         #[arg(long, value_delimiter = ',', value_name = "HIP,KNEE,ANKLE")]
         feed_gains: Option<Vec<f64>>,
-        /// The touch feed's rule at the loaded knee and ankle, `extend` (Taga's) or `phased` (by
-        /// support, as the gait data's stance), instead of the run's `walk.stance_feed`: for
-        /// asking what the rule does to a walker tuned under the other; walk.md says so.
-        #[arg(long, value_name = "extend|phased")]
+        /// The touch feed's rule at the loaded knee and ankle, `extend` (Taga's), `phased` (by
+        /// support, as the gait data's stance) or `phased_knee` (the knee alone phased), instead
+        /// of the run's `walk.stance_feed`: for asking what the rule does to a walker tuned under
+        /// another; walk.md says so.
+        #[arg(long, value_name = "extend|phased|phased_knee")]
         stance_feed: Option<biomim_protocol::ga::StanceFeed>,
         /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
         /// senses (uphill positive; 0: none), within ±5, instead of the run's `walk.slope_lean`:

@@ -803,6 +803,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                 biomim_protocol::ga::StanceFeed::Extend => "Taga's, every loaded joint fed toward extension through the stance",
                 biomim_protocol::ga::StanceFeed::Phased =>
                     "phased (beyond the paper): the loaded knee fed toward extension and the loaded ankle toward dorsiflexion in single support, both the other way (knee flexion, plantarflexion) in double support, as the gait data's stance; the hip's toward extension",
+                biomim_protocol::ga::StanceFeed::PhasedKnee =>
+                    "the knee phased (beyond the paper): the loaded knee fed toward extension in single support and toward flexion in double support, as the gait data's stance; the hip's and ankle's toward extension (Taga's)",
             },
             match s.stance_feed_set_from {
                 Some(run) => format!("; **set by `--stance-feed`: step (vi) tuned this walker with {run}**"),

@@ -188,6 +188,10 @@ pub enum StanceFeed {
     /// ground, both the other way while it carries half the body weight or more; the hip as
     /// Taga's.
     Phased,
+    /// The knee as [`StanceFeed::Phased`], the ankle as Taga's (toward plantarflexion through
+    /// the stance): the ankle's plantarflexing stance feed is what holds the walkers found so
+    /// far up (README, "The stance feed phased by support").
+    PhasedKnee,
 }
 
 impl std::str::FromStr for StanceFeed {
@@ -198,7 +202,8 @@ impl std::str::FromStr for StanceFeed {
         match s {
             "extend" => Ok(StanceFeed::Extend),
             "phased" => Ok(StanceFeed::Phased),
-            _ => Err(format!("{s:?} is no stance feed: \"extend\" (Taga's) or \"phased\"")),
+            "phased_knee" => Ok(StanceFeed::PhasedKnee),
+            _ => Err(format!("{s:?} is no stance feed: \"extend\" (Taga's), \"phased\" or \"phased_knee\"")),
         }
     }
 }
@@ -208,6 +213,7 @@ impl std::fmt::Display for StanceFeed {
         f.write_str(match self {
             StanceFeed::Extend => "extend",
             StanceFeed::Phased => "phased",
+            StanceFeed::PhasedKnee => "phased_knee",
         })
     }
 }
@@ -883,8 +889,10 @@ mod walk_problem_tests {
         let e = serde_json::from_str::<WalkProblem>(r#"{"trial_s": 60.0, "sagittal": false, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "stance_feed": "flex"}"#)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("unknown variant `flex`") && e.contains("extend") && e.contains("phased"), "{e}");
-        assert_eq!(["extend", "phased"].map(|n| n.parse::<StanceFeed>().unwrap().to_string()), ["extend", "phased"]);
-        assert_eq!("Phased".parse::<StanceFeed>().unwrap_err(), r#""Phased" is no stance feed: "extend" (Taga's) or "phased""#);
+        assert!(e.contains("unknown variant `flex`") && e.contains("extend") && e.contains("phased_knee"), "{e}");
+        assert_eq!(["extend", "phased", "phased_knee"].map(|n| n.parse::<StanceFeed>().unwrap().to_string()), ["extend", "phased", "phased_knee"]);
+        assert_eq!("Phased".parse::<StanceFeed>().unwrap_err(), r#""Phased" is no stance feed: "extend" (Taga's), "phased" or "phased_knee""#);
+        let knee: WalkProblem = serde_json::from_str(&serde_json::to_string(&WalkProblem { stance_feed: StanceFeed::PhasedKnee, ..p }).unwrap()).unwrap();
+        assert_eq!(knee.stance_feed, StanceFeed::PhasedKnee);
     }
 }

@@ -17,7 +17,8 @@
 //!   response and pre-swing flex the knee and plantarflex the ankle, its single support extends
 //!   the knee and dorsiflexes the ankle). Taga's rule plantarflexes the loaded ankle through the
 //!   whole stance; the default walker's ankle correlates −0.28 / −0.24 with the data's (README,
-//!   "The walk against the gait data").
+//!   "The walk against the gait data"). [`StanceFeed::PhasedKnee`]: the knee so, the ankle as
+//!   Taga's.
 //! - trunk inclination θ (forward positive) feeds both hips with `g_trunk·θ` toward flexion of the
 //!   stance hip, which rotates the trunk back up (Taga's posture feedback).
 //!
@@ -395,11 +396,12 @@ impl CpgController {
                 // +1: toward extension (Taga's), −1: toward flexion, for hip, knee and ankle.
                 let phase = match f.stance_feed {
                     StanceFeed::Extend => [1.0; 3],
-                    StanceFeed::Phased => {
+                    rule => {
                         // d = 0 in single support, 1 in double support (the other foot carries
                         // half the body weight or more; module docs, "Feedback").
                         let d = (s.load[1 - leg] / PHASED_DOUBLE_SUPPORT_LOAD).clamp(0.0, 1.0);
-                        [1.0, 1.0 - 2.0 * d, 2.0 * d - 1.0]
+                        let ankle = if rule == StanceFeed::PhasedKnee { 1.0 } else { 2.0 * d - 1.0 };
+                        [1.0, 1.0 - 2.0 * d, ankle]
                     }
                 };
                 for ((&k, g), p) in joints.iter().zip([f.hip, f.knee, f.ankle]).zip(phase) {

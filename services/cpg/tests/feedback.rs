@@ -268,6 +268,8 @@ fn the_phased_stance_feed_dorsiflexes_the_ankle_in_single_support_and_flexes_the
     assert_eq!(change(StanceFeed::Extend, double), [-1.0, -1.0, -1.0]);
     assert_eq!(change(StanceFeed::Phased, single), [-1.0, -1.0, 1.0], "single support: knee extends, ankle dorsiflexes");
     assert_eq!(change(StanceFeed::Phased, double), [-1.0, 1.0, -1.0], "double support: knee flexes, ankle plantarflexes");
+    assert_eq!(change(StanceFeed::PhasedKnee, single), [-1.0, -1.0, -1.0], "the knee phased alone: the ankle as Taga's");
+    assert_eq!(change(StanceFeed::PhasedKnee, double), [-1.0, 1.0, -1.0]);
     // Halfway (the other foot carrying a quarter of the body) the knee's and ankle's feed is 0.
     let half = targets(true, StanceFeed::Phased, [1.0, 0.25]);
     let free = targets(false, StanceFeed::Phased, [1.0, 0.25]);
