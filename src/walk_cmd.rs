@@ -480,6 +480,15 @@ pub struct GaitComparisonRow {
     pub data_range_deg: f64,
     pub rms_deg: f64,
     pub correlation: f64,
+    /// The correlation over the cycle's stance alone, its first 58 %
+    /// ([`biomim_physics::stride::STANCE_SAMPLES`]).
+    pub stance_correlation: f64,
+    /// The curves compared, degrees at 0, 2, …, 98 % of the cycle: the walk's mean cycle, the
+    /// data's mean, and the CPG targets' mean cycle (empty for the pelvis, or when a stride held
+    /// its last targets): `walk_human.png`'s lines as numbers.
+    pub walk_mean_deg: Vec<f64>,
+    pub data_mean_deg: Vec<f64>,
+    pub target_mean_deg: Vec<f64>,
     /// The same of the CPG's targets for the joint over the same strides (what the network
     /// commanded, before the motors and the body); NaN for the pelvis, which no joint targets.
     pub target_range_deg: f64,
@@ -487,7 +496,11 @@ pub struct GaitComparisonRow {
 }
 
 impl GaitComparisonRow {
-    fn new(signal: &str, side: &'static str, strides: usize, c: biomim_physics::stride::Comparison, target: Option<biomim_physics::stride::Comparison>) -> Self {
+    /// The row of `walk`'s mean cycle against `data`'s, and of `target`'s (the CPG's) if any.
+    fn new(signal: &str, side: &'static str, strides: usize, walk: &[f64], data: &[f64], target: Option<&[f64]>) -> Self {
+        use biomim_physics::stride::{compare, stance_correlation};
+        let c = compare(walk, data);
+        let t = target.map(|t| compare(t, data));
         Self {
             signal: signal.into(),
             side,
@@ -496,8 +509,12 @@ impl GaitComparisonRow {
             data_range_deg: c.data_range,
             rms_deg: c.rms,
             correlation: c.correlation,
-            target_range_deg: target.map_or(f64::NAN, |t| t.walk_range),
-            target_rms_deg: target.map_or(f64::NAN, |t| t.rms),
+            stance_correlation: stance_correlation(walk, data),
+            walk_mean_deg: walk.to_vec(),
+            data_mean_deg: data.to_vec(),
+            target_mean_deg: target.map_or(Vec::new(), <[f64]>::to_vec),
+            target_range_deg: t.map_or(f64::NAN, |t| t.walk_range),
+            target_rms_deg: t.map_or(f64::NAN, |t| t.rms),
         }
     }
 }
@@ -517,7 +534,7 @@ pub fn against_gait_data(
     from_s: f64,
 ) -> Result<(Vec<GaitComparisonRow>, Vec<biomim_dashboards::walk_figures::HumanPanel>), String> {
     use biomim_dashboards::walk_figures::{Curve, HumanPanel};
-    use biomim_physics::stride::{compare, profile, strikes, unwrapped};
+    use biomim_physics::stride::{profile, strikes, unwrapped};
     let later = |v: Vec<usize>| -> Vec<usize> { v.into_iter().filter(|&i| g.t[i] >= from_s).collect() };
     let right = later(strikes(&g.contacts.iter().map(|c| c[0] || c[1]).collect::<Vec<_>>()));
     let left = later(strikes(&g.contacts.iter().map(|c| c[2] || c[3]).collect::<Vec<_>>()));
@@ -536,7 +553,7 @@ pub fn against_gait_data(
             // A tick that held the last targets has none (NaN): no target cycle then.
             let tx: Vec<f64> = g.targets.iter().map(|a| a[k].to_degrees()).collect();
             let tp = profile(&g.t, &tx, strikes, false);
-            rows.push(GaitComparisonRow::new(name, side, p.strides, compare(&p.mean, &d.mean_deg), tp.as_ref().map(|tp| compare(&tp.mean, &d.mean_deg))));
+            rows.push(GaitComparisonRow::new(name, side, p.strides, &p.mean, &d.mean_deg, tp.as_ref().map(|tp| tp.mean.as_slice())));
             walk.push((curve, p.mean));
             commanded.extend(tp.map(|tp| (curve, tp.mean)));
         }
@@ -548,7 +565,7 @@ pub fn against_gait_data(
     let rotation: Vec<f64> = unwrapped(&g.headings.iter().map(|h| h[0]).collect::<Vec<_>>()).iter().map(|u| -u.to_degrees()).collect();
     let d = data("pelvis_rotation")?;
     let p = profile(&g.t, &rotation, &right, true).ok_or_else(|| "pelvis rotation: a stride with a non-finite heading".to_string())?;
-    rows.push(GaitComparisonRow::new("pelvis rotation", "pelvis", p.strides, compare(&p.mean, &d.mean_deg), None));
+    rows.push(GaitComparisonRow::new("pelvis rotation", "pelvis", p.strides, &p.mean, &d.mean_deg, None));
     let title = "pelvis rotation (internal rotation of the right side positive)".to_string();
     panels.push(HumanPanel { title, data_mean: d.mean_deg.clone(), data_sd: d.sd_deg.clone(), walk: vec![(Curve::Pelvis, p.mean)], targets: Vec::new() });
     Ok((rows, panels))
@@ -955,15 +972,22 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                 let (nr, nl) = (rows[0].strides, rows[1].strides);
                 writeln!(
                     md,
-                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson); the CPG target's: the same of what the network commanded the joint over the same strides.\n",
+                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson), over the whole cycle and over its stance alone (0–58 %, toe-off near 60 %); the CPG target's: the same of what the network commanded the joint over the same strides. walk.json's rows hold the curves.\n",
                     g.speed, tr.gait_label
                 )?;
-                writeln!(md, "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | CPG target's range (°) | its RMS difference (°) |")?;
-                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|")?;
+                writeln!(
+                    md,
+                    "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | stance correlation | CPG target's range (°) | its RMS difference (°) |"
+                )?;
+                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|")?;
                 let num = |x: f64| if x.is_finite() { format!("{x:.1}") } else { "–".into() };
                 for r in rows {
                     let (range, rms) = (num(r.target_range_deg), num(r.target_rms_deg));
-                    writeln!(md, "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {range} | {rms} |", r.signal, r.side, r.walk_range_deg, r.data_range_deg, r.rms_deg, r.correlation)?;
+                    writeln!(
+                        md,
+                        "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {range} | {rms} |",
+                        r.signal, r.side, r.walk_range_deg, r.data_range_deg, r.rms_deg, r.correlation, r.stance_correlation
+                    )?;
                 }
                 let caption =
                     format!("{} from {GAIT_FROM_S:.0} s on: right blue, left orange, pelvis green, CPG target thin; gait data ({}) black ± 1 SD grey", tr.gait_label, g.speed);
@@ -1384,7 +1408,12 @@ mod tests {
         let mean_pelvis = pelvis.iter().sum::<f64>() / 50.0;
         for r in &rows {
             assert!(r.strides >= 9, "{r:?}");
-            assert!(r.correlation > 0.99, "{r:?}");
+            assert!(r.correlation > 0.99 && r.stance_correlation > 0.99, "{r:?}");
+            // The curves are the ones compared: the RMS difference recomputed from them.
+            assert_eq!((r.walk_mean_deg.len(), r.data_mean_deg.len()), (50, 50), "{r:?}");
+            let rms = (r.walk_mean_deg.iter().zip(&r.data_mean_deg).map(|(w, d)| (w - d).powi(2)).sum::<f64>() / 50.0).sqrt();
+            assert!((rms - r.rms_deg).abs() < 1e-12, "{r:?}");
+            assert_eq!(r.target_mean_deg.len(), if r.side == "pelvis" { 0 } else { 50 }, "{r:?}");
             if r.side == "pelvis" {
                 // Centred on each stride's mean: off by the data's own mean, and by the slow
                 // turn's 0.5°/s within a stride (at most 0.25° either way).

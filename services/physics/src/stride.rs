@@ -70,6 +70,20 @@ pub fn profile(t: &[f64], x: &[f64], strikes: &[usize], centre: bool) -> Option<
     Some(Profile { mean, sd, strides: cycles.len() })
 }
 
+/// Samples of the cycle's stance, the first 30 of [`SAMPLES`] (0–58 %): toe-off comes near
+/// 60 % of the cycle at free speed (the gait data's ankle turns to its push-off peak at 64 % and
+/// its knee's swing flexion runs from 56 % to its 59° peak at 72 %, `data/gait`). The stance's
+/// shape apart from the swing's: a walker whose knee flexes and extends in stance as a human's
+/// but does not flex in swing correlates poorly over the whole cycle, whose largest swing is
+/// the swing's flexion.
+pub const STANCE_SAMPLES: usize = 30;
+
+/// [`compare`]'s correlation over the stance alone ([`STANCE_SAMPLES`]).
+pub fn stance_correlation(walk: &[f64], data: &[f64]) -> f64 {
+    let n = STANCE_SAMPLES.min(walk.len()).min(data.len());
+    compare(&walk[..n], &data[..n]).correlation
+}
+
 /// A mean cycle against the data's, both in the same unit (degrees in the report).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Comparison {
@@ -162,5 +176,17 @@ mod tests {
         let flipped: Vec<f64> = data.iter().map(|d| -d).collect();
         assert!((compare(&flipped, &data).correlation + 1.0).abs() < 1e-12);
         assert!(compare(&[1.0; SAMPLES], &data).correlation.is_nan());
+    }
+
+    /// The stance correlation reads the first 58 % alone: a curve equal to the data's in stance
+    /// and flat in swing correlates 1 there and less over the whole cycle.
+    #[test]
+    fn the_stance_correlation_reads_the_stance_alone() {
+        let data: Vec<f64> = (0..SAMPLES).map(|k| (TAU * k as f64 / SAMPLES as f64).sin() + if k >= 32 { 3.0 } else { 0.0 }).collect();
+        let walk: Vec<f64> = data.iter().enumerate().map(|(k, &d)| if k < STANCE_SAMPLES { 2.0 * d + 5.0 } else { 0.0 }).collect();
+        assert!((stance_correlation(&walk, &data) - 1.0).abs() < 1e-12);
+        assert!(compare(&walk, &data).correlation < 0.5, "{}", compare(&walk, &data).correlation);
+        let flipped: Vec<f64> = walk.iter().map(|w| -w).collect();
+        assert!((stance_correlation(&flipped, &data) + 1.0).abs() < 1e-12);
     }
 }
