@@ -483,6 +483,13 @@ pub struct GaitComparisonRow {
     /// The correlation over the cycle's stance alone, its first 58 %
     /// ([`biomim_physics::stride::STANCE_SAMPLES`]).
     pub stance_correlation: f64,
+    /// How late the walk's cycle runs against the data's, % of the cycle (positive: later), and
+    /// its correlation at that lag ([`biomim_physics::stride::lag`]); NaN when either is flat.
+    pub lag_pct: f64,
+    pub lagged_correlation: f64,
+    /// The same of the CPG targets' cycle (walk.json only; NaN for the pelvis).
+    pub target_lag_pct: f64,
+    pub target_lagged_correlation: f64,
     /// The curves compared, degrees at 0, 2, …, 98 % of the cycle: the walk's mean cycle, the
     /// data's mean, and the CPG targets' mean cycle (empty for the pelvis, or when a stride held
     /// its last targets): `walk_human.png`'s lines as numbers.
@@ -498,8 +505,11 @@ pub struct GaitComparisonRow {
 impl GaitComparisonRow {
     /// The row of `walk`'s mean cycle against `data`'s, and of `target`'s (the CPG's) if any.
     fn new(signal: &str, side: &'static str, strides: usize, walk: &[f64], data: &[f64], target: Option<&[f64]>) -> Self {
-        use biomim_physics::stride::{compare, stance_correlation};
+        use biomim_physics::stride::{compare, lag, stance_correlation, SAMPLES};
         let c = compare(walk, data);
+        let at_lag = |w: &[f64]| lag(w, data).map_or((f64::NAN, f64::NAN), |(l, c)| (100.0 * l as f64 / SAMPLES as f64, c));
+        let (lag_pct, lagged_correlation) = at_lag(walk);
+        let (target_lag_pct, target_lagged_correlation) = target.map_or((f64::NAN, f64::NAN), at_lag);
         let t = target.map(|t| compare(t, data));
         Self {
             signal: signal.into(),
@@ -510,6 +520,10 @@ impl GaitComparisonRow {
             rms_deg: c.rms,
             correlation: c.correlation,
             stance_correlation: stance_correlation(walk, data),
+            lag_pct,
+            lagged_correlation,
+            target_lag_pct,
+            target_lagged_correlation,
             walk_mean_deg: walk.to_vec(),
             data_mean_deg: data.to_vec(),
             target_mean_deg: target.map_or(Vec::new(), <[f64]>::to_vec),
@@ -972,21 +986,29 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                 let (nr, nl) = (rows[0].strides, rows[1].strides);
                 writeln!(
                     md,
-                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson), over the whole cycle and over its stance alone (0–58 %, toe-off near 60 %); the CPG target's: the same of what the network commanded the joint over the same strides. walk.json's rows hold the curves.\n",
+                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson), over the whole cycle and over its stance alone (0–58 %, toe-off near 60 %); lag: how much later in its cycle the walk's curve best matches the data's shape (negative: earlier), and the correlation there; the CPG target's: the same of what the network commanded the joint over the same strides. walk.json's rows hold the curves.\n",
                     g.speed, tr.gait_label
                 )?;
                 writeln!(
                     md,
-                    "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | stance correlation | CPG target's range (°) | its RMS difference (°) |"
+                    "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | stance correlation | lag (% of cycle) | correlation at lag | CPG target's range (°) | its RMS difference (°) |"
                 )?;
-                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|")?;
+                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
                 let num = |x: f64| if x.is_finite() { format!("{x:.1}") } else { "–".into() };
                 for r in rows {
                     let (range, rms) = (num(r.target_range_deg), num(r.target_rms_deg));
                     writeln!(
                         md,
-                        "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {range} | {rms} |",
-                        r.signal, r.side, r.walk_range_deg, r.data_range_deg, r.rms_deg, r.correlation, r.stance_correlation
+                        "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {} | {} | {range} | {rms} |",
+                        r.signal,
+                        r.side,
+                        r.walk_range_deg,
+                        r.data_range_deg,
+                        r.rms_deg,
+                        r.correlation,
+                        r.stance_correlation,
+                        if r.lag_pct.is_finite() { format!("{:+.0}", r.lag_pct) } else { "–".into() },
+                        if r.lagged_correlation.is_finite() { format!("{:.2}", r.lagged_correlation) } else { "–".into() },
                     )?;
                 }
                 let caption =
@@ -1409,6 +1431,8 @@ mod tests {
         for r in &rows {
             assert!(r.strides >= 9, "{r:?}");
             assert!(r.correlation > 0.99 && r.stance_correlation > 0.99, "{r:?}");
+            assert!(r.lag_pct == 0.0 && r.lagged_correlation > 0.99, "in step with the data: {r:?}");
+            assert_eq!(r.target_lag_pct.is_nan(), r.side == "pelvis", "{r:?}");
             // The curves are the ones compared: the RMS difference recomputed from them.
             assert_eq!((r.walk_mean_deg.len(), r.data_mean_deg.len()), (50, 50), "{r:?}");
             let rms = (r.walk_mean_deg.iter().zip(&r.data_mean_deg).map(|(w, d)| (w - d).powi(2)).sum::<f64>() / 50.0).sqrt();

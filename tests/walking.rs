@@ -637,6 +637,8 @@ fn the_default_walker_walks_and_is_set_against_the_gait_data_in_process_and_over
         let r = rows.iter().find(|r| r["signal"] == signal && r["side"] == side).unwrap_or_else(|| panic!("no {signal} {side}: {rows:?}"));
         assert!(r["strides"].as_u64().is_some_and(|n| n >= 2), "{r}");
         assert!(r["stance_correlation"].as_f64().is_some_and(f64::is_finite), "{r}");
+        let lag = r["lag_pct"].as_f64().unwrap_or_else(|| panic!("no lag: {r}"));
+        assert!(lag > -50.0 && lag <= 50.0 && r["lagged_correlation"].as_f64().unwrap() >= r["correlation"].as_f64().unwrap(), "{r}");
         let curve = |k: &str| -> Vec<f64> { serde_json::from_value(r[k].clone()).unwrap_or_else(|e| panic!("{k}: {e}: {r}")) };
         assert_eq!((curve("walk_mean_deg").len(), curve("data_mean_deg").len()), (50, 50), "{r}");
         r["correlation"].as_f64().unwrap()

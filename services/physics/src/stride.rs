@@ -84,6 +84,32 @@ pub fn stance_correlation(walk: &[f64], data: &[f64]) -> f64 {
     compare(&walk[..n], &data[..n]).correlation
 }
 
+/// How late a mean cycle runs against the data's: the circular shift, in samples within
+/// (−[`SAMPLES`]/2, [`SAMPLES`]/2], at which the walk's curve best correlates with the data's
+/// (walk[k + lag] against data[k]: positive, the walk's pattern comes that much later in its
+/// cycle, heel strike to heel strike), and that correlation. A joint whose shape is the data's
+/// but out of step with the body's strides correlates poorly unshifted and well at its lag.
+/// Ties go to the smaller |lag|. None for curves of other lengths than [`SAMPLES`].
+pub fn lag(walk: &[f64], data: &[f64]) -> Option<(i32, f64)> {
+    if walk.len() != SAMPLES || data.len() != SAMPLES {
+        return None;
+    }
+    let half = (SAMPLES / 2) as i32;
+    let mut best: Option<(i32, f64)> = None;
+    for l in (1 - half)..=half {
+        let shifted: Vec<f64> = (0..SAMPLES).map(|k| walk[(k as i32 + l).rem_euclid(SAMPLES as i32) as usize]).collect();
+        let c = compare(&shifted, data).correlation;
+        let better = match best {
+            None => true,
+            Some((bl, bc)) => c > bc || (c == bc && l.abs() < bl.abs()),
+        };
+        if c.is_finite() && better {
+            best = Some((l, c));
+        }
+    }
+    best
+}
+
 /// A mean cycle against the data's, both in the same unit (degrees in the report).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Comparison {
@@ -188,5 +214,22 @@ mod tests {
         assert!(compare(&walk, &data).correlation < 0.5, "{}", compare(&walk, &data).correlation);
         let flipped: Vec<f64> = walk.iter().map(|w| -w).collect();
         assert!((stance_correlation(&flipped, &data) + 1.0).abs() < 1e-12);
+    }
+
+    /// A curve that is the data's shape a quarter of a cycle late reads lag +12 samples (24 %)
+    /// at correlation 1; early, −12; unshifted, 0; a flat curve has none.
+    #[test]
+    fn the_lag_finds_a_late_pattern() {
+        let data: Vec<f64> = (0..SAMPLES).map(|k| (TAU * k as f64 / SAMPLES as f64).sin() + 0.3 * (2.0 * TAU * k as f64 / SAMPLES as f64).cos()).collect();
+        let late: Vec<f64> = (0..SAMPLES).map(|k| 3.0 * data[(k + SAMPLES - 12) % SAMPLES] - 4.0).collect();
+        let (l, c) = lag(&late, &data).unwrap();
+        assert_eq!(l, 12);
+        assert!((c - 1.0).abs() < 1e-12, "{c}");
+        let early: Vec<f64> = (0..SAMPLES).map(|k| data[(k + 12) % SAMPLES]).collect();
+        assert_eq!(lag(&early, &data).unwrap().0, -12);
+        assert_eq!(lag(&data, &data).unwrap().0, 0);
+        assert!(compare(&late, &data).correlation < 0.5, "unshifted it correlates poorly");
+        assert_eq!(lag(&[1.0; SAMPLES], &data), None);
+        assert_eq!(lag(&data[..10], &data[..10]), None);
     }
 }
