@@ -1457,8 +1457,10 @@ mod tests {
 
     /// A probe, not a check of this code (so ignored): the network of the run folder in
     /// `BIOMIM_PROBE_RUN` under its walker's tuning, fed sensors at rest (no touch, upright) for
-    /// 10 s after a 5 s warm-up, prints each leg joint's range of targets (README, "The walk
-    /// against the gait data": what the CPG commands without the body's input).
+    /// 10 s after a 5 s warm-up, prints each leg joint's range of targets, the rhythm's period,
+    /// and how far each knee's and ankle's command runs behind its hip's beyond the data's
+    /// timing (README, "The walk against the gait data": what the CPG commands without the
+    /// body's input).
     /// `BIOMIM_PROBE_RUN=DIR cargo test --release -p biomim --bin biomim probe_the_cpg_at_rest -- --ignored --nocapture`
     #[test]
     #[ignore]
@@ -1469,15 +1471,45 @@ mod tests {
         let mut c = CpgController::new(&s.params, &s.structure, &s.settings, s.tuning.feedback).unwrap();
         c.warm_up(5.0);
         let (mut lo, mut hi) = ([f64::MAX; 6], [f64::MIN; 6]);
-        for _ in 0..(10.0 / s.settings.dt_s).round() as usize {
+        let (mut time, mut series) = (Vec::new(), vec![Vec::new(); 6]);
+        for i in 0..(10.0 / s.settings.dt_s).round() as usize {
             let t = c.tick(&Sensors::default()).unwrap();
+            time.push(i as f64 * s.settings.dt_s);
             for k in 0..6 {
                 (lo[k], hi[k]) = (lo[k].min(t[k].to_degrees()), hi[k].max(t[k].to_degrees()));
+                series[k].push(t[k].to_degrees());
             }
         }
         for (k, joint) in ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"].iter().enumerate() {
             println!("{joint}: {:.0}..{:.0} deg", lo[k], hi[k]);
         }
         assert!(lo.iter().chain(&hi).all(|x| x.is_finite()), "{lo:?} {hi:?}");
+        // Each joint's lag against the data (`stride::lag`) over cycles marked by the leg's hip
+        // target rising through its mean, less the hip's: how far the knee and ankle commands
+        // run behind the hip's beyond the data's own timing (README, "lag"; in the walk the
+        // same from walk.json's `target_lag_pct`).
+        use biomim_physics::stride::{lag, profile};
+        let targets = s.gait_targets.as_ref().expect("the run's gait data");
+        let data = |signal: &str| &targets.joints.iter().find(|j| j.signal == signal).unwrap().mean_deg;
+        for (leg, base) in [("right", 0), ("left", 3)] {
+            let hip = &series[base];
+            let mean = hip.iter().sum::<f64>() / hip.len() as f64;
+            let marks: Vec<usize> = (1..hip.len()).filter(|&i| hip[i - 1] < mean && hip[i] >= mean).collect();
+            let lag_of = |k: usize, signal: &str| {
+                let p = profile(&time, &series[base + k], &marks, false).expect("whole cycles");
+                lag(&p.mean, data(signal)).map(|(l, c)| (2 * l, c))
+            };
+            let h = lag_of(0, "hip_flexion").expect("the hip oscillates");
+            let period = (time[marks[marks.len() - 1]] - time[marks[0]]) / (marks.len() - 1) as f64;
+            println!("{leg} hip: {} cycles of {period:.3} s", marks.len() - 1);
+            for (k, signal) in [(1, "knee_flexion"), (2, "ankle_dorsiflexion")] {
+                match lag_of(k, signal) {
+                    Some((l, c)) => {
+                        println!("{leg} {signal}: {:+} % of the cycle behind the hip beyond the data's (correlation {c:.2} at its lag; {} cycles)", l - h.0, marks.len() - 1)
+                    }
+                    None => println!("{leg} {signal}: flat"),
+                }
+            }
+        }
     }
 }
