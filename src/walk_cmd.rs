@@ -1455,43 +1455,40 @@ mod tests {
         assert!(e.contains("fewer than two strides") && e.contains("from 19 s on"), "{e}");
     }
 
-    /// A probe, not a check of this code (so ignored): the network of the run folder in
-    /// `BIOMIM_PROBE_RUN` under its walker's tuning, fed sensors at rest (no touch, upright) for
-    /// 10 s after a 5 s warm-up, prints each leg joint's range of targets, the rhythm's period,
-    /// and how far each knee's and ankle's command runs behind its hip's beyond the data's
-    /// timing (README, "The walk against the gait data": what the CPG commands without the
-    /// body's input).
-    /// `BIOMIM_PROBE_RUN=DIR cargo test --release -p biomim --bin biomim probe_the_cpg_at_rest -- --ignored --nocapture`
-    #[test]
-    #[ignore]
-    fn probe_the_cpg_at_rest_under_a_walkers_tuning() {
+    /// What the CPG of a walk setup commands without the body: its network under the walker's
+    /// tuning, fed sensors at rest (no touch, upright) for 10 s after a 5 s warm-up.
+    struct AtRest {
+        /// Each leg joint's range of targets, degrees (hip, knee, ankle right, then left).
+        range_deg: [(f64, f64); 6],
+        /// Per leg: the rhythm's period, s (the hip target rising through its mean), and how
+        /// far its knee's and ankle's commands run behind its hip's beyond the data's own
+        /// timing, % of the cycle, with the correlation at the lag (`stride::lag`; None: flat).
+        period_s: [f64; 2],
+        behind_hip: [[Option<(i32, f64)>; 2]; 2],
+        cycles: [usize; 2],
+    }
+
+    fn cpg_at_rest(s: &WalkSetup) -> AtRest {
         use biomim_cpg::controller::{CpgController, Sensors};
-        let run = std::env::var("BIOMIM_PROBE_RUN").expect("BIOMIM_PROBE_RUN: a run folder");
-        let s = setup_from_run(Path::new(&run)).unwrap();
+        use biomim_physics::stride::{lag, profile};
         let mut c = CpgController::new(&s.params, &s.structure, &s.settings, s.tuning.feedback).unwrap();
         c.warm_up(5.0);
-        let (mut lo, mut hi) = ([f64::MAX; 6], [f64::MIN; 6]);
         let (mut time, mut series) = (Vec::new(), vec![Vec::new(); 6]);
         for i in 0..(10.0 / s.settings.dt_s).round() as usize {
             let t = c.tick(&Sensors::default()).unwrap();
             time.push(i as f64 * s.settings.dt_s);
-            for k in 0..6 {
-                (lo[k], hi[k]) = (lo[k].min(t[k].to_degrees()), hi[k].max(t[k].to_degrees()));
-                series[k].push(t[k].to_degrees());
+            for (k, x) in series.iter_mut().enumerate() {
+                x.push(t[k].to_degrees());
             }
         }
-        for (k, joint) in ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"].iter().enumerate() {
-            println!("{joint}: {:.0}..{:.0} deg", lo[k], hi[k]);
-        }
-        assert!(lo.iter().chain(&hi).all(|x| x.is_finite()), "{lo:?} {hi:?}");
-        // Each joint's lag against the data (`stride::lag`) over cycles marked by the leg's hip
-        // target rising through its mean, less the hip's: how far the knee and ankle commands
-        // run behind the hip's beyond the data's own timing (README, "lag"; in the walk the
-        // same from walk.json's `target_lag_pct`).
-        use biomim_physics::stride::{lag, profile};
+        let range = |x: &[f64]| (x.iter().cloned().fold(f64::MAX, f64::min), x.iter().cloned().fold(f64::MIN, f64::max));
         let targets = s.gait_targets.as_ref().expect("the run's gait data");
         let data = |signal: &str| &targets.joints.iter().find(|j| j.signal == signal).unwrap().mean_deg;
-        for (leg, base) in [("right", 0), ("left", 3)] {
+        let mut out = AtRest { range_deg: [(0.0, 0.0); 6], period_s: [0.0; 2], behind_hip: [[None; 2]; 2], cycles: [0; 2] };
+        for (k, x) in series.iter().enumerate() {
+            out.range_deg[k] = range(x);
+        }
+        for (leg, base) in [0usize, 3].into_iter().enumerate() {
             let hip = &series[base];
             let mean = hip.iter().sum::<f64>() / hip.len() as f64;
             let marks: Vec<usize> = (1..hip.len()).filter(|&i| hip[i - 1] < mean && hip[i] >= mean).collect();
@@ -1499,17 +1496,60 @@ mod tests {
                 let p = profile(&time, &series[base + k], &marks, false).expect("whole cycles");
                 lag(&p.mean, data(signal)).map(|(l, c)| (2 * l, c))
             };
-            let h = lag_of(0, "hip_flexion").expect("the hip oscillates");
-            let period = (time[marks[marks.len() - 1]] - time[marks[0]]) / (marks.len() - 1) as f64;
-            println!("{leg} hip: {} cycles of {period:.3} s", marks.len() - 1);
-            for (k, signal) in [(1, "knee_flexion"), (2, "ankle_dorsiflexion")] {
-                match lag_of(k, signal) {
-                    Some((l, c)) => {
-                        println!("{leg} {signal}: {:+} % of the cycle behind the hip beyond the data's (correlation {c:.2} at its lag; {} cycles)", l - h.0, marks.len() - 1)
-                    }
-                    None => println!("{leg} {signal}: flat"),
+            let h = lag_of(0, "hip_flexion").expect("the hip oscillates").0;
+            out.period_s[leg] = (time[marks[marks.len() - 1]] - time[marks[0]]) / (marks.len() - 1) as f64;
+            out.cycles[leg] = marks.len() - 1;
+            for (n, (k, signal)) in [(1, "knee_flexion"), (2, "ankle_dorsiflexion")].into_iter().enumerate() {
+                out.behind_hip[leg][n] = lag_of(k, signal).map(|(l, c)| (l - h, c));
+            }
+        }
+        out
+    }
+
+    fn print_at_rest(a: &AtRest) {
+        for (k, joint) in ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"].iter().enumerate() {
+            println!("{joint}: {:.0}..{:.0} deg", a.range_deg[k].0, a.range_deg[k].1);
+        }
+        for (leg, side) in ["right", "left"].iter().enumerate() {
+            println!("{side} hip: {} cycles of {:.3} s", a.cycles[leg], a.period_s[leg]);
+            for (n, signal) in ["knee_flexion", "ankle_dorsiflexion"].iter().enumerate() {
+                match a.behind_hip[leg][n] {
+                    Some((l, c)) => println!("{side} {signal}: {l:+} % of the cycle behind the hip beyond the data's (correlation {c:.2} at its lag)"),
+                    None => println!("{side} {signal}: flat"),
                 }
             }
         }
+    }
+
+    /// The committed default walker's CPG at rest (`tests/fixtures/default-walker`) commands
+    /// what the README says of it ("The walk against the gait data" and "lag"): knees of 17–51°
+    /// and 17–49°, ankles of −10° to −1° and −23° to +3°, a rhythm of 0.686 s, and knees within
+    /// 2–4 % of the data's timing against its hips (correlation above 0.85), where in the walk
+    /// they run 24–30 % behind: the walk's input, not the tuning, moves them.
+    #[test]
+    fn the_default_walkers_cpg_at_rest_keeps_its_knees_in_step_with_its_hips() {
+        let s = setup_from_run(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker"))).unwrap();
+        let a = cpg_at_rest(&s);
+        print_at_rest(&a);
+        let rounded: Vec<(i64, i64)> = a.range_deg.iter().map(|&(lo, hi)| (lo.round() as i64, hi.round() as i64)).collect();
+        assert_eq!(rounded, [(-1, 36), (17, 51), (-10, -1), (-2, 36), (17, 49), (-23, 3)]);
+        assert!(a.period_s.iter().all(|p| (p - 0.686).abs() < 0.0005), "{:?}", a.period_s);
+        for leg in 0..2 {
+            let (l, c) = a.behind_hip[leg][0].expect("the knee oscillates");
+            assert!(l.abs() <= 4 && c > 0.85, "leg {leg}: knee {l:+} %, correlation {c}");
+        }
+    }
+
+    /// The same for any run folder (`BIOMIM_PROBE_RUN`), printed; ignored because it needs a
+    /// run folder the CI has none of (the committed default walker's figures are checked by the
+    /// test above).
+    /// `BIOMIM_PROBE_RUN=DIR cargo test --release -p biomim --bin biomim probe_the_cpg_at_rest -- --ignored --nocapture`
+    #[test]
+    #[ignore = "a probe of the run folder named by BIOMIM_PROBE_RUN, which CI has none of; the default walker's figures are checked by the_default_walkers_cpg_at_rest_keeps_its_knees_in_step_with_its_hips"]
+    fn probe_the_cpg_at_rest_under_a_walkers_tuning() {
+        let run = std::env::var("BIOMIM_PROBE_RUN").expect("BIOMIM_PROBE_RUN: a run folder");
+        let a = cpg_at_rest(&setup_from_run(Path::new(&run)).unwrap());
+        print_at_rest(&a);
+        assert!(a.range_deg.iter().all(|(lo, hi)| lo.is_finite() && hi.is_finite()), "{:?}", a.range_deg);
     }
 }

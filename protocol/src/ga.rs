@@ -197,28 +197,26 @@ pub enum StanceFeed {
 impl std::str::FromStr for StanceFeed {
     type Err = String;
 
-    /// The config's and `biomim walk --stance-feed`'s names.
+    /// The config's and `biomim walk --stance-feed`'s names ([`StanceFeed::NAMED`]).
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "extend" => Ok(StanceFeed::Extend),
-            "phased" => Ok(StanceFeed::Phased),
-            "phased_knee" => Ok(StanceFeed::PhasedKnee),
-            _ => Err(format!("{s:?} is no stance feed: \"extend\" (Taga's), \"phased\" or \"phased_knee\"")),
-        }
+        Self::NAMED.iter().find(|(_, name)| *name == s).map(|&(rule, _)| rule).ok_or_else(|| {
+            let names: Vec<String> = Self::NAMED.iter().map(|(_, n)| format!("{n:?}")).collect();
+            format!("{s:?} is no stance feed: {} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1])
+        })
     }
 }
 
 impl std::fmt::Display for StanceFeed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            StanceFeed::Extend => "extend",
-            StanceFeed::Phased => "phased",
-            StanceFeed::PhasedKnee => "phased_knee",
-        })
+        f.write_str(Self::NAMED.iter().find(|(rule, _)| rule == self).map_or("?", |(_, name)| name))
     }
 }
 
 impl StanceFeed {
+    /// Every rule and its name, in configs, messages and on the command line alike (serde's
+    /// `snake_case` names; a test holds them equal).
+    pub const NAMED: [(StanceFeed, &'static str); 3] = [(StanceFeed::Extend, "extend"), (StanceFeed::Phased, "phased"), (StanceFeed::PhasedKnee, "phased_knee")];
+
     /// For `skip_serializing_if`: Taga's rule stays out of a message or file, which then reads
     /// as every one written before the option.
     pub fn is_extend(&self) -> bool {
@@ -891,7 +889,11 @@ mod walk_problem_tests {
             .to_string();
         assert!(e.contains("unknown variant `flex`") && e.contains("extend") && e.contains("phased_knee"), "{e}");
         assert_eq!(["extend", "phased", "phased_knee"].map(|n| n.parse::<StanceFeed>().unwrap().to_string()), ["extend", "phased", "phased_knee"]);
-        assert_eq!("Phased".parse::<StanceFeed>().unwrap_err(), r#""Phased" is no stance feed: "extend" (Taga's), "phased" or "phased_knee""#);
+        assert_eq!("Phased".parse::<StanceFeed>().unwrap_err(), r#""Phased" is no stance feed: "extend", "phased" or "phased_knee""#);
+        // One list of names: serde's, the parser's and the display's are the same.
+        for (rule, name) in StanceFeed::NAMED {
+            assert_eq!((serde_json::to_string(&rule).unwrap(), rule.to_string()), (format!("{name:?}"), name.to_string()));
+        }
         let knee: WalkProblem = serde_json::from_str(&serde_json::to_string(&WalkProblem { stance_feed: StanceFeed::PhasedKnee, ..p }).unwrap()).unwrap();
         assert_eq!(knee.stance_feed, StanceFeed::PhasedKnee);
     }
