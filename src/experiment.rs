@@ -191,6 +191,12 @@ pub struct WalkConfig {
     /// run before the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::StanceFeed::is_extend")]
     pub stance_feed: biomim_protocol::ga::StanceFeed,
+    /// When the controller sets each leg's knee and ankle back in step with its hip: "none",
+    /// "touchdown", "touchdown_knee", "toe_off" or "toe_off_knee"
+    /// (`biomim_protocol::ga::PhaseReset`), for step (vi)'s trials and the walking experiment
+    /// alike; not a gene (absent: "none", every run before the option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::PhaseReset::is_none")]
+    pub phase_reset: biomim_protocol::ga::PhaseReset,
     /// Half the ground's width across the walk, m, for step (vi)'s trials and the walking
     /// experiment alike (absent: 20, the 40 m wide world of every run so far). Session 9: on
     /// it the default walker walked 60 s from 20 of 41 starts, 13 of the 21 falls off the edge;
@@ -291,6 +297,7 @@ impl WalkConfig {
             path_m_per_m: 0.0,
             slope_lean: self.slope_lean,
             stance_feed: self.stance_feed,
+            phase_reset: self.phase_reset,
             drawn_slopes: 0,
         }
     }
@@ -1130,6 +1137,29 @@ mod tests {
         );
         (knee.name, knee.walk.stance_feed, knee.walk.generations) = (phased.name.clone(), StanceFeed::Phased, 30);
         assert_eq!(knee, phased);
+    }
+
+    /// experiments/toe_off_knee.toml (session 25) is phased_knee.toml but for its name, Taga's
+    /// stance feed, the knee's phase reset at toe-off, which reaches step (vi)'s trials and the
+    /// walking experiment's alike, and its 12 generations; the default resets nothing, and a
+    /// reset no version knows is named with its line.
+    #[test]
+    fn the_toe_off_knee_config_is_the_phased_knee_config_with_the_phase_reset_for_the_stance_feed() {
+        use biomim_protocol::ga::{PhaseReset, StanceFeed};
+        let knee = config_file(include_str!("../experiments/phased_knee.toml"));
+        let mut reset = config_file(include_str!("../experiments/toe_off_knee.toml"));
+        assert_eq!(
+            (reset.name.as_str(), reset.walk.ga_problem().phase_reset, reset.walk.problem(60.0).phase_reset, reset.walk.stance_feed, reset.walk.generations),
+            ("toe_off_knee", PhaseReset::ToeOffKnee, PhaseReset::ToeOffKnee, StanceFeed::Extend, 12)
+        );
+        let paper = config_file(PAPER_TOML);
+        assert_eq!((paper.walk.phase_reset, paper.walk.ga_problem().phase_reset), (PhaseReset::None, PhaseReset::None), "the default resets nothing");
+        (reset.name, reset.walk.phase_reset, reset.walk.stance_feed, reset.walk.generations) = (knee.name.clone(), PhaseReset::None, StanceFeed::PhasedKnee, 20);
+        assert_eq!(reset, knee);
+        let bad = PAPER_TOML.replace("friction = 0.9\n", "friction = 0.9\nphase_reset = \"heel\"\n");
+        let line = bad.lines().position(|l| l.starts_with("phase_reset")).unwrap() + 1;
+        let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
+        assert!(err.contains("phase_reset") && err.contains("unknown variant `heel`") && err.contains(&format!("line {line}")), "{err}");
     }
 
     #[test]

@@ -155,6 +155,12 @@ enum Cmd {
         /// another; walk.md says so.
         #[arg(long, value_name = "extend|phased|phased_knee")]
         stance_feed: Option<biomim_protocol::ga::StanceFeed>,
+        /// When the controller sets each leg's knee and ankle oscillators (`touchdown`,
+        /// `toe_off`) or its knee alone (`touchdown_knee`, `toe_off_knee`) back in step with
+        /// its hip, or `none`, instead of the run's `walk.phase_reset`: for asking what phase
+        /// resetting does to a walker; walk.md says so.
+        #[arg(long, value_name = "none|touchdown|touchdown_knee|toe_off|toe_off_knee")]
+        phase_reset: Option<biomim_protocol::ga::PhaseReset>,
         /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
         /// senses (uphill positive; 0: none), within ±5, instead of the run's `walk.slope_lean`:
         /// for trying it on a walker tuned without it; walk.md says so.
@@ -540,6 +546,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             heading_servo,
             feed_gains,
             stance_feed,
+            phase_reset,
             slope_lean,
             friction_in_bias_pass,
             stabilization_iterations,
@@ -592,6 +599,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(rule) = stance_feed {
                 setup.set_stance_feed(rule);
+            }
+            if let Some(rule) = phase_reset {
+                setup.set_phase_reset(rule);
             }
             if let Some(k) = slope_lean {
                 setup.set_slope_lean(k).map_err(|e| anyhow!("--slope-lean {k}: {e}"))?;

@@ -40,6 +40,8 @@ pub struct WalkSetup {
     pub slope_lean_set_from: Option<f64>,
     /// The run's `walk.stance_feed` when `biomim walk --stance-feed` set another.
     pub stance_feed_set_from: Option<biomim_protocol::ga::StanceFeed>,
+    /// The run's `walk.phase_reset` when `biomim walk --phase-reset` set another.
+    pub phase_reset_set_from: Option<biomim_protocol::ga::PhaseReset>,
     /// The run's touch-feed gains (hip, knee, ankle) when `biomim walk --feed-gains` set others
     /// ([`WalkSetup::set_feed_gains`]); None: the run's.
     pub feed_gains_set_from: Option<[f64; 3]>,
@@ -252,6 +254,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         slope_lean_set_from: None,
         feed_gains_set_from: None,
         stance_feed_set_from: None,
+        phase_reset_set_from: None,
         slopes_set_from: None,
         gait_targets,
         slope_sweep: slope_sweep_angles(exp.walk.slope_sweep, &exp.walk.slopes_deg).map_err(|e| anyhow!("walk.slope_sweep = {}: {e}", exp.walk.slope_sweep))?,
@@ -843,6 +846,25 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             }
         )?;
     }
+    if !f.phase_reset.is_none() || s.phase_reset_set_from.is_some() {
+        use biomim_protocol::ga::PhaseReset;
+        let joints = if f.phase_reset.ankle() { "knee and ankle oscillators" } else { "knee oscillator" };
+        writeln!(
+            md,
+            "Phase reset: {}{}.\n",
+            match f.phase_reset {
+                PhaseReset::None => "none".to_string(),
+                rule => format!(
+                    "`{rule}` (beyond the paper): at each {} each leg's {joints} set to their state in the network's own rhythm at the hip's phase (its angle and rate against one recorded period), so that they run in step with the hip as fitted; hips and waist untouched",
+                    if rule.at_toe_off() { "toe-off (the foot's load falling below 0.05 body weights after it carried half the body)" } else { "touchdown (the foot's load rising to 0.05 body weights after a swing)" }
+                ),
+            },
+            match s.phase_reset_set_from {
+                Some(run) => format!("; **set by `--phase-reset`: step (vi) tuned this walker with {run}**"),
+                None => String::new(),
+            }
+        )?;
+    }
     if f.slope_lean != 0.0 || s.slope_lean_set_from.is_some() {
         writeln!(
             md,
@@ -1103,6 +1125,16 @@ impl WalkSetup {
         self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
         if self.stance_feed_set_from.is_none() && run != rule {
             self.stance_feed_set_from = Some(run);
+        }
+    }
+
+    /// When the controller re-phases each leg's knee and ankle to its hip (`biomim walk
+    /// --phase-reset`), instead of the run's `walk.phase_reset`. walk.md says what the run had.
+    pub fn set_phase_reset(&mut self, rule: biomim_protocol::ga::PhaseReset) {
+        let run = std::mem::replace(&mut self.exp.walk.phase_reset, rule);
+        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
+        if self.phase_reset_set_from.is_none() && run != rule {
+            self.phase_reset_set_from = Some(run);
         }
     }
 

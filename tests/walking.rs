@@ -545,6 +545,17 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let mut p = Proc::biomim(&dir, "walk-bad-stance-feed", &["walk", &from, "--seconds", "1", "--stance-feed", "flexed"]);
     assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
     assert!(p.stderr().contains("--stance-feed") && p.stderr().contains(r#""flexed" is no stance feed"#), "{}", p.logs());
+    // The phase reset (`--phase-reset`): said in walk.md, kept in walk.json; an unknown one is
+    // named.
+    let mut p = Proc::biomim(&dir, "walk-phase-reset", &["walk", &from, "--seconds", "1", "--sweep", "2", "--phase-reset", "toe_off"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("Phase reset: `toe_off` (beyond the paper): at each toe-off") && md.contains("**set by `--phase-reset`: step (vi) tuned this walker with none**"), "{md}");
+    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
+    assert_eq!(v["tuning"]["feedback"]["phase_reset"], "toe_off", "{v}");
+    let mut p = Proc::biomim(&dir, "walk-bad-phase-reset", &["walk", &from, "--seconds", "1", "--phase-reset", "heel"]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
+    assert!(p.stderr().contains("--phase-reset") && p.stderr().contains(r#""heel" is no phase reset"#), "{}", p.logs());
     // Over the bus: no walker in flight is a named error, and so is a trace (it walks in-process).
     let mut p = Proc::biomim(&dir, "walk-bad-in-flight", &["walk", &from, "--seconds", "1", "--over-bus", "--in-flight", "0"]);
     assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
@@ -650,4 +661,36 @@ fn the_default_walker_walks_and_is_set_against_the_gait_data_in_process_and_over
     assert!(corr("pelvis rotation", "pelvis") > 0.5, "{rows:?}");
     assert_eq!(rows.len(), 7, "hip, knee and ankle of each leg and the pelvis: {rows:?}");
     assert!(md.contains("Against the gait data (the CPG's fit targets: Schwartz et al. 2008, speed Free)") && md.contains("| hip flexion | right |"), "{md}");
+}
+
+/// The phase reset reaches the controller over the bus as in process: the committed default
+/// walker under `--phase-reset touchdown_knee` walks the same 15 s both ways, byte for byte,
+/// and not the walk it walks without the reset (README, "The phase reset": 56.99 m in 60 s
+/// with it, 69.98 m without).
+#[test]
+fn the_phase_reset_walks_alike_in_process_and_over_the_bus() {
+    let dir = temp_dir("walk-phase-reset");
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker/results.json");
+    let mut reports = Vec::new();
+    for (name, bus, reset) in [("in-process", false, true), ("over-bus", true, true), ("no-reset", false, false)] {
+        let run = dir.join(name);
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::copy(fixture, run.join("results.json")).unwrap();
+        let r = run.display().to_string();
+        let mut args = vec!["walk", &r, "--seconds", "15", "--sweep", "2", "--slopes", "0", "--slope-sweep", "0"];
+        if reset {
+            args.extend(["--phase-reset", "touchdown_knee"]);
+        }
+        if bus {
+            args.extend(["--over-bus", "--in-flight", "3"]);
+        }
+        let mut p = Proc::biomim(&dir, name, &args);
+        assert_eq!(p.wait(Duration::from_secs(180)), 0, "{}", p.logs());
+        reports.push((read(&run.join("walk.json")), read(&run.join("walk.md"))));
+    }
+    assert_eq!(reports[0], reports[1], "the phase reset over the bus differs from the in-process one");
+    let flat = |k: usize| -> serde_json::Value { serde_json::from_str::<serde_json::Value>(&reports[k].0).unwrap()["rows"][0]["metrics"].clone() };
+    assert_eq!((flat(0)["fell"].as_bool(), flat(2)["fell"].as_bool()), (Some(false), Some(false)), "both walk the 15 s: {} {}", flat(0), flat(2));
+    assert_ne!(flat(0)["distance_m"], flat(2)["distance_m"], "the reset changes the walk");
+    assert!(reports[0].1.contains("Phase reset: `touchdown_knee` (beyond the paper): at each touchdown") && !reports[2].1.contains("Phase reset"), "{}", reports[0].1);
 }

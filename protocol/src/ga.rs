@@ -199,17 +199,27 @@ impl std::str::FromStr for StanceFeed {
 
     /// The config's and `biomim walk --stance-feed`'s names ([`StanceFeed::NAMED`]).
     fn from_str(s: &str) -> Result<Self, String> {
-        Self::NAMED.iter().find(|(_, name)| *name == s).map(|&(rule, _)| rule).ok_or_else(|| {
-            let names: Vec<String> = Self::NAMED.iter().map(|(_, n)| format!("{n:?}")).collect();
-            format!("{s:?} is no stance feed: {} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1])
-        })
+        parse_named(&Self::NAMED, s, "stance feed")
     }
 }
 
 impl std::fmt::Display for StanceFeed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(Self::NAMED.iter().find(|(rule, _)| rule == self).map_or("?", |(_, name)| name))
+        f.write_str(name_of(&Self::NAMED, self))
     }
+}
+
+/// The choice of `named` called `s`, or an error naming `s` and every name (`what` says what
+/// the choice is: "stance feed"). A config's, a message's and a flag's names are one table's.
+fn parse_named<T: Copy>(named: &[(T, &'static str)], s: &str, what: &str) -> Result<T, String> {
+    named.iter().find(|(_, name)| *name == s).map(|&(choice, _)| choice).ok_or_else(|| {
+        let names: Vec<String> = named.iter().map(|(_, n)| format!("{n:?}")).collect();
+        format!("{s:?} is no {what}: {} or {}", names[..names.len() - 1].join(", "), names[names.len() - 1])
+    })
+}
+
+fn name_of<T: PartialEq>(named: &[(T, &'static str)], choice: &T) -> &'static str {
+    named.iter().find(|(c, _)| c == choice).map_or("?", |(_, name)| name)
 }
 
 impl StanceFeed {
@@ -221,6 +231,72 @@ impl StanceFeed {
     /// as every one written before the option.
     pub fn is_extend(&self) -> bool {
         *self == StanceFeed::Extend
+    }
+}
+
+/// When the CPG controller sets a leg's knee and ankle oscillators back in step with its hip
+/// (`walk.phase_reset`; beyond the paper; the controller's `Feedback::phase_reset`, whose docs
+/// say how): at the leg's touchdown, at its toe-off, or never. Phase resetting at foot contact
+/// is an established CPG feedback for bipeds (e.g. Aoi & Tsuchiya 2005); here it re-phases the
+/// knee and ankle only, to the state they have in the network's own rhythm at the hip's phase,
+/// because the default walker's knees run a quarter of a cycle behind its hips under the touch
+/// feed while the network alone keeps them in step (README, "The walk against the gait data").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseReset {
+    /// Never (every run before the option, hence the default).
+    #[default]
+    None,
+    /// The knee and the ankle, when the foot comes down after a swing.
+    Touchdown,
+    /// The knee alone, when the foot comes down after a swing.
+    TouchdownKnee,
+    /// The knee and the ankle, when the foot leaves the ground after carrying the body.
+    ToeOff,
+    /// The knee alone, when the foot leaves the ground after carrying the body.
+    ToeOffKnee,
+}
+
+impl PhaseReset {
+    /// Every choice and its name, in configs, messages and on the command line alike (serde's
+    /// `snake_case` names; a test holds them equal).
+    pub const NAMED: [(PhaseReset, &'static str); 5] = [
+        (PhaseReset::None, "none"),
+        (PhaseReset::Touchdown, "touchdown"),
+        (PhaseReset::TouchdownKnee, "touchdown_knee"),
+        (PhaseReset::ToeOff, "toe_off"),
+        (PhaseReset::ToeOffKnee, "toe_off_knee"),
+    ];
+
+    /// For `skip_serializing_if`: no reset stays out of a message or file, which then reads as
+    /// every one written before the option.
+    pub fn is_none(&self) -> bool {
+        *self == PhaseReset::None
+    }
+
+    /// Whether the ankle is re-phased with the knee.
+    pub fn ankle(&self) -> bool {
+        matches!(self, PhaseReset::Touchdown | PhaseReset::ToeOff)
+    }
+
+    /// Whether the reset comes at toe-off (else at touchdown, or never).
+    pub fn at_toe_off(&self) -> bool {
+        matches!(self, PhaseReset::ToeOff | PhaseReset::ToeOffKnee)
+    }
+}
+
+impl std::str::FromStr for PhaseReset {
+    type Err = String;
+
+    /// The config's and `biomim walk --phase-reset`'s names ([`PhaseReset::NAMED`]).
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_named(&Self::NAMED, s, "phase reset")
+    }
+}
+
+impl std::fmt::Display for PhaseReset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(name_of(&Self::NAMED, self))
     }
 }
 
@@ -312,6 +388,10 @@ pub struct WalkProblem {
     /// run before the option). Not a gene: every genome walks with it.
     #[serde(default, skip_serializing_if = "StanceFeed::is_extend")]
     pub stance_feed: StanceFeed,
+    /// When the controller re-phases each leg's knee and ankle to its hip ([`PhaseReset`];
+    /// absent: never, every run before the option). Not a gene: every genome walks with it.
+    #[serde(default, skip_serializing_if = "PhaseReset::is_none")]
+    pub phase_reset: PhaseReset,
     /// This many more trials per evaluation, at the tuned start speed onto slopes from 2 m on
     /// whose angles are drawn from the generation's draw (`walk.fresh_trials`, needed):
     /// alternately down and up, each steepness uniform over (0, `slope_replicas_deg`]
@@ -825,6 +905,7 @@ mod walk_problem_tests {
         assert_eq!((p.friction_in_bias_pass, p.stabilization_iterations), (false, 1), "rapier's contact solver defaults");
         assert_eq!((p.heading_m_per_rad, p.path_m_per_m), (0.0, 0.0), "no heading or path term");
         assert_eq!(p.stance_feed, StanceFeed::Extend, "Taga's touch feed");
+        assert_eq!(p.phase_reset, PhaseReset::None, "no phase reset");
         p.check().unwrap();
         let json = serde_json::to_string(&p).unwrap();
         assert!(
@@ -832,7 +913,8 @@ mod walk_problem_tests {
                 && !json.contains("stabilization_iterations")
                 && !json.contains("heading_m_per_rad")
                 && !json.contains("path_m_per_m")
-                && !json.contains("stance_feed"),
+                && !json.contains("stance_feed")
+                && !json.contains("phase_reset"),
             "the defaults stay out of the message: {json}"
         );
     }
@@ -896,5 +978,23 @@ mod walk_problem_tests {
         }
         let knee: WalkProblem = serde_json::from_str(&serde_json::to_string(&WalkProblem { stance_feed: StanceFeed::PhasedKnee, ..p }).unwrap()).unwrap();
         assert_eq!(knee.stance_feed, StanceFeed::PhasedKnee);
+    }
+
+    /// The phase reset goes on the bus by name, as the stance feed; an unknown one is named.
+    #[test]
+    fn the_phase_reset_travels_by_name() {
+        let json = r#"{"trial_s": 60.0, "sagittal": false, "slope_deg": 0.0, "friction": 0.9, "warm_up_s": 3.0, "phase_reset": "touchdown_knee"}"#;
+        let p: WalkProblem = serde_json::from_str(json).unwrap();
+        assert_eq!(p.phase_reset, PhaseReset::TouchdownKnee);
+        assert!(serde_json::to_string(&p).unwrap().contains(r#""phase_reset":"touchdown_knee""#));
+        let e = serde_json::from_str::<WalkProblem>(&json.replace("touchdown_knee", "heel")).unwrap_err().to_string();
+        assert!(e.contains("unknown variant `heel`") && e.contains("toe_off_knee"), "{e}");
+        assert_eq!("heel".parse::<PhaseReset>().unwrap_err(), r#""heel" is no phase reset: "none", "touchdown", "touchdown_knee", "toe_off" or "toe_off_knee""#);
+        for (choice, name) in PhaseReset::NAMED {
+            assert_eq!((serde_json::to_string(&choice).unwrap(), choice.to_string()), (format!("{name:?}"), name.to_string()));
+            assert_eq!(name.parse::<PhaseReset>(), Ok(choice));
+        }
+        let which: Vec<(bool, bool)> = PhaseReset::NAMED.iter().map(|(c, _)| (c.at_toe_off(), c.ankle())).collect();
+        assert_eq!(which, [(false, false), (false, true), (false, false), (true, true), (true, false)]);
     }
 }

@@ -22,6 +22,22 @@
 //! - trunk inclination θ (forward positive) feeds both hips with `g_trunk·θ` toward flexion of the
 //!   stance hip, which rotates the trunk back up (Taga's posture feedback).
 //!
+//! # Phase reset (beyond the paper; `phase_reset`, [`PhaseReset`])
+//! Under the touch feed the default walker's knees run a quarter of a cycle behind its hips
+//! (walk.md's lag: +26 / +22 %), where the network alone keeps them within 4 % of the data's
+//! timing (README, "The walk against the gait data"). Phase resetting at foot contact (Aoi &
+//! Tsuchiya 2005, for Matsuoka-type CPGs on bipeds) puts the rhythm back where the contact
+//! says it is. Here it is the knee's and ankle's phase against the hip's that is restored: at
+//! the warm-up's end one period of the network's own rhythm is recorded (on a copy of it,
+//! [`FREE_CYCLE_WINDOW_S`], from one upward crossing of the right hip's mean to the next), and
+//! at a leg's event its knee's and ankle's (or the knee's alone) four neurons are set to their
+//! state at the recorded tick whose hip is nearest the leg's hip now in (angle, rate), each
+//! scaled by the free rhythm's (half range about its centre, largest rate): the hip's phase,
+//! read off its loop. Events: touchdown, a foot's load rising to [`SLOPE_SWING_LOAD`] after it
+//! was below it; toe-off, its load falling below that after it carried [`SLOPE_PLANT_LOAD`].
+//! The hips and the waist keep their state, so the rhythm still entrains through them. A
+//! network that does not oscillate alone records no cycle and is never reset.
+//!
 //! # Balance (beyond the paper; Yin, Loken & van de Panne 2007, SIMBICON)
 //! Playing the fitted human pattern back on position servos falls within one or two steps
 //! (measured: 0.7–1.4 s from standing or from the pattern's posture at walking speed), because
@@ -99,7 +115,7 @@
 //! free biped's upper body was held at its +30° rotation limit from 0.5 s on (90 % of that walk).
 
 use crate::biped::{BipedCpg, BipedError, GAIN, JOINTS};
-use biomim_protocol::ga::{EvalSettings, StanceFeed, Structure};
+use biomim_protocol::ga::{EvalSettings, PhaseReset, StanceFeed, Structure};
 
 /// Feedback gains (dimensionless: feed per unit body-weight load, per rad of trunk tilt).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -182,12 +198,21 @@ pub struct Feedback {
     /// `walk.stance_feed`. Absent from every file before it.
     #[serde(default, skip_serializing_if = "StanceFeed::is_extend")]
     pub stance_feed: StanceFeed,
+    /// When each leg's knee and ankle oscillators are set back in step with its hip (module
+    /// docs, "Phase reset"). Not a gene: the config's `walk.phase_reset`. Absent from every file
+    /// before it.
+    #[serde(default, skip_serializing_if = "PhaseReset::is_none")]
+    pub phase_reset: PhaseReset,
 }
 
 /// With [`StanceFeed::Phased`], a leg is in double support once the other foot carries this
 /// much, body weights (half the body, as [`SLOPE_PLANT_LOAD`]); the knee's and ankle's feed
 /// turns over linearly from single support (the other foot unloaded) to it.
 pub const PHASED_DOUBLE_SUPPORT_LOAD: f64 = 0.5;
+
+/// How long the phase reset's record of the network's own rhythm runs, s: several periods of
+/// every rhythm fitted so far (0.69–1.0 s; README), of which the last whole one is kept.
+pub const FREE_CYCLE_WINDOW_S: f64 = 5.0;
 
 /// The least forward distance between two footholds of a foot, m, that the slope sense takes a
 /// slope from (strides are about 1.1 m, README; a foot put down again near where it was, as
@@ -242,6 +267,7 @@ impl Default for Feedback {
             steer: 0.0,
             slope_lean: 0.0,
             stance_feed: StanceFeed::Extend,
+            phase_reset: PhaseReset::None,
         }
     }
 }
@@ -308,6 +334,27 @@ pub struct CpgController {
     swung: [bool; 2],
     /// Footholds of each foot so far.
     footholds: [u32; 2],
+    /// One period of the network's own rhythm, for the phase reset (empty without one, or when
+    /// the network does not oscillate alone).
+    free_cycle: Vec<CycleSample>,
+    /// Each hip's pattern over `free_cycle`: its centre, half range and largest rate (the phase
+    /// estimate's scales).
+    hip_scale: [[f64; 3]; 2],
+    /// Whether each foot has been off the ground since its last touchdown, and has carried the
+    /// body since its last toe-off (the phase reset's events).
+    airborne: [bool; 2],
+    carried: [bool; 2],
+    /// Phase resets so far, right and left.
+    resets: [u32; 2],
+}
+
+/// One tick of the network's own rhythm: the hips' outputs and rates, and every neuron's state.
+#[derive(Debug, Clone)]
+struct CycleSample {
+    hip: [f64; 2],
+    hip_rate: [f64; 2],
+    u: Vec<f64>,
+    v: Vec<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -349,6 +396,11 @@ impl CpgController {
             slope: 0.0,
             swung: [false; 2],
             footholds: [0; 2],
+            free_cycle: Vec::new(),
+            hip_scale: [[0.0; 3]; 2],
+            airborne: [false; 2],
+            carried: [false; 2],
+            resets: [0; 2],
         })
     }
 
@@ -420,8 +472,12 @@ impl CpgController {
                 feed[2 * k + 1] -= t;
             }
         }
+        let before = self.out;
         self.cpg.net.step(self.dt);
         self.cpg.angles(&mut self.out);
+        if !f.phase_reset.is_none() {
+            self.phase_reset(s, &before);
+        }
         let mut t = self.out;
         for k in 0..9 {
             t[k] = self.offset[k] + f.amplitude * (self.out[k] - self.offset[k]);
@@ -463,6 +519,89 @@ impl CpgController {
         self.abduction = self.coronal(s);
         self.rotation = self.heading_servo(s);
         Ok(t)
+    }
+
+    /// Sets a leg's knee and ankle (or knee alone) to their state in the network's own rhythm at
+    /// the hip's phase, at the leg's touchdown or toe-off (module docs, "Phase reset"); `before`
+    /// holds the outputs of the tick before.
+    fn phase_reset(&mut self, s: &Sensors, before: &[f64; 9]) {
+        let rule = self.feedback.phase_reset;
+        for leg in 0..2 {
+            let load = s.load[leg];
+            let touchdown = self.airborne[leg] && load >= SLOPE_SWING_LOAD;
+            let toe_off = self.carried[leg] && load < SLOPE_SWING_LOAD;
+            if load < SLOPE_SWING_LOAD {
+                self.airborne[leg] = true;
+                self.carried[leg] = false;
+            } else {
+                self.airborne[leg] = false;
+                self.carried[leg] |= load >= SLOPE_PLANT_LOAD;
+            }
+            let event = if rule.at_toe_off() { toe_off } else { touchdown };
+            if !event || self.free_cycle.is_empty() {
+                continue;
+            }
+            let hip = 3 * leg;
+            let [centre, half, top] = self.hip_scale[leg];
+            // The phase as a point on the hip's normalised (angle, rate) loop: the nearest tick
+            // of the free rhythm there is the one the hip is at.
+            let key = |angle: f64, rate: f64| ((angle - centre) / half, rate / top);
+            let (x, y) = key(self.out[hip], (self.out[hip] - before[hip]) / self.dt);
+            let distance = |c: &CycleSample| {
+                let (a, b) = key(c.hip[leg], c.hip_rate[leg]);
+                (a - x).powi(2) + (b - y).powi(2)
+            };
+            let nearest = self.free_cycle.iter().min_by(|a, b| distance(a).total_cmp(&distance(b))).expect("a cycle");
+            let (mut u, mut v) = (self.cpg.net.u().to_vec(), self.cpg.net.v().to_vec());
+            let joints = if rule.ankle() { hip + 1..hip + 3 } else { hip + 1..hip + 2 };
+            for n in 2 * joints.start..2 * joints.end {
+                u[n] = nearest.u[n];
+                v[n] = nearest.v[n];
+            }
+            self.cpg.net.set_state(&u, &v);
+            self.cpg.angles(&mut self.out);
+            self.resets[leg] += 1;
+        }
+    }
+
+    /// Phase resets so far, right and left (module docs, "Phase reset").
+    pub fn resets(&self) -> [u32; 2] {
+        self.resets
+    }
+
+    /// Records one period of the network's own rhythm from its present state (on a copy: the
+    /// network's state is left as it is), the last whole one of [`FREE_CYCLE_WINDOW_S`], from
+    /// one upward crossing of the right hip's mean to the next; none when the hips do not
+    /// cross it twice (a network at rest).
+    fn record_free_cycle(&mut self) {
+        let mut net = self.cpg.clone();
+        let mut out = [0.0; 9];
+        net.angles(&mut out);
+        let mut rec = Vec::new();
+        for _ in 0..(FREE_CYCLE_WINDOW_S / self.dt).round() as usize {
+            let prev = out;
+            net.net.step(self.dt);
+            net.angles(&mut out);
+            let rate = |k: usize| (out[k] - prev[k]) / self.dt;
+            rec.push(CycleSample { hip: [out[0], out[3]], hip_rate: [rate(0), rate(3)], u: net.net.u().to_vec(), v: net.net.v().to_vec() });
+        }
+        let mean = rec.iter().map(|r| r.hip[0]).sum::<f64>() / rec.len().max(1) as f64;
+        let ups: Vec<usize> = (1..rec.len()).filter(|&i| rec[i - 1].hip[0] < mean && rec[i].hip[0] >= mean).collect();
+        self.free_cycle = match ups[..] {
+            [.., a, b] => rec[a..b].to_vec(),
+            _ => Vec::new(),
+        };
+        for leg in 0..2 {
+            let (lo, hi, top) = self
+                .free_cycle
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY, 0.0f64), |(lo, hi, top), c| (lo.min(c.hip[leg]), hi.max(c.hip[leg]), top.max(c.hip_rate[leg].abs())));
+            if !(hi > lo && top > 0.0) {
+                self.free_cycle.clear();
+                return;
+            }
+            self.hip_scale[leg] = [0.5 * (lo + hi), 0.5 * (hi - lo), top];
+        }
     }
 
     /// The ground's slope between a foot's last two footholds, rad, uphill positive (module
@@ -577,6 +716,12 @@ impl CpgController {
         }
         if n >= 2 {
             self.waist_center = range.map(|(lo, hi)| 0.5 * (lo + hi));
+        }
+        // The tick's outputs, so that the first tick's hip rate (the phase reset's) is the
+        // network's.
+        self.cpg.angles(&mut self.out);
+        if !self.feedback.phase_reset.is_none() {
+            self.record_free_cycle();
         }
     }
 

@@ -278,3 +278,105 @@ fn the_phased_stance_feed_dorsiflexes_the_ankle_in_single_support_and_flexes_the
     // The unloaded left leg gets no feed under either rule.
     assert_eq!(targets(true, StanceFeed::Phased, single)[3..6], targets(false, StanceFeed::Phased, single)[3..6]);
 }
+
+/// The phase reset (controller docs, "Phase reset"): at a leg's touchdown its knee and ankle
+/// oscillators are set to their state in the network's own rhythm at the hip's phase. Two
+/// controllers share the hips' state (these oscillators are uncoupled, so the knees and ankles
+/// do not reach the hips) and differ in the right knee's, right ankle's and left knee's, set
+/// half a cycle off in the second. At the right foot's touchdown the second's right knee and
+/// ankle take the first's state exactly (the same hip, so the same recorded tick), the left
+/// knee keeps its own; the first, on its own rhythm already, moves by no more than a tick's
+/// worth. `touchdown_knee` leaves the ankle, `toe_off` waits for the foot to leave the ground,
+/// and without a reset, or with no event, the targets are the ones without the option, bit for
+/// bit.
+#[test]
+fn the_phase_reset_sets_the_knee_and_ankle_back_in_step_with_the_hip() {
+    use biomim_protocol::ga::PhaseReset;
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let (knee_r, ankle_r, knee_l) = (1usize, 2usize, 4usize);
+    let controller = |rule: PhaseReset| {
+        let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        c.warm_up(3.0);
+        c
+    };
+    // The neurons of joint k, (u, v) of its extensor and flexor.
+    let state = |c: &CpgController, k: usize| [c.cpg.net.u()[2 * k], c.cpg.net.u()[2 * k + 1], c.cpg.net.v()[2 * k], c.cpg.net.v()[2 * k + 1]];
+    let shifted = |c: &mut CpgController| {
+        let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
+        for k in [knee_r, ankle_r, knee_l] {
+            // Extensor and flexor swapped: the pair half a cycle on.
+            u.swap(2 * k, 2 * k + 1);
+            v.swap(2 * k, 2 * k + 1);
+        }
+        c.cpg.net.set_state(&u, &v);
+    };
+    // Both feet loaded for 1 s, the right one off the ground for 0.2 s, then down again.
+    let load = |i: usize| if (100..120).contains(&i) { [0.0, 1.0] } else { [1.0, 1.0] };
+    let walk = |c: &mut CpgController, ticks: std::ops::Range<usize>| {
+        for i in ticks {
+            c.tick(&Sensors { load: load(i), ..Default::default() }).unwrap();
+        }
+    };
+    let (mut a, mut b) = (controller(PhaseReset::Touchdown), controller(PhaseReset::Touchdown));
+    shifted(&mut b);
+    walk(&mut a, 0..120);
+    walk(&mut b, 0..120);
+    assert_eq!(state(&a, 0), state(&b, 0), "the hips share their state");
+    assert_ne!(state(&a, knee_r), state(&b, knee_r));
+    walk(&mut a, 120..121);
+    walk(&mut b, 120..121);
+    assert_eq!((a.resets(), b.resets()), ([1, 0], [1, 0]), "one touchdown, the right foot's");
+    assert_eq!((state(&a, knee_r), state(&a, ankle_r)), (state(&b, knee_r), state(&b, ankle_r)), "the right knee and ankle reset alike");
+    assert_ne!(state(&a, knee_l), state(&b, knee_l), "the left knee is not reset");
+    // A knee already on its own rhythm (the first controller's) moves by about a tick's change
+    // at most, at touchdowns spread over a whole cycle (1.13 s): the phase read off the hip is
+    // the one the knee is at.
+    let mut free = controller(PhaseReset::None);
+    let mut tick_change = 0.0f64;
+    for _ in 0..200 {
+        let before = state(&free, knee_r);
+        free.tick(&Sensors { load: [1.0, 1.0], ..Default::default() }).unwrap();
+        tick_change = state(&free, knee_r).iter().zip(before).fold(tick_change, |m, (x, y)| m.max((x - y).abs()));
+    }
+    for d in 0..12 {
+        let down = 120 + 10 * d;
+        let load = |i: usize| if (down - 20..down).contains(&i) { [0.0, 1.0] } else { [1.0, 1.0] };
+        let (mut reset, mut unreset) = (controller(PhaseReset::Touchdown), controller(PhaseReset::None));
+        for i in 0..=down {
+            let sensors = Sensors { load: load(i), ..Default::default() };
+            reset.tick(&sensors).unwrap();
+            unreset.tick(&sensors).unwrap();
+        }
+        assert_eq!(reset.resets(), [1, 0]);
+        let moved = state(&reset, knee_r).iter().zip(state(&unreset, knee_r)).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(moved <= 1.5 * tick_change, "touchdown at tick {down}: the reset moved an in-step knee's state by {moved} (a tick's change: up to {tick_change})");
+    }
+    // The knee alone: the ankle keeps its state.
+    let mut k = controller(PhaseReset::TouchdownKnee);
+    shifted(&mut k);
+    walk(&mut k, 0..121);
+    assert_eq!(state(&k, knee_r), state(&a, knee_r));
+    assert_ne!(state(&k, ankle_r), state(&a, ankle_r), "touchdown_knee leaves the ankle");
+    // At toe-off: not at touchdown, but when the loaded foot leaves the ground.
+    let mut t = controller(PhaseReset::ToeOff);
+    shifted(&mut t);
+    walk(&mut t, 0..99);
+    assert_eq!(t.resets(), [0, 0]);
+    walk(&mut t, 99..101);
+    assert_eq!(t.resets(), [1, 0], "the right foot's toe-off");
+    walk(&mut t, 101..200);
+    assert_eq!(t.resets(), [1, 0], "and not its touchdown");
+    // No reset: the shifted knee stays shifted; with no event, the targets are bit for bit.
+    let mut n = controller(PhaseReset::None);
+    shifted(&mut n);
+    walk(&mut n, 0..121);
+    assert_eq!(n.resets(), [0, 0]);
+    assert_ne!(state(&n, knee_r), state(&a, knee_r));
+    let (mut plain, mut reset) = (controller(PhaseReset::None), controller(PhaseReset::Touchdown));
+    for _ in 0..300 {
+        let sensors = Sensors { load: [1.0, 0.6], trunk_pitch: 0.05, ..Default::default() };
+        assert_eq!(plain.tick(&sensors).unwrap(), reset.tick(&sensors).unwrap());
+    }
+    assert_eq!(reset.resets(), [0, 0]);
+}

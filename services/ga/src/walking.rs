@@ -143,6 +143,7 @@ impl WalkTuning {
                 // The problem's, set in `trial` (not a gene).
                 slope_lean: 0.0,
                 stance_feed: biomim_protocol::ga::StanceFeed::Extend,
+                phase_reset: biomim_protocol::ga::PhaseReset::None,
             },
             initial_speed: x[6].abs() / 5.0,
             ramp_s: x[7].abs() / 3.0,
@@ -157,10 +158,11 @@ impl WalkTuning {
     }
 
     /// The controller's feedback under problem `w`: the genes' gains with the problem's settings
-    /// that are no genes (the balance layer's frame, the slope lean, the stance feed's rule). Every trial's, and the
+    /// that are no genes (the balance layer's frame, the slope lean, the stance feed's rule, the
+    /// phase reset). Every trial's, and the
     /// controller `biomim walk` sets up.
     pub fn feedback_under(&self, w: &WalkProblem) -> Feedback {
-        Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, stance_feed: w.stance_feed, ..self.feedback }
+        Feedback { heading_frame: w.heading_frame, slope_lean: w.slope_lean, stance_feed: w.stance_feed, phase_reset: w.phase_reset, ..self.feedback }
     }
 
     /// The trial this tuning runs (also what `biomim walk` replays), starting in `posture`
@@ -494,6 +496,7 @@ mod tests {
             path_m_per_m: 0.0,
             slope_lean: 0.0,
             stance_feed: biomim_protocol::ga::StanceFeed::Extend,
+            phase_reset: biomim_protocol::ga::PhaseReset::None,
             drawn_slopes: 0,
         };
         let flat = replica_trials(1.0, &w);
