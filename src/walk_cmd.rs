@@ -848,14 +848,14 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     }
     if !f.phase_reset.is_none() || s.phase_reset_set_from.is_some() {
         use biomim_protocol::ga::PhaseReset;
-        let joints = if f.phase_reset.ankle() { "knee and ankle oscillators" } else { "knee oscillator" };
+        let (joints, their) = if f.phase_reset.ankle() { ("knee and ankle oscillators", "their") } else { ("knee oscillator", "its") };
         writeln!(
             md,
             "Phase reset: {}{}.\n",
             match f.phase_reset {
                 PhaseReset::None => "none".to_string(),
                 rule => format!(
-                    "`{rule}` (beyond the paper): at each {} each leg's {joints} set to their state in the network's own rhythm at the hip's phase (its angle and rate against one recorded period), so that they run in step with the hip as fitted; hips and waist untouched",
+                    "`{rule}` (beyond the paper): at each {} each leg's {joints} set to {their} state in the network's own rhythm at the hip's phase (its angle and rate against one recorded period), so as to run in step with the hip as fitted; hips and waist untouched",
                     if rule.at_toe_off() { "toe-off (the foot's load falling below 0.05 body weights after it carried half the body)" } else { "touchdown (the foot's load rising to 0.05 body weights after a swing)" }
                 ),
             },
