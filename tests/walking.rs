@@ -694,3 +694,43 @@ fn the_phase_reset_walks_alike_in_process_and_over_the_bus() {
     assert_ne!(flat(0)["distance_m"], flat(2)["distance_m"], "the reset changes the walk");
     assert!(reports[0].1.contains("Phase reset: `touchdown_knee` (beyond the paper): at each touchdown") && !reports[2].1.contains("Phase reset"), "{}", reports[0].1);
 }
+
+/// The toe-off walker (`tests/fixtures/toe-off-knee-walker`: session 25's step (vi) under
+/// `walk.phase_reset = "toe_off_knee"`; README, "The phase reset"): under its own rule its
+/// right knee flexes in swing on the data's time (the mean cycle's peak within 62–82 % of the
+/// cycle, above 30°, correlation with the data above 0.45; README: 35.9° at 74 %, 0.56 over
+/// 60 s), its left knee does not (under 30° in swing); without the reset the right knee peaks
+/// outside the swing and correlates below 0.3 (README: 0.13), as the default walker's.
+#[test]
+fn the_toe_off_walkers_right_knee_swings_on_time_with_the_reset_and_not_without() {
+    let dir = temp_dir("walk-toe-off-knee");
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/toe-off-knee-walker/results.json");
+    // The right and the left knee's mean cycles, and the right knee's correlation.
+    let mut walk = |name: &str, extra: &[&str]| {
+        let run = dir.join(name);
+        std::fs::create_dir_all(&run).unwrap();
+        std::fs::copy(fixture, run.join("results.json")).unwrap();
+        let r = run.display().to_string();
+        let mut args = vec!["walk", &r, "--seconds", "15", "--sweep", "2", "--slopes", "0", "--slope-sweep", "0"];
+        args.extend(extra);
+        let mut p = Proc::biomim(&dir, name, &args);
+        assert_eq!(p.wait(Duration::from_secs(180)), 0, "{}", p.logs());
+        let v: serde_json::Value = serde_json::from_str(&read(&run.join("walk.json"))).unwrap();
+        assert_eq!(v["rows"][0]["metrics"]["fell"], false, "{}", v["rows"][0]);
+        let knee = |side: &str| -> (Vec<f64>, f64) {
+            let rows = v["against_gait_data"]["rows"].as_array().unwrap_or_else(|| panic!("no comparison: {v}"));
+            let r = rows.iter().find(|r| r["signal"] == "knee flexion" && r["side"] == side).unwrap();
+            (serde_json::from_value(r["walk_mean_deg"].clone()).unwrap(), r["correlation"].as_f64().unwrap())
+        };
+        (knee("right"), knee("left").0, read(&run.join("walk.md")))
+    };
+    // Where a mean cycle (50 samples, 2 % apart) peaks, % of the cycle, and its peak from 62 % on.
+    let peak = |c: &[f64]| 2 * c.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
+    let swing = |c: &[f64]| c[31..].iter().cloned().fold(f64::MIN, f64::max);
+    let ((right, corr), left, md) = walk("reset", &[]);
+    assert!(md.contains("Phase reset: `toe_off_knee` (beyond the paper)"), "{md}");
+    assert!((62..=82).contains(&peak(&right)) && swing(&right) > 30.0 && corr > 0.45, "right knee {right:?}, correlation {corr}");
+    assert!(swing(&left) < 30.0, "the left knee flexes in swing: {left:?}");
+    let ((right, corr), _, _) = walk("no-reset", &["--phase-reset", "none"]);
+    assert!(!(62..=82).contains(&peak(&right)) && corr < 0.3, "without the reset: right knee {right:?}, correlation {corr}");
+}
