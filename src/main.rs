@@ -176,6 +176,12 @@ enum Cmd {
         /// `walk.stabilization_iterations`; walk.md says so.
         #[arg(long, value_name = "N")]
         stabilization_iterations: Option<u32>,
+        /// Walk nothing: print what the run's CPG commands without the body instead (under the
+        /// walker's tuning, fed sensors at rest for 10 s after a 5 s warm-up): each leg joint's
+        /// range of targets, the rhythm's period, and how far each knee and ankle runs behind
+        /// its hip beyond the gait data's timing (README, "The walk against the gait data").
+        #[arg(long, conflicts_with_all = ["trace", "over_bus"])]
+        at_rest: bool,
         /// Walk step (vi)'s best genome so far from the run's checkpoint.json: a run still in
         /// step (vi), going or stopped (the last ended generation's best, which the GA carries
         /// into the next as its first elite). The report goes to `--out`, not into the run's
@@ -550,6 +556,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             slope_lean,
             friction_in_bias_pass,
             stabilization_iterations,
+            at_rest,
             best_so_far,
             genome,
             out,
@@ -610,6 +617,10 @@ async fn dispatch(cli: Cli) -> Result<u8> {
                 biomim_protocol::ga::check_stabilization_iterations("the stabilization sweeps", n).map_err(|e| anyhow!("--stabilization-iterations {n}: {e}"))?;
             }
             setup.set_solver(friction_in_bias_pass, stabilization_iterations);
+            if at_rest {
+                print!("{}", walk_cmd::cpg_at_rest(&setup).map_err(|e| anyhow!("--at-rest: {e}"))?);
+                return Ok(0);
+            }
             if let Some(p) = trace {
                 if over_bus {
                     return Err(anyhow!("--trace walks its one trial in-process: drop --over-bus"));

@@ -847,6 +847,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         )?;
     }
     if !f.phase_reset.is_none() || s.phase_reset_set_from.is_some() {
+        use biomim_cpg::controller::{SLOPE_PLANT_LOAD, SLOPE_SWING_LOAD};
         use biomim_protocol::ga::PhaseReset;
         let (joints, their) = if f.phase_reset.ankle() { ("knee and ankle oscillators", "their") } else { ("knee oscillator", "its") };
         writeln!(
@@ -856,7 +857,11 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                 PhaseReset::None => "none".to_string(),
                 rule => format!(
                     "`{rule}` (beyond the paper): at each {} each leg's {joints} set to {their} state in the network's own rhythm at the hip's phase (its angle and rate against one recorded period), so as to run in step with the hip as fitted; hips and waist untouched",
-                    if rule.at_toe_off() { "toe-off (the foot's load falling below 0.05 body weights after it carried half the body)" } else { "touchdown (the foot's load rising to 0.05 body weights after a swing)" }
+                    if rule.at_toe_off() {
+                        format!("toe-off (the foot's load falling below {SLOPE_SWING_LOAD} body weights after it carried {SLOPE_PLANT_LOAD})")
+                    } else {
+                        format!("touchdown (the foot's load rising to {SLOPE_SWING_LOAD} body weights after a swing)")
+                    }
                 ),
             },
             match s.phase_reset_set_from {
@@ -1111,31 +1116,33 @@ impl WalkSetup {
     pub fn set_slope_lean(&mut self, k: f64) -> Result<(), String> {
         biomim_protocol::ga::check_slope_lean("the slope lean", k)?;
         let run = std::mem::replace(&mut self.exp.walk.slope_lean, k);
-        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
-        if self.slope_lean_set_from.is_none() && run != k {
-            self.slope_lean_set_from = Some(run);
-        }
+        self.refeed(run, k, |s| &mut s.slope_lean_set_from);
         Ok(())
+    }
+
+    /// After a `biomim walk` flag set a `walk` config key that is no gene (from `run`, the
+    /// run's, to `value`): the controller's feedback taken from the problem again, and the
+    /// run's own value kept in `set_from` for walk.md the first time it changes.
+    fn refeed<T: PartialEq + Copy>(&mut self, run: T, value: T, set_from: fn(&mut WalkSetup) -> &mut Option<T>) {
+        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
+        let from = set_from(self);
+        if from.is_none() && run != value {
+            *from = Some(run);
+        }
     }
 
     /// The touch feed's rule at the loaded knee and ankle (`biomim walk --stance-feed`),
     /// instead of the run's `walk.stance_feed`. walk.md says what the run had.
     pub fn set_stance_feed(&mut self, rule: biomim_protocol::ga::StanceFeed) {
         let run = std::mem::replace(&mut self.exp.walk.stance_feed, rule);
-        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
-        if self.stance_feed_set_from.is_none() && run != rule {
-            self.stance_feed_set_from = Some(run);
-        }
+        self.refeed(run, rule, |s| &mut s.stance_feed_set_from);
     }
 
     /// When the controller re-phases each leg's knee and ankle to its hip (`biomim walk
     /// --phase-reset`), instead of the run's `walk.phase_reset`. walk.md says what the run had.
     pub fn set_phase_reset(&mut self, rule: biomim_protocol::ga::PhaseReset) {
         let run = std::mem::replace(&mut self.exp.walk.phase_reset, rule);
-        self.tuning.feedback = self.tuning.feedback_under(&self.exp.walk.problem(self.exp.walk.trial_s));
-        if self.phase_reset_set_from.is_none() && run != rule {
-            self.phase_reset_set_from = Some(run);
-        }
+        self.refeed(run, rule, |s| &mut s.phase_reset_set_from);
     }
 
     /// The touch feed's gains into the hip, knee and ankle oscillators (`biomim walk
@@ -1199,6 +1206,83 @@ impl WalkSetup {
     /// The posture the walk starts in: the CPG pattern's first targets.
     pub fn posture(&self) -> Result<[f64; 9]> {
         biomim_physics::walk::pattern_posture(&self.params, &self.structure, &self.settings, self.tuning.feedback, self.exp.walk.warm_up_s).map_err(|e| anyhow!(e))
+    }
+}
+
+/// What the CPG of a walk setup commands without the body (`biomim walk RUN --at-rest`): its
+/// network under the walker's tuning, fed sensors at rest (no touch, upright) for 10 s after a
+/// 5 s warm-up (README, "The walk against the gait data").
+#[derive(Debug, Clone, PartialEq)]
+pub struct AtRest {
+    /// Each leg joint's range of targets, degrees (hip, knee, ankle right, then left).
+    pub range_deg: [(f64, f64); 6],
+    /// Per leg: the rhythm's period, s (the hip target rising through its mean), over `cycles`
+    /// whole cycles, and how far its knee's and ankle's commands run behind its hip's beyond
+    /// the data's own timing, % of the cycle, with the correlation at the lag (`stride::lag`;
+    /// None: flat).
+    pub period_s: [f64; 2],
+    pub cycles: [usize; 2],
+    pub behind_hip: [[Option<(f64, f64)>; 2]; 2],
+}
+
+/// [`AtRest`] of a walk setup; an error when the run has no gait data or its hips do not
+/// oscillate through two whole cycles in the 10 s.
+pub fn cpg_at_rest(s: &WalkSetup) -> Result<AtRest> {
+    use biomim_cpg::controller::{CpgController, Sensors};
+    use biomim_physics::stride::{lag, profile, SAMPLES};
+    let targets = s.gait_targets.as_ref().map_err(|e| anyhow!("the CPG at rest is set against the run's gait data: {e}"))?;
+    let data = |signal: &str| targets.joints.iter().find(|j| j.signal == signal).map(|j| &j.mean_deg).ok_or_else(|| anyhow!("the gait data have no {signal}"));
+    let mut c = CpgController::new(&s.params, &s.structure, &s.settings, s.tuning.feedback).map_err(|e| anyhow!(e))?;
+    c.warm_up(5.0);
+    let (mut time, mut series) = (Vec::new(), vec![Vec::new(); 6]);
+    for i in 0..(10.0 / s.settings.dt_s).round() as usize {
+        let t = c.tick(&Sensors::default()).map_err(|e| anyhow!(e))?;
+        time.push(i as f64 * s.settings.dt_s);
+        for (k, x) in series.iter_mut().enumerate() {
+            x.push(t[k].to_degrees());
+        }
+    }
+    let range = |x: &[f64]| (x.iter().cloned().fold(f64::MAX, f64::min), x.iter().cloned().fold(f64::MIN, f64::max));
+    let mut out = AtRest { range_deg: [(0.0, 0.0); 6], period_s: [0.0; 2], cycles: [0; 2], behind_hip: [[None; 2]; 2] };
+    for (k, x) in series.iter().enumerate() {
+        out.range_deg[k] = range(x);
+    }
+    for (leg, base) in [0usize, 3].into_iter().enumerate() {
+        let hip = &series[base];
+        let mean = hip.iter().sum::<f64>() / hip.len() as f64;
+        let marks: Vec<usize> = (1..hip.len()).filter(|&i| hip[i - 1] < mean && hip[i] >= mean).collect();
+        if marks.len() < 3 {
+            return Err(anyhow!("the {} hip does not oscillate at rest ({} rises through its mean in 10 s)", ["right", "left"][leg], marks.len()));
+        }
+        let lag_of = |k: usize, signal: &str| -> Result<Option<(f64, f64)>> {
+            let p = profile(&time, &series[base + k], &marks, false).ok_or_else(|| anyhow!("a non-finite target at rest"))?;
+            Ok(lag(&p.mean, data(signal)?).map(|(l, c)| (100.0 * l as f64 / SAMPLES as f64, c)))
+        };
+        let h = lag_of(0, "hip_flexion")?.ok_or_else(|| anyhow!("the {} hip's mean cycle is flat", ["right", "left"][leg]))?.0;
+        out.period_s[leg] = (time[marks[marks.len() - 1]] - time[marks[0]]) / (marks.len() - 1) as f64;
+        out.cycles[leg] = marks.len() - 1;
+        for (n, (k, signal)) in [(1, "knee_flexion"), (2, "ankle_dorsiflexion")].into_iter().enumerate() {
+            out.behind_hip[leg][n] = lag_of(k, signal)?.map(|(l, c)| (l - h, c));
+        }
+    }
+    Ok(out)
+}
+
+impl std::fmt::Display for AtRest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, joint) in ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"].iter().enumerate() {
+            writeln!(f, "{joint}: {:.0}..{:.0} deg", self.range_deg[k].0, self.range_deg[k].1)?;
+        }
+        for (leg, side) in ["right", "left"].iter().enumerate() {
+            writeln!(f, "{side} hip: {} cycles of {:.3} s", self.cycles[leg], self.period_s[leg])?;
+            for (n, signal) in ["knee_flexion", "ankle_dorsiflexion"].iter().enumerate() {
+                match self.behind_hip[leg][n] {
+                    Some((l, c)) => writeln!(f, "{side} {signal}: {l:+.0} % of the cycle behind the hip beyond the data's (correlation {c:.2} at its lag)")?,
+                    None => writeln!(f, "{side} {signal}: flat")?,
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -1487,72 +1571,6 @@ mod tests {
         assert!(e.contains("fewer than two strides") && e.contains("from 19 s on"), "{e}");
     }
 
-    /// What the CPG of a walk setup commands without the body: its network under the walker's
-    /// tuning, fed sensors at rest (no touch, upright) for 10 s after a 5 s warm-up.
-    struct AtRest {
-        /// Each leg joint's range of targets, degrees (hip, knee, ankle right, then left).
-        range_deg: [(f64, f64); 6],
-        /// Per leg: the rhythm's period, s (the hip target rising through its mean), and how
-        /// far its knee's and ankle's commands run behind its hip's beyond the data's own
-        /// timing, % of the cycle, with the correlation at the lag (`stride::lag`; None: flat).
-        period_s: [f64; 2],
-        behind_hip: [[Option<(i32, f64)>; 2]; 2],
-        cycles: [usize; 2],
-    }
-
-    fn cpg_at_rest(s: &WalkSetup) -> AtRest {
-        use biomim_cpg::controller::{CpgController, Sensors};
-        use biomim_physics::stride::{lag, profile};
-        let mut c = CpgController::new(&s.params, &s.structure, &s.settings, s.tuning.feedback).unwrap();
-        c.warm_up(5.0);
-        let (mut time, mut series) = (Vec::new(), vec![Vec::new(); 6]);
-        for i in 0..(10.0 / s.settings.dt_s).round() as usize {
-            let t = c.tick(&Sensors::default()).unwrap();
-            time.push(i as f64 * s.settings.dt_s);
-            for (k, x) in series.iter_mut().enumerate() {
-                x.push(t[k].to_degrees());
-            }
-        }
-        let range = |x: &[f64]| (x.iter().cloned().fold(f64::MAX, f64::min), x.iter().cloned().fold(f64::MIN, f64::max));
-        let targets = s.gait_targets.as_ref().expect("the run's gait data");
-        let data = |signal: &str| &targets.joints.iter().find(|j| j.signal == signal).unwrap().mean_deg;
-        let mut out = AtRest { range_deg: [(0.0, 0.0); 6], period_s: [0.0; 2], behind_hip: [[None; 2]; 2], cycles: [0; 2] };
-        for (k, x) in series.iter().enumerate() {
-            out.range_deg[k] = range(x);
-        }
-        for (leg, base) in [0usize, 3].into_iter().enumerate() {
-            let hip = &series[base];
-            let mean = hip.iter().sum::<f64>() / hip.len() as f64;
-            let marks: Vec<usize> = (1..hip.len()).filter(|&i| hip[i - 1] < mean && hip[i] >= mean).collect();
-            let lag_of = |k: usize, signal: &str| {
-                let p = profile(&time, &series[base + k], &marks, false).expect("whole cycles");
-                lag(&p.mean, data(signal)).map(|(l, c)| (2 * l, c))
-            };
-            let h = lag_of(0, "hip_flexion").expect("the hip oscillates").0;
-            out.period_s[leg] = (time[marks[marks.len() - 1]] - time[marks[0]]) / (marks.len() - 1) as f64;
-            out.cycles[leg] = marks.len() - 1;
-            for (n, (k, signal)) in [(1, "knee_flexion"), (2, "ankle_dorsiflexion")].into_iter().enumerate() {
-                out.behind_hip[leg][n] = lag_of(k, signal).map(|(l, c)| (l - h, c));
-            }
-        }
-        out
-    }
-
-    fn print_at_rest(a: &AtRest) {
-        for (k, joint) in ["hip_r", "knee_r", "ankle_r", "hip_l", "knee_l", "ankle_l"].iter().enumerate() {
-            println!("{joint}: {:.0}..{:.0} deg", a.range_deg[k].0, a.range_deg[k].1);
-        }
-        for (leg, side) in ["right", "left"].iter().enumerate() {
-            println!("{side} hip: {} cycles of {:.3} s", a.cycles[leg], a.period_s[leg]);
-            for (n, signal) in ["knee_flexion", "ankle_dorsiflexion"].iter().enumerate() {
-                match a.behind_hip[leg][n] {
-                    Some((l, c)) => println!("{side} {signal}: {l:+} % of the cycle behind the hip beyond the data's (correlation {c:.2} at its lag)"),
-                    None => println!("{side} {signal}: flat"),
-                }
-            }
-        }
-    }
-
     /// The committed default walker's CPG at rest (`tests/fixtures/default-walker`) commands
     /// what the README says of it ("The walk against the gait data" and "lag"): knees of 17–51°
     /// and 17–49°, ankles of −10° to −1° and −23° to +3°, a rhythm of 0.686 s, and knees within
@@ -1561,27 +1579,14 @@ mod tests {
     #[test]
     fn the_default_walkers_cpg_at_rest_keeps_its_knees_in_step_with_its_hips() {
         let s = setup_from_run(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker"))).unwrap();
-        let a = cpg_at_rest(&s);
-        print_at_rest(&a);
+        let a = cpg_at_rest(&s).unwrap();
+        print!("{a}");
         let rounded: Vec<(i64, i64)> = a.range_deg.iter().map(|&(lo, hi)| (lo.round() as i64, hi.round() as i64)).collect();
         assert_eq!(rounded, [(-1, 36), (17, 51), (-10, -1), (-2, 36), (17, 49), (-23, 3)]);
         assert!(a.period_s.iter().all(|p| (p - 0.686).abs() < 0.0005), "{:?}", a.period_s);
         for leg in 0..2 {
             let (l, c) = a.behind_hip[leg][0].expect("the knee oscillates");
-            assert!(l.abs() <= 4 && c > 0.85, "leg {leg}: knee {l:+} %, correlation {c}");
+            assert!(l.abs() <= 4.0 && c > 0.85, "leg {leg}: knee {l:+} %, correlation {c}");
         }
-    }
-
-    /// The same for any run folder (`BIOMIM_PROBE_RUN`), printed; ignored because it needs a
-    /// run folder the CI has none of (the committed default walker's figures are checked by the
-    /// test above).
-    /// `BIOMIM_PROBE_RUN=DIR cargo test --release -p biomim --bin biomim probe_the_cpg_at_rest -- --ignored --nocapture`
-    #[test]
-    #[ignore = "a probe of the run folder named by BIOMIM_PROBE_RUN, which CI has none of; the default walker's figures are checked by the_default_walkers_cpg_at_rest_keeps_its_knees_in_step_with_its_hips"]
-    fn probe_the_cpg_at_rest_under_a_walkers_tuning() {
-        let run = std::env::var("BIOMIM_PROBE_RUN").expect("BIOMIM_PROBE_RUN: a run folder");
-        let a = cpg_at_rest(&setup_from_run(Path::new(&run)).unwrap());
-        print_at_rest(&a);
-        assert!(a.range_deg.iter().all(|(lo, hi)| lo.is_finite() && hi.is_finite()), "{:?}", a.range_deg);
     }
 }

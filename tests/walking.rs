@@ -534,28 +534,22 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains("--feed-gains") && p.stderr().contains(says), "{value}: {}", p.logs());
     }
-    // The stance feed's rule (`--stance-feed`): said in walk.md, kept in walk.json; an unknown
-    // rule is named.
-    let mut p = Proc::biomim(&dir, "walk-stance-feed", &["walk", &from, "--seconds", "1", "--sweep", "2", "--stance-feed", "phased"]);
-    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
-    let md = read(&ga.join("walk.md"));
-    assert!(md.contains("Stance feed: phased (beyond the paper)") && md.contains("**set by `--stance-feed`: step (vi) tuned this walker with extend**"), "{md}");
-    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
-    assert_eq!(v["tuning"]["feedback"]["stance_feed"], "phased", "{v}");
-    let mut p = Proc::biomim(&dir, "walk-bad-stance-feed", &["walk", &from, "--seconds", "1", "--stance-feed", "flexed"]);
-    assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
-    assert!(p.stderr().contains("--stance-feed") && p.stderr().contains(r#""flexed" is no stance feed"#), "{}", p.logs());
-    // The phase reset (`--phase-reset`): said in walk.md, kept in walk.json; an unknown one is
-    // named.
-    let mut p = Proc::biomim(&dir, "walk-phase-reset", &["walk", &from, "--seconds", "1", "--sweep", "2", "--phase-reset", "toe_off"]);
-    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
-    let md = read(&ga.join("walk.md"));
-    assert!(md.contains("Phase reset: `toe_off` (beyond the paper): at each toe-off") && md.contains("**set by `--phase-reset`: step (vi) tuned this walker with none**"), "{md}");
-    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
-    assert_eq!(v["tuning"]["feedback"]["phase_reset"], "toe_off", "{v}");
-    let mut p = Proc::biomim(&dir, "walk-bad-phase-reset", &["walk", &from, "--seconds", "1", "--phase-reset", "heel"]);
-    assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
-    assert!(p.stderr().contains("--phase-reset") && p.stderr().contains(r#""heel" is no phase reset"#), "{}", p.logs());
+    // The touch feed's rule (`--stance-feed`) and the phase reset (`--phase-reset`): each said
+    // in walk.md with what the run had, kept in walk.json; an unknown name is named.
+    for (flag, key, value, says, run_had, bad, bad_says) in [
+        ("--stance-feed", "stance_feed", "phased", "Stance feed: phased (beyond the paper)", "extend", "flexed", r#""flexed" is no stance feed"#),
+        ("--phase-reset", "phase_reset", "toe_off", "Phase reset: `toe_off` (beyond the paper): at each toe-off", "none", "heel", r#""heel" is no phase reset"#),
+    ] {
+        let mut p = Proc::biomim(&dir, &format!("walk{flag}"), &["walk", &from, "--seconds", "1", "--sweep", "2", flag, value]);
+        assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+        let md = read(&ga.join("walk.md"));
+        assert!(md.contains(says) && md.contains(&format!("**set by `{flag}`: step (vi) tuned this walker with {run_had}**")), "{md}");
+        let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
+        assert_eq!(v["tuning"]["feedback"][key], value, "{v}");
+        let mut p = Proc::biomim(&dir, &format!("walk-bad{flag}"), &["walk", &from, "--seconds", "1", flag, bad]);
+        assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
+        assert!(p.stderr().contains(flag) && p.stderr().contains(bad_says), "{}", p.logs());
+    }
     // Over the bus: no walker in flight is a named error, and so is a trace (it walks in-process).
     let mut p = Proc::biomim(&dir, "walk-bad-in-flight", &["walk", &from, "--seconds", "1", "--over-bus", "--in-flight", "0"]);
     assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
@@ -733,4 +727,25 @@ fn the_toe_off_walkers_right_knee_swings_on_time_with_the_reset_and_not_without(
     assert!(swing(&left) < 30.0, "the left knee flexes in swing: {left:?}");
     let ((right, corr), _, _) = walk("no-reset", &["--phase-reset", "none"]);
     assert!(!(62..=82).contains(&peak(&right)) && corr < 0.3, "without the reset: right knee {right:?}, correlation {corr}");
+}
+
+/// `biomim walk RUN --at-rest` prints what the committed default walker's CPG commands without
+/// the body, the figures the README quotes and `src/walk_cmd.rs`'s test checks (knees of
+/// 17–51° and 17–49°, a rhythm of 0.686 s), and walks nothing; with `--over-bus` it is refused.
+#[test]
+fn the_cpg_at_rest_is_printed_for_a_run_folder() {
+    let dir = temp_dir("walk-at-rest");
+    let run = dir.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker/results.json"), run.join("results.json")).unwrap();
+    let r = run.display().to_string();
+    let mut p = Proc::biomim(&dir, "at-rest", &["walk", &r, "--at-rest"]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 0, "{}", p.logs());
+    let out = p.stdout();
+    assert!(out.contains("knee_r: 17..51 deg") && out.contains("knee_l: 17..49 deg") && out.contains("right hip: 14 cycles of 0.686 s"), "{out}");
+    assert!(out.contains("right knee_flexion: -4 % of the cycle behind the hip"), "{out}");
+    assert!(!run.join("walk.md").exists(), "--at-rest walks nothing");
+    let mut p = Proc::biomim(&dir, "at-rest-bus", &["walk", &r, "--at-rest", "--over-bus"]);
+    assert_eq!(p.wait(Duration::from_secs(60)), 2, "{}", p.logs());
+    assert!(p.stderr().contains("--at-rest") && p.stderr().contains("--over-bus"), "{}", p.logs());
 }
