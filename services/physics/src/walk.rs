@@ -181,7 +181,10 @@ pub fn state_message(run_id: &str, tick: u64, s: &BipedState, weight_n: f64) -> 
 /// (no feed, full amplitude scaling as configured). A walk started in this posture, at walking
 /// speed and without a ramp, starts inside its gait instead of from standing still.
 pub fn pattern_posture(params: &[f64], structure: &Structure, settings: &EvalSettings, feedback: Feedback, warm_up_s: f64) -> Result<[f64; 9], WalkError> {
-    let mut ctl = CpgController::new(params, structure, settings, Feedback { enabled: false, ..feedback })?;
+    // No phase reset either: its record of the free rhythm (taken at the warm-up's end) would
+    // go unused, and its first tick, on no load, is no event.
+    let quiet = Feedback { enabled: false, phase_reset: biomim_protocol::ga::PhaseReset::None, ..feedback };
+    let mut ctl = CpgController::new(params, structure, settings, quiet)?;
     ctl.warm_up(warm_up_s.max(0.0));
     Ok(ctl.tick(&Sensors::default())?)
 }
