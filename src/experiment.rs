@@ -205,7 +205,7 @@ pub struct WalkConfig {
     pub ground_half_width_m: f64,
     /// Free mode: the hips have rotation joints, and the controller a heading servo that keeps
     /// the walker on its line; its three gains are step-(vi) genes (absent: false, the biped and
-    /// genome of every run before the option; README, "Hip rotation").
+    /// genome of every run before the option; docs/walker.md, "Hip rotation").
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub hip_rotation: bool,
     /// Step (vi) starts with this genome (hex, a run's `results.json` `steps[…].best_genome` of
@@ -1089,7 +1089,7 @@ mod tests {
 
     /// The default config since session 21 (experiments/paper.toml) is drawnslopes.toml but for
     /// its name and (since session 22) its report's slope sweep: step (vi) trains on ±6° and 2 slopes drawn between a generation, its pick on 12
-    /// more, for 2 generations from the slopelean run's walker (README, "The default walker
+    /// more, for 2 generations from the slopelean run's walker (docs/walker.md, "The default walker
     /// (session 21)"), no slope lean. Session 20's default is slopes6b.toml, session 19's
     /// slopes5.toml.
     #[test]

@@ -179,7 +179,7 @@ enum Cmd {
         /// Walk nothing: print what the run's CPG commands without the body instead (under the
         /// walker's tuning, fed sensors at rest for 10 s after a 5 s warm-up): each leg joint's
         /// range of targets, the rhythm's period, and how far each knee and ankle runs behind
-        /// its hip beyond the gait data's timing (README, "The walk against the gait data").
+        /// its hip beyond the gait data's timing (docs/walker.md, "The walk against the gait data").
         #[arg(long, conflicts_with_all = ["trace", "over_bus"])]
         at_rest: bool,
         /// Walk step (vi)'s best genome so far from the run's checkpoint.json: a run still in

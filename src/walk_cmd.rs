@@ -1211,7 +1211,7 @@ impl WalkSetup {
 
 /// What the CPG of a walk setup commands without the body (`biomim walk RUN --at-rest`): its
 /// network under the walker's tuning, fed sensors at rest (no touch, upright) for 10 s after a
-/// 5 s warm-up (README, "The walk against the gait data").
+/// 5 s warm-up (docs/walker.md, "The walk against the gait data").
 #[derive(Debug, Clone, PartialEq)]
 pub struct AtRest {
     /// Each leg joint's range of targets, degrees (hip, knee, ankle right, then left).
@@ -1572,7 +1572,7 @@ mod tests {
     }
 
     /// The committed default walker's CPG at rest (`tests/fixtures/default-walker`) commands
-    /// what the README says of it ("The walk against the gait data" and "lag"): knees of 17–51°
+    /// what docs/walker.md says of it ("The walk against the gait data" and "lag"): knees of 17–51°
     /// and 17–49°, ankles of −10° to −1° and −23° to +3°, a rhythm of 0.686 s, and knees within
     /// 2–4 % of the data's timing against its hips (correlation above 0.85), where in the walk
     /// they run 24–30 % behind: the walk's input, not the tuning, moves them.

@@ -659,7 +659,7 @@ fn the_default_walker_walks_and_is_set_against_the_gait_data_in_process_and_over
 
 /// The phase reset reaches the controller over the bus as in process: the committed default
 /// walker under `--phase-reset touchdown_knee` walks the same 15 s both ways, byte for byte,
-/// and not the walk it walks without the reset (README, "The phase reset": 56.99 m in 60 s
+/// and not the walk it walks without the reset (docs/walker.md, "The phase reset": 56.99 m in 60 s
 /// with it, 69.98 m without).
 #[test]
 fn the_phase_reset_walks_alike_in_process_and_over_the_bus() {
@@ -690,7 +690,7 @@ fn the_phase_reset_walks_alike_in_process_and_over_the_bus() {
 }
 
 /// The toe-off walker (`tests/fixtures/toe-off-knee-walker`: session 25's step (vi) under
-/// `walk.phase_reset = "toe_off_knee"`; README, "The phase reset"): under its own rule its
+/// `walk.phase_reset = "toe_off_knee"`; docs/walker.md, "The phase reset"): under its own rule its
 /// right knee flexes in swing on the data's time (the mean cycle's peak within 62–82 % of the
 /// cycle, above 30°, correlation with the data above 0.45; README: 35.9° at 74 %, 0.56 over
 /// 60 s), its left knee does not (under 30° in swing); without the reset the right knee peaks

@@ -190,7 +190,7 @@ pub enum StanceFeed {
     Phased,
     /// The knee as [`StanceFeed::Phased`], the ankle as Taga's (toward plantarflexion through
     /// the stance): the ankle's plantarflexing stance feed is what holds the walkers found so
-    /// far up (README, "The stance feed phased by support").
+    /// far up (docs/walker.md, "The stance feed phased by support").
     PhasedKnee,
 }
 
@@ -240,7 +240,7 @@ impl StanceFeed {
 /// is an established CPG feedback for bipeds (e.g. Aoi & Tsuchiya 2005); here it re-phases the
 /// knee and ankle only, to the state they have in the network's own rhythm at the hip's phase,
 /// because the default walker's knees run a quarter of a cycle behind its hips under the touch
-/// feed while the network alone keeps them in step (README, "The walk against the gait data").
+/// feed while the network alone keeps them in step (docs/walker.md, "The walk against the gait data").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PhaseReset {
@@ -397,7 +397,7 @@ pub struct WalkProblem {
     /// alternately down and up, each steepness uniform over (0, `slope_replicas_deg`]
     /// (`biomim_ga::walking::drawn_slopes`; absent or 0: none, every run before the option).
     /// Scored on flat ground and the two ends of the sweep alone, session 20's GA bred walkers
-    /// that walked ∓6° and fell on −4°, −1° and +1° (README, "The heading servo's gains").
+    /// that walked ∓6° and fell on −4°, −1° and +1° (docs/walker.md, "The heading servo's gains").
     #[serde(default, skip_serializing_if = "is_zero_u32")]
     pub drawn_slopes: u32,
 }

@@ -25,7 +25,7 @@
 //! # Phase reset (beyond the paper; `phase_reset`, [`PhaseReset`])
 //! Under the touch feed the default walker's knees run a quarter of a cycle behind its hips
 //! (walk.md's lag: +26 / +22 %), where the network alone keeps them within 4 % of the data's
-//! timing (README, "The walk against the gait data"). Phase resetting at foot contact (used on
+//! timing (docs/walker.md, "The walk against the gait data"). Phase resetting at foot contact (used on
 //! bipeds by e.g. Aoi & Tsuchiya 2005, "Locomotion control of a biped robot using nonlinear
 //! oscillators") puts the rhythm back where the contact says it is. Here it is the knee's and ankle's phase against the hip's that is restored: at
 //! the warm-up's end one period of the network's own rhythm is recorded (on a copy of it,

@@ -1472,7 +1472,7 @@ mod tests {
     /// Friction solved in every sweep ([`BipedConfig::friction_in_bias_pass`], or no
     /// stabilization pass) holds the planted feet against a yaw push that rapier's default
     /// (friction in its one stabilization sweep a step) lets them slip under: the walker's
-    /// weave of sessions 9–12 (README, "Friction in every sweep").
+    /// weave of sessions 9–12 (docs/walker.md, "Friction in every sweep").
     #[test]
     fn friction_in_every_sweep_holds_the_planted_feet_against_a_yaw_push() {
         // The turn of each foot 10 s after an 80 N·m yaw torque on the pelvis for 0.2 s, on
