@@ -174,6 +174,13 @@ pub struct WalkConfig {
     /// `biomim_ga::walking::trial_credit`; absent or 0: none, every run before the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub ga_path_m_per_m: f64,
+    /// A step-(vi) trial that ends upright loses up to this much credit as its knees walk unlike
+    /// the gait data's: K · (1 − r̄)/2, r̄ its two knees' correlation with the data's over the
+    /// mean gait cycle from 10 s on, with the heading's charge at most its completion credit, m
+    /// (`WalkProblem::knee_shape_m`, `biomim_ga::walking::trial_credit_with_knees`; absent or 0:
+    /// none, every run before the option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
+    pub ga_knee_shape_m: f64,
     /// The balance layer measures in the pelvis' heading frame rather than the world's (free
     /// mode; absent: the world's).
     #[serde(default)]
@@ -295,6 +302,7 @@ impl WalkConfig {
             ground_half_width_m: self.ground_half_width_m,
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
+            knee_shape_m: 0.0,
             slope_lean: self.slope_lean,
             stance_feed: self.stance_feed,
             phase_reset: self.phase_reset,
@@ -312,6 +320,7 @@ impl WalkConfig {
             fresh_trials: self.ga_fresh_trials,
             heading_m_per_rad: self.ga_heading_m_per_rad,
             path_m_per_m: self.ga_path_m_per_m,
+            knee_shape_m: self.ga_knee_shape_m,
             ..self.problem(self.ga_trial_s)
         }
     }
@@ -376,6 +385,7 @@ impl Experiment {
         }
         biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
         biomim_protocol::ga::check_path_weight("walk.ga_path_m_per_m", self.walk.ga_path_m_per_m)?;
+        biomim_protocol::ga::check_knee_shape_weight("walk.ga_knee_shape_m", self.walk.ga_knee_shape_m)?;
         biomim_protocol::ga::check_slope_lean("walk.slope_lean", self.walk.slope_lean)?;
         for (i, &deg) in self.walk.slopes_deg.iter().enumerate() {
             biomim_protocol::ga::check_slope_deg(&format!("walk.slopes_deg[{i}]"), deg)?;
@@ -1160,6 +1170,23 @@ mod tests {
         let line = bad.lines().position(|l| l.starts_with("phase_reset")).unwrap() + 1;
         let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
         assert!(err.contains("phase_reset") && err.contains("unknown variant `heel`") && err.contains(&format!("line {line}")), "{err}");
+    }
+
+    /// experiments/knee_shape.toml (session 26) is toe_off_knee.toml but for its name and the
+    /// knee shape's charge, which reaches step (vi)'s problem and not the walking experiment's;
+    /// the default charges nothing, and a bad weight is named.
+    #[test]
+    fn the_knee_shape_config_is_the_toe_off_knee_config_with_the_knee_charge() {
+        let reset = config_file(include_str!("../experiments/toe_off_knee.toml"));
+        let mut knees = config_file(include_str!("../experiments/knee_shape.toml"));
+        assert_eq!((knees.name.as_str(), knees.walk.ga_knee_shape_m, knees.walk.ga_problem().knee_shape_m, knees.walk.problem(60.0).knee_shape_m), ("knee_shape", 10.0, 10.0, 0.0));
+        let paper = config_file(PAPER_TOML);
+        assert_eq!((paper.walk.ga_knee_shape_m, paper.walk.ga_problem().knee_shape_m), (0.0, 0.0), "the default charges nothing");
+        (knees.name, knees.walk.ga_knee_shape_m) = (reset.name.clone(), 0.0);
+        assert_eq!(knees, reset);
+        let mut bad = config_file(PAPER_TOML);
+        bad.walk.ga_knee_shape_m = 101.0;
+        assert_eq!(bad.check().unwrap_err(), "walk.ga_knee_shape_m = 101 must be in [0, 100] m");
     }
 
     #[test]

@@ -228,8 +228,17 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
                 String::new()
             };
             let path = if w.ga_path_m_per_m > 0.0 { format!(", every trial losing {} m of credit per metre it strayed from its line", w.ga_path_m_per_m) } else { String::new() };
+            let knees = if w.ga_knee_shape_m > 0.0 {
+                format!(
+                    ", a trial that ends upright losing {} m × (1 − r)/2 of credit, r its knees' correlation with the gait data's from {} s on (with the heading's, at most its completion credit)",
+                    w.ga_knee_shape_m,
+                    biomim_ga::walking::KNEE_FROM_S
+                )
+            } else {
+                String::new()
+            };
             let seed = w.ga_seed.map(|s| format!(" on its own seed {s} (`walk.ga_seed`)")).unwrap_or_default();
-            let source = format!("GA step (vi){seed}{note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}");
+            let source = format!("GA step (vi){seed}{note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}{knees}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
         None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
@@ -588,8 +597,9 @@ pub fn against_gait_data(
     Ok((rows, panels))
 }
 
-/// The window of `walk_gait.png`: from 10 s on (past the ramp-in), 4 s (about four strides).
-const GAIT_FROM_S: f64 = 10.0;
+/// The window of `walk_gait.png`: from 10 s on (past the ramp-in), 4 s (about four strides);
+/// the comparison with the gait data starts there too.
+const GAIT_FROM_S: f64 = biomim_physics::stride::COMPARE_FROM_S;
 const GAIT_WINDOW_S: f64 = 4.0;
 
 /// The start-speed sweep's offsets: every 0.5 % from −1.75 % to +1.75 %, none of them a
@@ -1569,6 +1579,29 @@ mod tests {
         assert!(rows[6].correlation < -0.99, "{:?}", rows[6]);
         let e = against_gait_data(&g, &targets, 18.7).unwrap_err();
         assert!(e.contains("fewer than two strides") && e.contains("from 19 s on"), "{e}");
+    }
+
+    /// Step (vi)'s knee shape charge reads the knees as walk.md does: on 25 s of the committed
+    /// default walker's flat walk with feedback, `KneeTrace::correlation` is the mean of walk.md's
+    /// two knee correlations, to the last bits; both stiff-kneed (walk.md's 60 s: 0.10 / 0.02).
+    #[test]
+    fn the_knee_charge_reads_the_knees_as_walk_md_does() {
+        let s = setup_from_run(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker"))).unwrap();
+        let targets = s.gait_targets.clone().unwrap();
+        let p = plan(&s, Some(25.0)).unwrap().into_iter().find(|p| p.record).expect("the recorded flat walk");
+        let (mut g, mut knees) = (GaitTrace::default(), biomim_ga::walking::KneeTrace::default());
+        let m = run_trial(&s.params, &s.structure, &s.settings, &p.cfg, "t", |st, t| {
+            g.push(st, Some(t));
+            knees.push(st);
+        })
+        .unwrap();
+        assert!(!m.fell, "{m:?}");
+        let (rows, _) = against_gait_data(&g, &targets, GAIT_FROM_S).unwrap();
+        let r: Vec<f64> = rows.iter().filter(|r| r.signal == "knee flexion").map(|r| r.correlation).collect();
+        assert_eq!(r.len(), 2);
+        let charge = knees.correlation(biomim_ga::walking::knee_data(&targets).unwrap());
+        assert_eq!(charge, (r[0] + r[1]) / 2.0, "walk.md's knees {r:?}");
+        assert!(r.iter().all(|r| r.abs() < 0.3), "{r:?}");
     }
 
     /// The committed default walker's CPG at rest (`tests/fixtures/default-walker`) commands

@@ -380,6 +380,15 @@ pub struct WalkProblem {
     /// it within 28–42° from 11 starts and drifted 13.5–26.3 m sideways in 60 s; README, session 14).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub path_m_per_m: f64,
+    /// Credit a trial that ends upright loses as its knees walk unlike the gait data's, m: K ·
+    /// (1 − r̄)/2, r̄ the mean over both knees of the correlation of the knee's mean gait cycle
+    /// from 10 s on with the data's (walk.md's figure), the heading's and this charge together
+    /// at most its completion credit (`biomim_ga::walking::trial_credit_with_knees`; absent or
+    /// 0: none, every run before the option). Nothing else in the score asks for human angles:
+    /// every walker found without it walks stiff-kneed, its knees correlating 0.01–0.13 with
+    /// the data's (docs/walker.md, "The walk against the gait data").
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub knee_shape_m: f64,
     /// The controller's slope lean, rad of lean per rad of sensed slope (`Feedback::slope_lean`;
     /// absent or 0: none, every run before the option). Not a gene: every genome walks with it.
     #[serde(default, skip_serializing_if = "is_zero")]
@@ -422,6 +431,12 @@ pub fn check_heading_weight(what: &str, w: f64) -> Result<(), String> {
 /// key and the problem's field alike); `what` names it in the error.
 pub fn check_path_weight(what: &str, w: f64) -> Result<(), String> {
     check_credit_weight(what, w, "m/m")
+}
+
+/// Checks the knee shape's weight in step (vi)'s credit, m (the config key and the problem's
+/// field alike); `what` names it in the error.
+pub fn check_knee_shape_weight(what: &str, w: f64) -> Result<(), String> {
+    check_credit_weight(what, w, "m")
 }
 
 fn check_credit_weight(what: &str, w: f64, unit: &str) -> Result<(), String> {
@@ -536,6 +551,7 @@ impl WalkProblem {
         check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
+        check_knee_shape_weight("walk.knee_shape_m", self.knee_shape_m)?;
         check_slope_lean("walk.slope_lean", self.slope_lean)?;
         check_drawn_slopes("walk.drawn_slopes", self.drawn_slopes, self.slope_replicas_deg)?;
         if self.drawn_slopes > 0 && !self.fresh_trials {
@@ -903,7 +919,7 @@ mod walk_problem_tests {
         assert_eq!((p.fresh_trials, p.draw, p.heading_frame), (false, 0, false), "fixed replicas, world frame");
         assert_eq!(p.ground_half_width_m, 20.0, "the 40 m wide ground");
         assert_eq!((p.friction_in_bias_pass, p.stabilization_iterations), (false, 1), "rapier's contact solver defaults");
-        assert_eq!((p.heading_m_per_rad, p.path_m_per_m), (0.0, 0.0), "no heading or path term");
+        assert_eq!((p.heading_m_per_rad, p.path_m_per_m, p.knee_shape_m), (0.0, 0.0, 0.0), "no heading, path or knee term");
         assert_eq!(p.stance_feed, StanceFeed::Extend, "Taga's touch feed");
         assert_eq!(p.phase_reset, PhaseReset::None, "no phase reset");
         p.check().unwrap();
@@ -913,6 +929,7 @@ mod walk_problem_tests {
                 && !json.contains("stabilization_iterations")
                 && !json.contains("heading_m_per_rad")
                 && !json.contains("path_m_per_m")
+                && !json.contains("knee_shape_m")
                 && !json.contains("stance_feed")
                 && !json.contains("phase_reset"),
             "the defaults stay out of the message: {json}"
@@ -938,7 +955,11 @@ mod walk_problem_tests {
         assert_eq!(p.check().unwrap_err(), "walk.path_m_per_m = 101 must be in [0, 100] m/m");
         let p = WalkProblem { path_m_per_m: f64::INFINITY, ..p };
         assert!(p.check().unwrap_err().contains("walk.path_m_per_m = inf"));
-        let p = WalkProblem { path_m_per_m: 0.0, ..p };
+        let p = WalkProblem { path_m_per_m: 0.0, knee_shape_m: -0.1, ..p };
+        assert_eq!(p.check().unwrap_err(), "walk.knee_shape_m = -0.1 must be in [0, 100] m");
+        assert!(WalkProblem { knee_shape_m: f64::NAN, ..p }.check().unwrap_err().contains("walk.knee_shape_m = NaN"));
+        WalkProblem { knee_shape_m: 100.0, ..p }.check().unwrap();
+        let p = WalkProblem { knee_shape_m: 0.0, ..p };
         let p = WalkProblem { heading_m_per_rad: 0.0, stabilization_iterations: 51, ..p };
         assert!(p.check().unwrap_err().contains("walk.stabilization_iterations = 51"));
         WalkProblem { stabilization_iterations: 0, ..p }.check().unwrap();

@@ -59,6 +59,17 @@
 //! walker of the heading-term run 13.5–26.3 m off its line after 60 s would lose that many metres
 //! of its about 100 (README, session 14); a fall where it stands pays next to nothing.
 //!
+//! Knee shape (`walk.ga_knee_shape_m`, K; absent: 0): a trial that ends upright loses
+//! K·(1 − r̄)/2 of its credit, r̄ the mean over its two knees of the correlation of the knee's
+//! mean gait cycle from [`KNEE_FROM_S`] on (each from its own foot's heel strikes) with the gait
+//! data's knee flexion: walk.md's knee correlation, computed the same way
+//! (`biomim_physics::stride`). The heading's and this charge together take at most the
+//! completion credit, so a walker still outscores a fall. Nothing else in the score asks for
+//! human angles, and every walker found without it walks stiff-kneed (knees 0.01–0.13;
+//! docs/walker.md, "The walk against the gait data"). With K = 10 a walker whose knees
+//! correlate 0.1 loses 4.5 m, one whose knees correlate 0.6 loses 2 m. A knee without two
+//! strides from [`KNEE_FROM_S`] on, or flat, counts r = −1.
+//!
 //! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
 //! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
 //! t seconds; the goal, 20 strides in 60 s, is one per 3 s). A stride is a right heel
@@ -70,7 +81,8 @@
 
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{pattern_posture, run_trial, TrialConfig};
-use biomim_protocol::ga::{EvalProblem, EvalSettings, WalkProblem};
+use biomim_protocol::ga::{EvalProblem, EvalSettings, TargetSet, WalkProblem};
+use biomim_protocol::physics::WalkerState;
 use biomim_sim_biped::{BipedConfig, Mode};
 use serde::{Deserialize, Serialize};
 
@@ -204,16 +216,82 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
+    // The knees are traced only where they are charged: without the term every trial runs as
+    // it did before the option.
+    let knee_data = if w.knee_shape_m > 0.0 { Some(knee_data(&p.targets)?) } else { None };
     let mut credit = 0.0;
     let trials = replica_trials(t.initial_speed, w);
     for (speed, slope_deg) in &trials {
         let mut cfg = t.trial(w, p.settings.dt_s, posture);
         cfg.biped.initial_speed = *speed;
         cfg.biped.slope_deg = *slope_deg;
-        let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |_, _| {}).map_err(|e| e.to_string())?;
-        credit += trial_credit(&m, Charges::of(w));
+        let mut knees = KneeTrace::default();
+        let m = run_trial(&p.base_params, &p.structure, &settings, &cfg, "ga", |s, _| {
+            if knee_data.is_some() {
+                knees.push(s);
+            }
+        })
+        .map_err(|e| e.to_string())?;
+        let r = knee_data.map_or(1.0, |d| knees.correlation(d));
+        credit += trial_credit_with_knees(&m, r, Charges::of(w));
     }
     Ok(1.0 / (1.0 + credit / trials.len() as f64))
+}
+
+/// The walk's knees are compared from this far into the trial on, s: walk.md's (`biomim walk`'s
+/// comparison with the gait data), past the start's first strides.
+pub const KNEE_FROM_S: f64 = biomim_physics::stride::COMPARE_FROM_S;
+
+/// The gait data's knee flexion, mean over its cycle (deg): the first target of that signal,
+/// as walk.md takes it; an error if the problem's data have none.
+pub fn knee_data(targets: &TargetSet) -> Result<&[f64], String> {
+    targets
+        .joints
+        .iter()
+        .find(|j| j.signal == "knee_flexion")
+        .map(|j| j.mean_deg.as_slice())
+        .ok_or_else(|| "walk.knee_shape_m: the problem's gait data have no knee_flexion".to_string())
+}
+
+/// A trial's knee angles and foot contacts, tick by tick, for the knee shape's charge.
+#[derive(Debug, Clone, Default)]
+pub struct KneeTrace {
+    t: Vec<f64>,
+    /// Right, left knee flexion, deg.
+    knees: [Vec<f64>; 2],
+    /// Right, left foot on the ground (heel or toe).
+    down: [Vec<bool>; 2],
+}
+
+impl KneeTrace {
+    pub fn push(&mut self, s: &WalkerState) {
+        // The state's angles: hip, knee, ankle of the right leg, then of the left.
+        let knee = |k: usize| s.angles.get(k).copied().unwrap_or(f64::NAN).to_degrees();
+        self.record(s.time_s, [knee(1), knee(4)], [s.feet[0].heel || s.feet[0].toe, s.feet[1].heel || s.feet[1].toe]);
+    }
+
+    /// One tick: the time, the knees' flexion (deg) and whether each foot is down.
+    fn record(&mut self, t: f64, knees_deg: [f64; 2], down: [bool; 2]) {
+        self.t.push(t);
+        for leg in 0..2 {
+            self.knees[leg].push(knees_deg[leg]);
+            self.down[leg].push(down[leg]);
+        }
+    }
+
+    /// The mean over both knees of the correlation of the knee's mean cycle from
+    /// [`KNEE_FROM_S`] on with `data` (walk.md's figure); a knee with no stride there, a
+    /// non-finite angle or a flat cycle counts −1.
+    pub fn correlation(&self, data: &[f64]) -> f64 {
+        use biomim_physics::stride::{compare, profile, strikes};
+        let mut sum = 0.0;
+        for leg in 0..2 {
+            let from: Vec<usize> = strikes(&self.down[leg]).into_iter().filter(|&i| self.t[i] >= KNEE_FROM_S).collect();
+            let r = profile(&self.t, &self.knees[leg], &from, false).map(|p| compare(&p.mean, data).correlation);
+            sum += r.filter(|r| r.is_finite()).unwrap_or(-1.0);
+        }
+        sum / 2.0
+    }
 }
 
 /// One trial's credit, m: min(d⁺, 1 m · n) + (0.1 + 0.4·r)·t + 10·r·u, with the stepping rate
@@ -234,13 +312,15 @@ pub struct Charges {
     pub heading_m_per_rad: f64,
     /// m of credit per metre the pelvis strayed sideways from its line at most, every trial.
     pub path_m_per_m: f64,
+    /// m of credit at most for knees unlike the data's, for a trial that ends upright.
+    pub knee_shape_m: f64,
 }
 
 impl Charges {
-    pub const NONE: Charges = Charges { heading_m_per_rad: 0.0, path_m_per_m: 0.0 };
+    pub const NONE: Charges = Charges { heading_m_per_rad: 0.0, path_m_per_m: 0.0, knee_shape_m: 0.0 };
 
     pub fn of(w: &WalkProblem) -> Charges {
-        Charges { heading_m_per_rad: w.heading_m_per_rad, path_m_per_m: w.path_m_per_m }
+        Charges { heading_m_per_rad: w.heading_m_per_rad, path_m_per_m: w.path_m_per_m, knee_shape_m: w.knee_shape_m }
     }
 }
 
@@ -261,9 +341,22 @@ impl Charges {
 /// heading held (28–42° from 11 starts) but which walked crabwise, 13.5–26.3 m off its line in
 /// 60 s (session 14's generation-23 best on 400 m wide ground; README).
 pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, charges: Charges) -> f64 {
+    trial_credit_with_knees(m, 1.0, charges)
+}
+
+/// [`trial_credit`] with the knee shape's charge (module docs, "Knee shape"): a trial that ends
+/// upright also loses `knee_shape_m`·(1 − r)/2, r its knees' correlation with the data's
+/// ([`KneeTrace::correlation`]), the heading's and the knees' charges together at most its
+/// completion credit. With `knee_shape_m` = 0 it is [`trial_credit`] bit for bit (a charge of
+/// +0.0 added).
+pub fn trial_credit_with_knees(m: &biomim_physics::walk::TrialMetrics, knee_r: f64, charges: Charges) -> f64 {
     let mut c = credit(m);
     if !m.fell {
-        c -= (charges.heading_m_per_rad * m.heading_range_rad).min(completion_credit(m));
+        // A correlation that could not be read counts as the worst (−1); with no weight the
+        // charge is +0.0 whatever r is.
+        let r = if knee_r.is_finite() { knee_r.clamp(-1.0, 1.0) } else { -1.0 };
+        let knees = charges.knee_shape_m * (1.0 - r) / 2.0;
+        c -= (charges.heading_m_per_rad * m.heading_range_rad + knees).min(completion_credit(m));
     }
     (c - charges.path_m_per_m * m.sideways_max_m).max(0.0)
 }
@@ -385,7 +478,7 @@ mod tests {
         assert!((credit(&m(true, 2.0, -1.0, 1)) - 1.0).abs() < 1e-12);
         // The heading term: the walker above, its heading swinging over 1.3 rad.
         let weave = biomim_physics::walk::TrialMetrics { heading_range_rad: 1.3, ..m(false, 60.0, 17.0, 46) };
-        let h = |heading_m_per_rad: f64| Charges { heading_m_per_rad, path_m_per_m: 0.0 };
+        let h = |heading_m_per_rad: f64| Charges { heading_m_per_rad, ..Charges::NONE };
         assert_eq!(trial_credit(&weave, Charges::NONE), credit(&weave), "no weight, no term");
         assert!((trial_credit(&weave, h(5.0)) - (57.0 - 6.5)).abs() < 1e-12);
         // A straighter walk of the same distance scores higher.
@@ -398,7 +491,7 @@ mod tests {
         let spin = biomim_physics::walk::TrialMetrics { heading_range_rad: 3.0, ..m(true, 2.0, 0.5, 1) };
         assert_eq!(trial_credit(&spin, h(5.0)), credit(&spin));
         // The path term: the walker above, 14 m off its line at most, pays 1.5 m a metre...
-        let p = |path_m_per_m: f64| Charges { heading_m_per_rad: 0.0, path_m_per_m };
+        let p = |path_m_per_m: f64| Charges { path_m_per_m, ..Charges::NONE };
         let drift = biomim_physics::walk::TrialMetrics { sideways_max_m: 14.0, ..m(false, 60.0, 17.0, 46) };
         assert!((trial_credit(&drift, p(1.5)) - (57.0 - 21.0)).abs() < 1e-12);
         // ... a walker on its line outscores it, and a walker that drifts further scores less.
@@ -411,9 +504,67 @@ mod tests {
         let wide_fall = biomim_physics::walk::TrialMetrics { sideways_max_m: 9.0, ..fall };
         assert_eq!(trial_credit(&wide_fall, p(1.5)), 0.0);
         // Both terms: the heading's (capped at 10) and the path's add.
-        let both = Charges { heading_m_per_rad: 5.0, path_m_per_m: 1.5 };
+        let both = Charges { heading_m_per_rad: 5.0, path_m_per_m: 1.5, ..Charges::NONE };
         let weave_drift = biomim_physics::walk::TrialMetrics { heading_range_rad: 1.3, ..drift };
         assert!((trial_credit(&weave_drift, both) - (57.0 - 6.5 - 21.0)).abs() < 1e-12);
+        // The knee shape: without its weight nothing changes, bit for bit, whatever r is.
+        let k = |knee_shape_m: f64| Charges { knee_shape_m, ..Charges::NONE };
+        for r in [1.0, 0.3, -1.0, f64::NAN] {
+            assert_eq!(trial_credit_with_knees(&weave_drift, r, both).to_bits(), trial_credit(&weave_drift, both).to_bits(), "r = {r}");
+        }
+        // The walker above: knees correlating 0.1 cost 10 · 0.45 m, like the data's nothing,
+        // opposite the whole 10 m (its completion credit), unread as opposite.
+        let walker = m(false, 60.0, 17.0, 46);
+        assert!((trial_credit_with_knees(&walker, 0.1, k(10.0)) - (57.0 - 4.5)).abs() < 1e-12);
+        assert_eq!(trial_credit_with_knees(&walker, 1.0, k(10.0)), 57.0);
+        assert!((trial_credit_with_knees(&walker, -1.0, k(10.0)) - 47.0).abs() < 1e-12);
+        assert_eq!(trial_credit_with_knees(&walker, f64::NAN, k(10.0)), trial_credit_with_knees(&walker, -1.0, k(10.0)));
+        // Better knees score higher; a fall pays nothing for its knees.
+        assert!(trial_credit_with_knees(&walker, 0.6, k(10.0)) > trial_credit_with_knees(&walker, 0.1, k(10.0)));
+        let fall = m(true, 8.0, 4.0, 3);
+        assert_eq!(trial_credit_with_knees(&fall, -1.0, k(10.0)), credit(&fall));
+        // With the heading's, at most the completion credit together: 6.5 + 4.5 m capped at 10.
+        let bad_knees_weave = Charges { heading_m_per_rad: 5.0, knee_shape_m: 10.0, ..Charges::NONE };
+        assert!((trial_credit_with_knees(&weave, 0.1, bad_knees_weave) - 47.0).abs() < 1e-12);
+        assert!((trial_credit_with_knees(&weave, 0.8, bad_knees_weave) - (57.0 - 6.5 - 1.0)).abs() < 1e-12);
+    }
+
+    /// The knees' correlation with the data: a knee that walks the data's cycle from its own
+    /// foot's heel strikes correlates 1 (the same curve, its strides any length), one a quarter
+    /// of a cycle late less; strides before 10 s do not count, and a knee with none after it
+    /// counts −1.
+    #[test]
+    fn the_knee_trace_correlates_each_knee_from_its_own_heel_strikes() {
+        // A data-like knee: one swing-flexion bump a cycle, at 72 % (as the data's).
+        let data: Vec<f64> = (0..50).map(|k| 5.0 + 55.0 * (-((k as f64 / 50.0 - 0.72) / 0.08).powi(2)).exp()).collect();
+        let at = |phase: f64| 5.0 + 55.0 * (-((phase.rem_euclid(1.0) - 0.72) / 0.08).powi(2)).exp();
+        // Strides of 0.9 s (right) and the left half a cycle later, ticks of 10 ms, 30 s; the
+        // left knee `late` of a cycle behind its foot.
+        let trace = |late: f64, seconds: f64| {
+            let mut tr = KneeTrace::default();
+            for i in 0..(seconds / 0.01) as usize {
+                let t = i as f64 * 0.01;
+                let (pr, pl) = (t / 0.9, t / 0.9 - 0.5);
+                // Each foot down over the first 60 % of its cycle.
+                tr.record(t, [at(pr), at(pl - late)], [pr.rem_euclid(1.0) < 0.6, pl.rem_euclid(1.0) < 0.6]);
+            }
+            tr
+        };
+        let in_step = trace(0.0, 30.0).correlation(&data);
+        assert!(in_step > 0.99, "{in_step}");
+        let late = trace(0.25, 30.0).correlation(&data);
+        assert!(late < 0.6 && late > -0.5, "{late}: one knee in step (1), one a quarter late");
+        // 9.5 s: every stride before 10 s, none counts: both −1.
+        assert_eq!(trace(0.0, 9.5).correlation(&data), -1.0);
+        // Heel strikes found only from 10 s on: a trace whose right knee is flat is −1 for it.
+        let mut flat = KneeTrace::default();
+        for i in 0..3000 {
+            let t = i as f64 * 0.01;
+            let (pr, pl) = (t / 0.9, t / 0.9 - 0.5);
+            flat.record(t, [10.0, at(pl)], [pr.rem_euclid(1.0) < 0.6, pl.rem_euclid(1.0) < 0.6]);
+        }
+        let r = flat.correlation(&data);
+        assert!((r - (-1.0 + 1.0) / 2.0).abs() < 0.01, "{r}: a flat knee (−1) and one in step (1)");
     }
 
     #[test]
@@ -494,6 +645,7 @@ mod tests {
             hip_rotation: false,
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
+            knee_shape_m: 0.0,
             slope_lean: 0.0,
             stance_feed: biomim_protocol::ga::StanceFeed::Extend,
             phase_reset: biomim_protocol::ga::PhaseReset::None,

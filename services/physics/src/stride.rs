@@ -7,6 +7,11 @@
 /// Samples a cycle, as the data's: 0, 2, …, 98 % (the 100 % sample is the next cycle's 0 %).
 pub const SAMPLES: usize = 50;
 
+/// A walk's mean cycle is taken from this far into the trial on, s: past the start's first
+/// strides, which begin from the pattern's posture at the start speed rather than inside the
+/// gait (walk.md's comparison, and step (vi)'s knee shape charge).
+pub const COMPARE_FROM_S: f64 = 10.0;
+
 /// The ticks at which a foot strikes: `down` (any contact of the foot) goes from false to true,
 /// as [`crate::walk::TrialMonitor`] counts the right foot's strides. The first tick is no strike
 /// (what came before it is unknown).
