@@ -1189,6 +1189,21 @@ mod tests {
         assert_eq!(bad.check().unwrap_err(), "walk.ga_knee_shape_m = 101 must be in [0, 100] m");
     }
 
+    /// experiments/knee_shape_no_reset.toml (session 26) is knee_shape.toml but for its name and
+    /// the phase reset, none, as the default's.
+    #[test]
+    fn the_knee_shape_config_without_the_reset_is_the_knee_shape_config_but_for_the_reset() {
+        use biomim_protocol::ga::PhaseReset;
+        let knees = config_file(include_str!("../experiments/knee_shape.toml"));
+        let mut free = config_file(include_str!("../experiments/knee_shape_no_reset.toml"));
+        assert_eq!(
+            (free.name.as_str(), free.walk.phase_reset, free.walk.ga_problem().phase_reset, free.walk.ga_problem().knee_shape_m),
+            ("knee_shape_no_reset", PhaseReset::None, PhaseReset::None, 10.0)
+        );
+        (free.name, free.walk.phase_reset) = (knees.name.clone(), PhaseReset::ToeOffKnee);
+        assert_eq!(free, knees);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
