@@ -279,7 +279,20 @@ fn run_one_step(mut fit: StagedFit) -> Result<(f64, u64, f64)> {
     }
 }
 
+/// A count a benchmark needs at least one of (`--repeats`, `--workers`, …): an error that names
+/// the flag, before any work.
+fn at_least_one(flag: &str, n: usize) -> Result<()> {
+    if n == 0 {
+        Err(anyhow!("{flag} 0: must be at least 1"))
+    } else {
+        Ok(())
+    }
+}
+
 fn bench_eval(seconds: f64) -> Result<u8> {
+    if !(seconds.is_finite() && seconds > 0.0) {
+        return Err(anyhow!("--seconds {seconds}: must be a positive number of seconds to measure each step"));
+    }
     let c = paper_fit_config(1, 1, false)?;
     let s = c.settings;
     let sim = s.transient_s + c.targets.period_s * s.cycles as f64;
@@ -329,6 +342,9 @@ async fn bench_distributed(
     in_flight: usize,
     repeats: usize,
 ) -> Result<u8> {
+    for (flag, n) in [("--workers", workers), ("--batch-size", batch_size), ("--in-flight", in_flight), ("--repeats", repeats)] {
+        at_least_one(flag, n)?;
+    }
     let config = paper_fit_config(generations, population, compare)?;
     let steps = StagedFit::new(config.clone())?.schedule().len();
     println!("staged fit: {steps} steps x {generations} generations x {population} genomes, {workers} workers, {repeats} repeat(s)");
@@ -353,7 +369,7 @@ async fn bench_distributed(
     // Baseline and bus run alternate, so that the machine's noise falls on both alike; the
     // figure is the median of the per-pair ratios.
     let mut ratios = Vec::new();
-    for r in 0..repeats.max(1) {
+    for r in 0..repeats {
         let baseline = if no_baseline {
             None
         } else {
@@ -432,6 +448,7 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
 
 async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64, in_flight: usize, physics_only: bool) -> Result<u8> {
     biomim_physics::service::check_in_flight(in_flight)?;
+    at_least_one("--repeats", repeats)?;
     let setup = crate::walk_cmd::setup_from_run(from)?;
     // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
     let mut trial = setup.trial(Some(seconds))?;
@@ -509,7 +526,7 @@ async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_u
     // JSON ticks (`--lockstep-codec json`), and the binary with the full state watched.
     let (mut json_ratios, mut json_us, mut watched_ratios, mut bus_json_ratios) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut many_ratios = Vec::new();
-    for _ in 0..repeats.max(1) {
+    for _ in 0..repeats {
         let in_rate = in_process_rate(&ctl, &trial, seconds)?;
         let t0 = Instant::now();
         let mut n_json = 0usize;

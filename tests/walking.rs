@@ -384,6 +384,25 @@ fn lockstep_walks_alike_in_one_and_two_processes_and_survives_faults() {
     assert_eq!(phys.stdout().matches("controller lost: at tick").count(), 2, "{}", phys.stdout());
 }
 
+/// A benchmark with nothing to measure (no repeat, no worker, no batch, no time) is an error that
+/// names the flag, before any work (it ran one repeat, waited 30 s for no worker, or printed
+/// an infinite rate).
+#[test]
+fn a_benchmark_with_nothing_to_measure_names_its_flag() {
+    let dir = temp_dir("bench-bad");
+    for (args, named) in [
+        (vec!["bench", "walk", "--from", "/nonexistent", "--repeats", "0"], "--repeats 0"),
+        (vec!["bench", "eval", "--seconds", "0"], "--seconds 0"),
+        (vec!["bench", "distributed", "--workers", "0"], "--workers 0"),
+        (vec!["bench", "distributed", "--batch-size", "0"], "--batch-size 0"),
+        (vec!["bench", "distributed", "--repeats", "0", "--generations", "1"], "--repeats 0"),
+    ] {
+        let mut p = Proc::biomim(&dir, "bench-bad", &args);
+        assert_eq!(p.wait(Duration::from_secs(30)), 1, "{args:?}: {}", p.logs());
+        assert!(p.stderr().contains(named), "{named}: {}", p.logs());
+    }
+}
+
 #[test]
 fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let dir = temp_dir("walking-bad");
