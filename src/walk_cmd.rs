@@ -232,7 +232,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
                 format!(
                     ", a trial that ends upright losing {} m × (1 − r)/2 of credit, r its knees' correlation with the gait data's from {} s on (with the heading's, at most its completion credit)",
                     w.ga_knee_shape_m,
-                    biomim_ga::walking::KNEE_FROM_S
+                    biomim_physics::stride::COMPARE_FROM_S
                 )
             } else {
                 String::new()
@@ -560,14 +560,13 @@ pub fn against_gait_data(
     from_s: f64,
 ) -> Result<(Vec<GaitComparisonRow>, Vec<biomim_dashboards::walk_figures::HumanPanel>), String> {
     use biomim_dashboards::walk_figures::{Curve, HumanPanel};
-    use biomim_physics::stride::{profile, strikes, unwrapped};
-    let later = |v: Vec<usize>| -> Vec<usize> { v.into_iter().filter(|&i| g.t[i] >= from_s).collect() };
-    let right = later(strikes(&g.contacts.iter().map(|c| c[0] || c[1]).collect::<Vec<_>>()));
-    let left = later(strikes(&g.contacts.iter().map(|c| c[2] || c[3]).collect::<Vec<_>>()));
+    use biomim_physics::stride::{profile, strikes_from, unwrapped};
+    let right = strikes_from(&g.t, &g.contacts.iter().map(|c| c[0] || c[1]).collect::<Vec<_>>(), from_s);
+    let left = strikes_from(&g.t, &g.contacts.iter().map(|c| c[2] || c[3]).collect::<Vec<_>>(), from_s);
     if right.len() < 3 || left.len() < 3 {
         return Err(format!("fewer than two strides of each foot from {from_s:.0} s on ({} and {} heel strikes)", right.len(), left.len()));
     }
-    let data = |signal: &str| targets.joints.iter().find(|j| j.signal == signal).ok_or_else(|| format!("the gait data have no {signal}"));
+    let data = |signal: &str| targets.signal(signal);
     let mut rows = Vec::new();
     let mut panels = Vec::new();
     for (j, (name, signal)) in [("hip flexion", "hip_flexion"), ("knee flexion", "knee_flexion"), ("ankle dorsiflexion", "ankle_dorsiflexion")].into_iter().enumerate() {
@@ -1241,7 +1240,7 @@ pub fn cpg_at_rest(s: &WalkSetup) -> Result<AtRest> {
     use biomim_cpg::controller::{CpgController, Sensors};
     use biomim_physics::stride::{lag, profile, SAMPLES};
     let targets = s.gait_targets.as_ref().map_err(|e| anyhow!("the CPG at rest is set against the run's gait data: {e}"))?;
-    let data = |signal: &str| targets.joints.iter().find(|j| j.signal == signal).map(|j| &j.mean_deg).ok_or_else(|| anyhow!("the gait data have no {signal}"));
+    let data = |signal: &str| targets.signal(signal).map(|j| &j.mean_deg).map_err(|e| anyhow!(e));
     let mut c = CpgController::new(&s.params, &s.structure, &s.settings, s.tuning.feedback).map_err(|e| anyhow!(e))?;
     c.warm_up(5.0);
     let (mut time, mut series) = (Vec::new(), vec![Vec::new(); 6]);
@@ -1258,9 +1257,7 @@ pub fn cpg_at_rest(s: &WalkSetup) -> Result<AtRest> {
         out.range_deg[k] = range(x);
     }
     for (leg, base) in [0usize, 3].into_iter().enumerate() {
-        let hip = &series[base];
-        let mean = hip.iter().sum::<f64>() / hip.len() as f64;
-        let marks: Vec<usize> = (1..hip.len()).filter(|&i| hip[i - 1] < mean && hip[i] >= mean).collect();
+        let marks = biomim_cpg::mean_rises(&series[base]);
         if marks.len() < 3 {
             return Err(anyhow!("the {} hip does not oscillate at rest ({} rises through its mean in 10 s)", ["right", "left"][leg], marks.len()));
         }
@@ -1526,7 +1523,7 @@ mod tests {
     #[test]
     fn a_walk_on_the_data_curves_matches_the_gait_data() {
         let targets = biomim_ga::gait::load_targets(biomim_ga::gait::EMBEDDED_CSV, "embedded", "Free", 1.0).unwrap();
-        let curve = |signal: &str| targets.joints.iter().find(|j| j.signal == signal).unwrap().mean_deg.clone();
+        let curve = |signal: &str| targets.signal(signal).unwrap().mean_deg.clone();
         let at = |c: &[f64], phase: f64| {
             let x = phase.rem_euclid(1.0) * 50.0;
             let (i, f) = (x.floor() as usize % 50, x.fract());
@@ -1599,7 +1596,7 @@ mod tests {
         let (rows, _) = against_gait_data(&g, &targets, GAIT_FROM_S).unwrap();
         let r: Vec<f64> = rows.iter().filter(|r| r.signal == "knee flexion").map(|r| r.correlation).collect();
         assert_eq!(r.len(), 2);
-        let charge = knees.correlation(biomim_ga::walking::knee_data(&targets).unwrap());
+        let charge = knees.correlation(&targets.signal("knee_flexion").unwrap().mean_deg);
         assert_eq!(charge, (r[0] + r[1]) / 2.0, "walk.md's knees {r:?}");
         assert!(r.iter().all(|r| r.abs() < 0.3), "{r:?}");
     }

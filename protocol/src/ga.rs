@@ -81,6 +81,15 @@ pub struct TargetSet {
     pub joints: Vec<JointTarget>,
 }
 
+impl TargetSet {
+    /// The first joint target taken from the data's `signal` (e.g. `knee_flexion`: the right
+    /// knee's, the left's being the same curve half a cycle on), or an error naming it. What
+    /// walk.md's comparison and step (vi)'s knee charge set a walk against.
+    pub fn signal(&self, signal: &str) -> Result<&JointTarget, String> {
+        self.joints.iter().find(|j| j.signal == signal).ok_or_else(|| format!("the gait data have no {signal}"))
+    }
+}
+
 /// How a network is integrated and scored.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct EvalSettings {

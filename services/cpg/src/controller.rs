@@ -585,8 +585,7 @@ impl CpgController {
             let rate = |k: usize| (out[k] - prev[k]) / self.dt;
             rec.push(CycleSample { hip: [out[0], out[3]], hip_rate: [rate(0), rate(3)], u: net.net.u().to_vec(), v: net.net.v().to_vec() });
         }
-        let mean = rec.iter().map(|r| r.hip[0]).sum::<f64>() / rec.len().max(1) as f64;
-        let ups: Vec<usize> = (1..rec.len()).filter(|&i| rec[i - 1].hip[0] < mean && rec[i].hip[0] >= mean).collect();
+        let ups = crate::mean_rises(&rec.iter().map(|r| r.hip[0]).collect::<Vec<_>>());
         self.free_cycle = match ups[..] {
             [.., a, b] => rec[a..b].to_vec(),
             _ => Vec::new(),

@@ -61,14 +61,14 @@
 //!
 //! Knee shape (`walk.ga_knee_shape_m`, K; absent: 0): a trial that ends upright loses
 //! K·(1 − r̄)/2 of its credit, r̄ the mean over its two knees of the correlation of the knee's
-//! mean gait cycle from [`KNEE_FROM_S`] on (each from its own foot's heel strikes) with the gait
+//! mean gait cycle from [`biomim_physics::stride::COMPARE_FROM_S`] on (each from its own foot's heel strikes) with the gait
 //! data's knee flexion: walk.md's knee correlation, computed the same way
 //! (`biomim_physics::stride`). The heading's and this charge together take at most the
 //! completion credit, so a walker still outscores a fall. Nothing else in the score asks for
 //! human angles, and every walker found without it walks stiff-kneed (knees 0.01–0.13;
 //! docs/walker.md, "The walk against the gait data"). With K = 10 a walker whose knees
 //! correlate 0.1 loses 4.5 m, one whose knees correlate 0.6 loses 2 m. A knee without two
-//! strides from [`KNEE_FROM_S`] on, or flat, counts r = −1.
+//! strides from [`biomim_physics::stride::COMPARE_FROM_S`] on, or flat, counts r = −1.
 //!
 //! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
 //! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
@@ -81,7 +81,7 @@
 
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{pattern_posture, run_trial, TrialConfig};
-use biomim_protocol::ga::{EvalProblem, EvalSettings, TargetSet, WalkProblem};
+use biomim_protocol::ga::{EvalProblem, EvalSettings, WalkProblem};
 use biomim_protocol::physics::WalkerState;
 use biomim_sim_biped::{BipedConfig, Mode};
 use serde::{Deserialize, Serialize};
@@ -218,7 +218,7 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
     // The knees are traced only where they are charged: without the term every trial runs as
     // it did before the option.
-    let knee_data = if w.knee_shape_m > 0.0 { Some(knee_data(&p.targets)?) } else { None };
+    let knee_data = if w.knee_shape_m > 0.0 { Some(&p.targets.signal("knee_flexion").map_err(|e| format!("walk.knee_shape_m: {e}"))?.mean_deg) } else { None };
     let mut credit = 0.0;
     let trials = replica_trials(t.initial_speed, w);
     for (speed, slope_deg) in &trials {
@@ -236,21 +236,6 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
         credit += trial_credit_with_knees(&m, r, Charges::of(w));
     }
     Ok(1.0 / (1.0 + credit / trials.len() as f64))
-}
-
-/// The walk's knees are compared from this far into the trial on, s: walk.md's (`biomim walk`'s
-/// comparison with the gait data), past the start's first strides.
-pub const KNEE_FROM_S: f64 = biomim_physics::stride::COMPARE_FROM_S;
-
-/// The gait data's knee flexion, mean over its cycle (deg): the first target of that signal,
-/// as walk.md takes it; an error if the problem's data have none.
-pub fn knee_data(targets: &TargetSet) -> Result<&[f64], String> {
-    targets
-        .joints
-        .iter()
-        .find(|j| j.signal == "knee_flexion")
-        .map(|j| j.mean_deg.as_slice())
-        .ok_or_else(|| "walk.knee_shape_m: the problem's gait data have no knee_flexion".to_string())
 }
 
 /// A trial's knee angles and foot contacts, tick by tick, for the knee shape's charge.
@@ -280,13 +265,13 @@ impl KneeTrace {
     }
 
     /// The mean over both knees of the correlation of the knee's mean cycle from
-    /// [`KNEE_FROM_S`] on with `data` (walk.md's figure); a knee with no stride there, a
+    /// [`biomim_physics::stride::COMPARE_FROM_S`] on with `data` (walk.md's figure); a knee with no stride there, a
     /// non-finite angle or a flat cycle counts −1.
     pub fn correlation(&self, data: &[f64]) -> f64 {
-        use biomim_physics::stride::{compare, profile, strikes};
+        use biomim_physics::stride::{compare, profile, strikes_from, COMPARE_FROM_S};
         let mut sum = 0.0;
         for leg in 0..2 {
-            let from: Vec<usize> = strikes(&self.down[leg]).into_iter().filter(|&i| self.t[i] >= KNEE_FROM_S).collect();
+            let from = strikes_from(&self.t, &self.down[leg], COMPARE_FROM_S);
             let r = profile(&self.t, &self.knees[leg], &from, false).map(|p| compare(&p.mean, data).correlation);
             sum += r.filter(|r| r.is_finite()).unwrap_or(-1.0);
         }

@@ -19,6 +19,12 @@ pub fn strikes(down: &[bool]) -> Vec<usize> {
     (1..down.len()).filter(|&i| down[i] && !down[i - 1]).collect()
 }
 
+/// [`strikes`] at times `t` of `from_s` or later: the strides a walk's mean cycle is taken over
+/// ([`COMPARE_FROM_S`] for walk.md's comparison and step (vi)'s knee charge).
+pub fn strikes_from(t: &[f64], down: &[bool], from_s: f64) -> Vec<usize> {
+    strikes(down).into_iter().filter(|&i| t[i] >= from_s).collect()
+}
+
 /// Angles (rad) unwrapped sample to sample: each step taken the short way round
 /// ([`biomim_protocol::physics::wrap_angle`]), so that a heading passing ±π goes on instead of
 /// jumping by a turn.
