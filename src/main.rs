@@ -505,7 +505,13 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             let t = Duration::from_secs_f64(timeout.clamp(0.1, 60.0));
             let alive = biomim_runtime::live_instances(&s, t).await?;
             let st = biomim_runtime::statuses(&s, t).await?;
+            // A peer-mode session opens whether or not its endpoints answer (a client-mode one
+            // fails to open, naming them); an empty table would then read "nothing running".
+            let reached = biomim_runtime::connected_count(&s).await;
             s.close().await.map_err(|e| anyhow!("close: {e}"))?;
+            if !session.connect.is_empty() && reached == 0 {
+                return Err(anyhow!("no zenoh peer or router answered at --connect {:?} (is a biomim process listening there?)", session.connect));
+            }
             if json {
                 println!("{}", serde_json::to_string_pretty(&st)?);
             } else {

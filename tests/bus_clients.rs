@@ -77,3 +77,17 @@ fn third_party_clients_against_a_running_system() {
     let mut verify = Proc::spawn(&dir, "rerun-verify", &rerun, &["rrd", "verify", &rrd]);
     assert_eq!(verify.wait(Duration::from_secs(120)), 0, "{}", verify.logs());
 }
+
+#[test]
+fn status_with_nobody_at_its_endpoint_says_so() {
+    // Nothing listens on a free port. A client-mode session fails to open there; a peer-mode one
+    // opens anyway (zenoh retries its endpoints), and an empty table would read "nothing running".
+    let dir = temp_dir("status-nobody");
+    let ep = endpoint(free_port());
+    for mode in ["peer", "client"] {
+        let mut st = Proc::biomim(&dir, "status", &["status", "--mode", mode, "--connect", &ep, "--timeout", "0.5"]);
+        assert_eq!(st.wait(Duration::from_secs(30)), 1, "{mode}: {}", st.logs());
+        assert!(st.stderr().contains(&ep), "{mode}: the error names the endpoint: {}", st.logs());
+        assert!(!st.stdout().contains("no live biomim service"), "{mode}: {}", st.logs());
+    }
+}

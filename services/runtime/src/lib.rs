@@ -359,6 +359,15 @@ impl Shutdown {
     }
 }
 
+/// How many zenoh peers and routers the session is connected to now. A peer-mode session
+/// opens even when none of its `connect` endpoints answers (zenoh retries them in the
+/// background, which services want: their start order does not matter), so a one-shot
+/// client such as `biomim status` asks this to tell "nobody there" from "nothing running".
+pub async fn connected_count(session: &Session) -> usize {
+    let info = session.info();
+    info.peers_zid().await.count() + info.routers_zid().await.count()
+}
+
 /// Lists live instances `(service, instance)` from their liveliness tokens.
 pub async fn live_instances(session: &Session, timeout: std::time::Duration) -> Result<Vec<(String, String)>> {
     let replies = session.liveliness().get(keys::alive_all("*")).timeout(timeout).await.map_err(|e| anyhow!("liveliness get: {e}"))?;
