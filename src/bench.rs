@@ -20,7 +20,7 @@ pub enum BenchCmd {
     /// CPG evaluations per second on one core, for every staged step's network.
     Eval {
         /// Seconds to measure each step.
-        #[arg(long, default_value_t = 2.0)]
+        #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
         seconds: f64,
     },
     /// One staged step of the GA, in-process and single-threaded (the DEAP comparison's peer).
@@ -55,7 +55,7 @@ pub enum BenchCmd {
         #[arg(long)]
         from: PathBuf,
         /// Simulated seconds per measurement.
-        #[arg(long, default_value_t = 20.0)]
+        #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
         seconds: f64,
         /// In-process and bus measurements alternate this many times; the figure is the median
         /// of the per-pair ratios.
@@ -279,20 +279,9 @@ fn run_one_step(mut fit: StagedFit) -> Result<(f64, u64, f64)> {
     }
 }
 
-/// A count a benchmark needs at least one of (`--repeats`, `--workers`, …): an error that names
-/// the flag, before any work.
-fn at_least_one(flag: &str, n: usize) -> Result<()> {
-    if n == 0 {
-        Err(anyhow!("{flag} 0: must be at least 1"))
-    } else {
-        Ok(())
-    }
-}
-
 fn bench_eval(seconds: f64) -> Result<u8> {
-    if !(seconds.is_finite() && seconds > 0.0) {
-        return Err(anyhow!("--seconds {seconds}: must be a positive number of seconds to measure each step"));
-    }
+    // Wall-clock seconds per step; an hour is more than any measurement needs.
+    crate::flags::seconds_up_to("--seconds", seconds, 3600.0)?;
     let c = paper_fit_config(1, 1, false)?;
     let s = c.settings;
     let sim = s.transient_s + c.targets.period_s * s.cycles as f64;
@@ -343,7 +332,7 @@ async fn bench_distributed(
     repeats: usize,
 ) -> Result<u8> {
     for (flag, n) in [("--workers", workers), ("--batch-size", batch_size), ("--in-flight", in_flight), ("--repeats", repeats)] {
-        at_least_one(flag, n)?;
+        crate::flags::at_least_one(flag, n)?;
     }
     let config = paper_fit_config(generations, population, compare)?;
     let steps = StagedFit::new(config.clone())?.schedule().len();
@@ -448,7 +437,8 @@ pub fn in_process_fit(config: FitConfig, threads: usize) -> Result<(f64, u64)> {
 
 async fn bench_walk(from: &std::path::Path, seconds: f64, repeats: usize, spin_us: u64, in_flight: usize, physics_only: bool) -> Result<u8> {
     biomim_physics::service::check_in_flight(in_flight)?;
-    at_least_one("--repeats", repeats)?;
+    crate::flags::at_least_one("--repeats", repeats)?;
+    crate::flags::seconds_up_to("--seconds", seconds, biomim_physics::walk::MAX_TRIAL_S)?;
     let setup = crate::walk_cmd::setup_from_run(from)?;
     // Closed loop: walk trials, restarted after falls, until `seconds` of simulated time.
     let mut trial = setup.trial(Some(seconds))?;

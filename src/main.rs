@@ -8,6 +8,7 @@
 
 mod bench;
 mod experiment;
+mod flags;
 mod runs;
 mod walk_cmd;
 
@@ -54,8 +55,8 @@ enum Cmd {
     Status {
         #[command(flatten)]
         session: SessionArgs,
-        /// How long to wait for answers, in seconds.
-        #[arg(long, default_value_t = 2.0)]
+        /// How long to wait for answers, in seconds (at most 60).
+        #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
         timeout: f64,
         /// Print the statuses as JSON instead of a table.
         #[arg(long)]
@@ -100,7 +101,7 @@ enum Cmd {
     Walk {
         run_dir: Option<PathBuf>,
         /// Trial length in simulated seconds (default: the run's config, walk.trial_s).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seconds: Option<f64>,
         #[arg(long, default_value = "runs")]
         runs_dir: PathBuf,
@@ -112,12 +113,12 @@ enum Cmd {
         slope: f64,
         /// The traced trial's start speed × this (1: the tuned speed; 0.98 and 1.02 are the
         /// experiment's ±2 % trials).
-        #[arg(long, default_value_t = 1.0, requires = "trace")]
+        #[arg(long, default_value_t = 1.0, requires = "trace", allow_negative_numbers = true)]
         speed_scale: f64,
         /// The ground's half width across the walk, m (default: the run's
         /// `walk.ground_half_width_m`, the world step (vi) scored its genomes in; 20 in every run
         /// so far). A walk that drifts this far sideways steps off its edge.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         ground_half_width: Option<f64>,
         /// Start speeds in the start-speed sweep, spread evenly over ±1.75 % of the tuned one
         /// (default 8: every 0.5 %). More give a steadier share of starts that walk.
@@ -271,7 +272,7 @@ enum ServiceCmd {
         #[arg(long, default_value = "binary")]
         lockstep_codec: biomim_protocol::lockstep::LockstepCodec,
         /// Trial length, simulated s (default: the run's walk.trial_s).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         seconds: Option<f64>,
         /// Write the outcome (metrics, misses, trajectory) as JSON here.
         #[arg(long)]
@@ -502,7 +503,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
         }
         Cmd::Status { session, timeout, json } => {
             let s = biomim_runtime::open(&session.options()).await?;
-            let t = Duration::from_secs_f64(timeout.clamp(0.1, 60.0));
+            let t = Duration::from_secs_f64(flags::seconds_up_to("--timeout", timeout, 60.0)?);
             let alive = biomim_runtime::live_instances(&s, t).await?;
             let st = biomim_runtime::statuses(&s, t).await?;
             // A peer-mode session opens whether or not its endpoints answer (a client-mode one
@@ -570,6 +571,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             in_flight,
             session,
         } => {
+            if let Some(s) = seconds {
+                flags::seconds_up_to("--seconds", s, biomim_physics::walk::MAX_TRIAL_S)?;
+            }
             let (mut setup, run, best_of) = if best_so_far {
                 let run = run_dir.ok_or_else(|| anyhow!("--best-so-far: name the run folder (biomim walk RUN --best-so-far)"))?;
                 let (setup, generation) = walk_cmd::setup_from_checkpoint(&run, genome.as_deref())?;
@@ -1077,6 +1081,9 @@ async fn service_cmd(which: ServiceCmd) -> Result<u8> {
             run_id,
             instance,
         } => {
+            if let Some(s) = seconds {
+                flags::seconds_up_to("--seconds", s, biomim_physics::walk::MAX_TRIAL_S)?;
+            }
             let setup = walk_cmd::setup_from_run(&from)?;
             let trial = setup.trial(seconds)?;
             let run_id = run_id.unwrap_or_else(|| format!("walk-{}", std::process::id()));

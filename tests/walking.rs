@@ -404,6 +404,29 @@ fn a_benchmark_with_nothing_to_measure_names_its_flag() {
 }
 
 #[test]
+fn seconds_no_command_can_take_are_named_errors() {
+    // `f64` parses "nan", "inf" and negative numbers; each was a panic (status --timeout nan), a
+    // silent clamp (status --timeout -1), clap's "unexpected argument" tip (--seconds -5), a
+    // benchmark printing NaN (bench walk --seconds nan), or an error naming no flag.
+    let dir = temp_dir("bad-seconds");
+    let walker = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker");
+    let out = dir.join("out").display().to_string();
+    for (args, named) in [
+        (vec!["status", "--timeout", "nan"], "--timeout NaN: must be a number of seconds in (0, 60]"),
+        (vec!["status", "--timeout", "-1"], "--timeout -1: must be a number of seconds in (0, 60]"),
+        (vec!["walk", walker, "--out", &out, "--seconds", "-5"], "--seconds -5: must be a number of seconds in (0, 3600]"),
+        (vec!["service", "physics", "--from", walker, "--local-controller", "--seconds", "inf"], "--seconds inf: must be"),
+        (vec!["bench", "walk", "--from", walker, "--seconds", "nan"], "--seconds NaN: must be"),
+        (vec!["bench", "eval", "--seconds", "-2"], "--seconds -2: must be"),
+    ] {
+        let mut p = Proc::biomim(&dir, "bad-seconds", &args);
+        assert_eq!(p.wait(Duration::from_secs(30)), 1, "{args:?}: {}", p.logs());
+        assert!(p.stderr().contains(named), "{named}: {}", p.logs());
+    }
+    assert!(!std::path::Path::new(&out).exists(), "a refused walk wrote its report");
+}
+
+#[test]
 fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let dir = temp_dir("walking-bad");
     // A missing and a corrupt parameter file: a clear error naming the file.

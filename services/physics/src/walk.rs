@@ -444,10 +444,14 @@ impl TrialMonitor {
     }
 }
 
+/// The longest trial, simulated s: an hour of walking is 60 times the experiment's trial, and
+/// bounds what one message can ask of a simulator.
+pub const MAX_TRIAL_S: f64 = 3600.0;
+
 impl TrialConfig {
     pub fn check(&self) -> Result<(), WalkError> {
-        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
-            return Err(WalkError::Config(format!("duration_s = {} must be in (0, 3600]", self.duration_s)));
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= MAX_TRIAL_S) {
+            return Err(WalkError::Config(format!("duration_s = {} must be in (0, {MAX_TRIAL_S}]", self.duration_s)));
         }
         if !(self.warm_up_s.is_finite() && self.ramp_s.is_finite() && self.warm_up_s >= 0.0 && self.ramp_s >= 0.0) {
             return Err(WalkError::Config("warm_up_s and ramp_s must be finite and >= 0".into()));
