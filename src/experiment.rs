@@ -1204,6 +1204,32 @@ mod tests {
         assert_eq!(free, knees);
     }
 
+    /// experiments/knee_shape_no_reset_k0.toml (session 27) is knee_shape_no_reset.toml but for
+    /// its name and the knee charge, none: the control of that run.
+    #[test]
+    fn the_knee_charge_control_is_the_no_reset_config_without_the_charge() {
+        let charged = config_file(include_str!("../experiments/knee_shape_no_reset.toml"));
+        let mut control = config_file(include_str!("../experiments/knee_shape_no_reset_k0.toml"));
+        assert_eq!((control.name.as_str(), control.walk.ga_knee_shape_m, control.walk.ga_problem().knee_shape_m), ("knee_shape_no_reset_k0", 0.0, 0.0));
+        (control.name, control.walk.ga_knee_shape_m) = (charged.name.clone(), 10.0);
+        assert_eq!(control, charged);
+    }
+
+    /// experiments/toe_off_knee_right_hip.toml (session 27) is toe_off_knee.toml but for its name
+    /// and the phase reset's key, the right hip for both legs, which reaches step (vi)'s problem.
+    #[test]
+    fn the_right_hip_config_is_the_toe_off_knee_config_keyed_on_the_right_hip() {
+        use biomim_protocol::ga::PhaseReset;
+        let own = config_file(include_str!("../experiments/toe_off_knee.toml"));
+        let mut right = config_file(include_str!("../experiments/toe_off_knee_right_hip.toml"));
+        assert_eq!(
+            (right.name.as_str(), right.walk.phase_reset, right.walk.ga_problem().phase_reset),
+            ("toe_off_knee_right_hip", PhaseReset::ToeOffKneeRightHip, PhaseReset::ToeOffKneeRightHip)
+        );
+        (right.name, right.walk.phase_reset) = (own.name.clone(), PhaseReset::ToeOffKnee);
+        assert_eq!(right, own);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");

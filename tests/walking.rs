@@ -742,7 +742,7 @@ fn the_toe_off_walkers_right_knee_swings_on_time_with_the_reset_and_not_without(
     let dir = temp_dir("walk-toe-off-knee");
     let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/toe-off-knee-walker/results.json");
     // The right and the left knee's mean cycles, and the right knee's correlation.
-    let mut walk = |name: &str, extra: &[&str]| {
+    let walk = |name: &str, extra: &[&str]| {
         let run = dir.join(name);
         std::fs::create_dir_all(&run).unwrap();
         std::fs::copy(fixture, run.join("results.json")).unwrap();

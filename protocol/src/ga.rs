@@ -264,17 +264,23 @@ pub enum PhaseReset {
     ToeOff,
     /// The knee alone, when the foot leaves the ground after carrying the body.
     ToeOffKnee,
+    /// The knee alone at toe-off, as `ToeOffKnee`, but with both legs' phase read off the right
+    /// hip's loop: the left hip oscillator of session 25's toe-off walker reaches the left
+    /// toe-off at another point of its rhythm than the right one at the right's (docs/walker.md,
+    /// "The phase reset keyed on the right hip").
+    ToeOffKneeRightHip,
 }
 
 impl PhaseReset {
     /// Every choice and its name, in configs, messages and on the command line alike (serde's
     /// `snake_case` names; a test holds them equal).
-    pub const NAMED: [(PhaseReset, &'static str); 5] = [
+    pub const NAMED: [(PhaseReset, &'static str); 6] = [
         (PhaseReset::None, "none"),
         (PhaseReset::Touchdown, "touchdown"),
         (PhaseReset::TouchdownKnee, "touchdown_knee"),
         (PhaseReset::ToeOff, "toe_off"),
         (PhaseReset::ToeOffKnee, "toe_off_knee"),
+        (PhaseReset::ToeOffKneeRightHip, "toe_off_knee_right_hip"),
     ];
 
     /// For `skip_serializing_if`: no reset stays out of a message or file, which then reads as
@@ -290,7 +296,17 @@ impl PhaseReset {
 
     /// Whether the reset comes at toe-off (else at touchdown, or never).
     pub fn at_toe_off(&self) -> bool {
-        matches!(self, PhaseReset::ToeOff | PhaseReset::ToeOffKnee)
+        matches!(self, PhaseReset::ToeOff | PhaseReset::ToeOffKnee | PhaseReset::ToeOffKneeRightHip)
+    }
+
+    /// The hip whose phase the legs' resets read, 0 the right, 1 the left: `leg`'s own, or the
+    /// right's for both.
+    pub fn key_hip(&self, leg: usize) -> usize {
+        if *self == PhaseReset::ToeOffKneeRightHip {
+            0
+        } else {
+            leg
+        }
     }
 }
 
@@ -1019,12 +1035,17 @@ mod walk_problem_tests {
         assert!(serde_json::to_string(&p).unwrap().contains(r#""phase_reset":"touchdown_knee""#));
         let e = serde_json::from_str::<WalkProblem>(&json.replace("touchdown_knee", "heel")).unwrap_err().to_string();
         assert!(e.contains("unknown variant `heel`") && e.contains("toe_off_knee"), "{e}");
-        assert_eq!("heel".parse::<PhaseReset>().unwrap_err(), r#""heel" is no phase reset: "none", "touchdown", "touchdown_knee", "toe_off" or "toe_off_knee""#);
+        assert_eq!(
+            "heel".parse::<PhaseReset>().unwrap_err(),
+            r#""heel" is no phase reset: "none", "touchdown", "touchdown_knee", "toe_off", "toe_off_knee" or "toe_off_knee_right_hip""#
+        );
         for (choice, name) in PhaseReset::NAMED {
             assert_eq!((serde_json::to_string(&choice).unwrap(), choice.to_string()), (format!("{name:?}"), name.to_string()));
             assert_eq!(name.parse::<PhaseReset>(), Ok(choice));
         }
         let which: Vec<(bool, bool)> = PhaseReset::NAMED.iter().map(|(c, _)| (c.at_toe_off(), c.ankle())).collect();
-        assert_eq!(which, [(false, false), (false, true), (false, false), (true, true), (true, false)]);
+        assert_eq!(which, [(false, false), (false, true), (false, false), (true, true), (true, false), (true, false)]);
+        let keys: Vec<[usize; 2]> = PhaseReset::NAMED.iter().map(|(c, _)| [c.key_hip(0), c.key_hip(1)]).collect();
+        assert_eq!(keys, [[0, 1], [0, 1], [0, 1], [0, 1], [0, 1], [0, 0]], "only the right-hip rule reads the left leg's phase off the right hip");
     }
 }

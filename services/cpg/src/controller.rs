@@ -37,6 +37,12 @@
 //! was below it; toe-off, its load falling below that after it carried [`SLOPE_PLANT_LOAD`].
 //! The hips and the waist keep their state, so the rhythm still entrains through them. A
 //! network that does not oscillate alone records no cycle and is never reset.
+//! [`PhaseReset::ToeOffKneeRightHip`] reads both legs' phase off the right hip's loop: on
+//! session 25's toe-off walker the right hip is at 0.36 rad rising at 0.60 rad/s at the right
+//! toe-off (ticks 4–5 of the 69 recorded), the left hip at 0.36 rad nearly still at the left's
+//! (0.06 rad/s, ticks 67–1, where the free left knee is at 0.15 rad, extended), so the left
+//! knee was set extended at the start of its swing (docs/walker.md, "The phase reset keyed on
+//! the right hip").
 //!
 //! # Balance (beyond the paper; Yin, Loken & van de Panne 2007, SIMBICON)
 //! Playing the fitted human pattern back on position servos falls within one or two steps
@@ -542,13 +548,15 @@ impl CpgController {
                 continue;
             }
             let hip = 3 * leg;
-            let [centre, half, top] = self.hip_scale[leg];
+            // The hip whose phase is read: the leg's own, or the right's for both legs.
+            let by = rule.key_hip(leg);
+            let [centre, half, top] = self.hip_scale[by];
             // The phase as a point on the hip's normalised (angle, rate) loop: the nearest tick
             // of the free rhythm there is the one the hip is at.
             let key = |angle: f64, rate: f64| ((angle - centre) / half, rate / top);
-            let (x, y) = key(self.out[hip], (self.out[hip] - before[hip]) / self.dt);
+            let (x, y) = key(self.out[3 * by], (self.out[3 * by] - before[3 * by]) / self.dt);
             let distance = |c: &CycleSample| {
-                let (a, b) = key(c.hip[leg], c.hip_rate[leg]);
+                let (a, b) = key(c.hip[by], c.hip_rate[by]);
                 (a - x).powi(2) + (b - y).powi(2)
             };
             let nearest = self.free_cycle.iter().min_by(|a, b| distance(a).total_cmp(&distance(b))).expect("a cycle");

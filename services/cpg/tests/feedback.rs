@@ -380,3 +380,59 @@ fn the_phase_reset_sets_the_knee_and_ankle_back_in_step_with_the_hip() {
     }
     assert_eq!(reset.resets(), [0, 0]);
 }
+
+/// `toe_off_knee_right_hip` (controller docs, "Phase reset"): both legs' phase read off the
+/// right hip. Three controllers share every state but the left hip's, set half a cycle off in
+/// two of them (extensor and flexor swapped), and the left knee's. At the right foot's toe-off
+/// the rule resets the right knee as `toe_off_knee` does, to the same state; at the left's it
+/// sets the left knee by the right hip, so the shifted left hip does not move it: it takes the
+/// state it takes in the unshifted controller, while `toe_off_knee`, reading the shifted left
+/// hip, sets it elsewhere.
+#[test]
+fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
+    use biomim_protocol::ga::PhaseReset;
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let (knee_r, hip_l, knee_l) = (1usize, 3usize, 4usize);
+    let state = |c: &CpgController, k: usize| [c.cpg.net.u()[2 * k], c.cpg.net.u()[2 * k + 1], c.cpg.net.v()[2 * k], c.cpg.net.v()[2 * k + 1]];
+    let controller = |rule: PhaseReset, shift: &[usize]| {
+        let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        c.warm_up(3.0);
+        let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
+        for &k in shift {
+            u.swap(2 * k, 2 * k + 1);
+            v.swap(2 * k, 2 * k + 1);
+        }
+        c.cpg.net.set_state(&u, &v);
+        c
+    };
+    let walk = |c: &mut CpgController, load: &dyn Fn(usize) -> [f64; 2], ticks: std::ops::Range<usize>| {
+        for i in ticks {
+            c.tick(&Sensors { load: load(i), ..Default::default() }).unwrap();
+        }
+    };
+    // The right foot leaves the ground at tick 100: both rules reset the right knee alike.
+    let right_off = |i: usize| if i >= 100 { [0.0, 1.0] } else { [1.0, 1.0] };
+    let (mut by_right, mut by_own) = (controller(PhaseReset::ToeOffKneeRightHip, &[knee_r]), controller(PhaseReset::ToeOffKnee, &[knee_r]));
+    walk(&mut by_right, &right_off, 0..101);
+    walk(&mut by_own, &right_off, 0..101);
+    assert_eq!((by_right.resets(), by_own.resets()), ([1, 0], [1, 0]));
+    assert_eq!(state(&by_right, knee_r), state(&by_own, knee_r), "the right leg's reset is toe_off_knee's");
+    // The left foot leaves the ground at tick 100, the left hip half a cycle off in two of them.
+    let left_off = |i: usize| if i >= 100 { [1.0, 0.0] } else { [1.0, 1.0] };
+    let mut unshifted = controller(PhaseReset::ToeOffKneeRightHip, &[knee_l]);
+    let mut by_right = controller(PhaseReset::ToeOffKneeRightHip, &[hip_l, knee_l]);
+    let mut by_own = controller(PhaseReset::ToeOffKnee, &[hip_l, knee_l]);
+    for c in [&mut unshifted, &mut by_right, &mut by_own] {
+        walk(c, &left_off, 0..100);
+        assert_eq!(c.resets(), [0, 0]);
+    }
+    for c in [&mut unshifted, &mut by_right, &mut by_own] {
+        walk(c, &left_off, 100..101);
+        assert_eq!(c.resets(), [0, 1], "the left foot's toe-off");
+    }
+    assert_eq!(state(&by_right, 0), state(&unshifted, 0), "the right hips share their state");
+    assert_eq!(state(&by_right, knee_l), state(&unshifted, knee_l), "keyed on the right hip, the shifted left hip does not move the left knee's reset");
+    let apart = state(&by_own, knee_l).iter().zip(state(&unshifted, knee_l)).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    assert!(apart > 0.1, "toe_off_knee reads the shifted left hip and sets the left knee elsewhere (apart by {apart})");
+}
