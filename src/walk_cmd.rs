@@ -864,15 +864,15 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
             "Phase reset: {}{}.\n",
             match f.phase_reset {
                 PhaseReset::None => "none".to_string(),
-                rule => format!(
-                    "`{rule}` (beyond the paper): at each {} each leg's {joints} set to {their} state in the network's own rhythm at {} phase (its angle and rate against one recorded period), so as to run in step with the hip as fitted; hips and waist untouched",
-                    if rule.at_toe_off() {
+                rule => {
+                    let event = if rule.at_toe_off() {
                         format!("toe-off (the foot's load falling below {SLOPE_SWING_LOAD} body weights after it carried {SLOPE_PLANT_LOAD})")
                     } else {
                         format!("touchdown (the foot's load rising to {SLOPE_SWING_LOAD} body weights after a swing)")
-                    },
-                    if rule.key_hip(1) == 0 { "the right hip's (for both legs)" } else { "the hip's" }
-                ),
+                    };
+                    let (whose, too) = if rule.key_hip(1) == 0 { ("the right hip's", ", for the left leg too") } else { ("the hip's", "") };
+                    format!("`{rule}` (beyond the paper): at each {event} each leg's {joints} set to {their} state in the network's own rhythm at {whose} phase (its angle and rate against one recorded period){too}, so as to run in step with the hip as fitted; hips and waist untouched")
+                }
             },
             match s.phase_reset_set_from {
                 Some(run) => format!("; **set by `--phase-reset`: step (vi) tuned this walker with {run}**"),
