@@ -289,6 +289,11 @@ fn the_phased_stance_feed_dorsiflexes_the_ankle_in_single_support_and_flexes_the
 /// worth. `touchdown_knee` leaves the ankle, `toe_off` waits for the foot to leave the ground,
 /// and without a reset, or with no event, the targets are the ones without the option, bit for
 /// bit.
+/// The neurons of joint k, (u, v) of its extensor and flexor.
+fn state(c: &CpgController, k: usize) -> [f64; 4] {
+    [c.cpg.net.u()[2 * k], c.cpg.net.u()[2 * k + 1], c.cpg.net.v()[2 * k], c.cpg.net.v()[2 * k + 1]]
+}
+
 #[test]
 fn the_phase_reset_sets_the_knee_and_ankle_back_in_step_with_the_hip() {
     use biomim_protocol::ga::PhaseReset;
@@ -300,8 +305,6 @@ fn the_phase_reset_sets_the_knee_and_ankle_back_in_step_with_the_hip() {
         c.warm_up(3.0);
         c
     };
-    // The neurons of joint k, (u, v) of its extensor and flexor.
-    let state = |c: &CpgController, k: usize| [c.cpg.net.u()[2 * k], c.cpg.net.u()[2 * k + 1], c.cpg.net.v()[2 * k], c.cpg.net.v()[2 * k + 1]];
     let shifted = |c: &mut CpgController| {
         let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
         for k in [knee_r, ankle_r, knee_l] {
@@ -393,7 +396,6 @@ fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
     use biomim_protocol::ga::PhaseReset;
     let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
     let (knee_r, hip_l, knee_l) = (1usize, 3usize, 4usize);
-    let state = |c: &CpgController, k: usize| [c.cpg.net.u()[2 * k], c.cpg.net.u()[2 * k + 1], c.cpg.net.v()[2 * k], c.cpg.net.v()[2 * k + 1]];
     let controller = |rule: PhaseReset, shift: &[usize]| {
         let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
         let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
