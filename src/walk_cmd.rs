@@ -502,6 +502,13 @@ pub struct GaitComparisonRow {
     /// The same of the CPG targets' cycle (walk.json only; NaN for the pelvis).
     pub target_lag_pct: f64,
     pub target_lagged_correlation: f64,
+    /// The walk's mean cycle's largest value in its swing (60–98 % of the cycle), degrees, and
+    /// where, % of the cycle; the same of the data's ([`biomim_physics::stride::swing_peak`]:
+    /// the knee's swing flexion, the gait data's 59° at 72 %). NaN when not read.
+    pub swing_peak_deg: f64,
+    pub swing_peak_pct: f64,
+    pub data_swing_peak_deg: f64,
+    pub data_swing_peak_pct: f64,
     /// The curves compared, degrees at 0, 2, …, 98 % of the cycle: the walk's mean cycle, the
     /// data's mean, and the CPG targets' mean cycle (empty for the pelvis, or when a stride held
     /// its last targets): `walk_human.png`'s lines as numbers.
@@ -517,12 +524,14 @@ pub struct GaitComparisonRow {
 impl GaitComparisonRow {
     /// The row of `walk`'s mean cycle against `data`'s, and of `target`'s (the CPG's) if any.
     fn new(signal: &str, side: &'static str, strides: usize, walk: &[f64], data: &[f64], target: Option<&[f64]>) -> Self {
-        use biomim_physics::stride::{compare, lag, stance_correlation, SAMPLES};
+        use biomim_physics::stride::{compare, lag, stance_correlation, swing_peak, SAMPLES};
         let c = compare(walk, data);
         let at_lag = |w: &[f64]| lag(w, data).map_or((f64::NAN, f64::NAN), |(l, c)| (100.0 * l as f64 / SAMPLES as f64, c));
         let (lag_pct, lagged_correlation) = at_lag(walk);
         let (target_lag_pct, target_lagged_correlation) = target.map_or((f64::NAN, f64::NAN), at_lag);
         let t = target.map(|t| compare(t, data));
+        let (swing_peak_deg, swing_peak_pct) = swing_peak(walk).unwrap_or((f64::NAN, f64::NAN));
+        let (data_swing_peak_deg, data_swing_peak_pct) = swing_peak(data).unwrap_or((f64::NAN, f64::NAN));
         Self {
             signal: signal.into(),
             side,
@@ -536,6 +545,10 @@ impl GaitComparisonRow {
             lagged_correlation,
             target_lag_pct,
             target_lagged_correlation,
+            swing_peak_deg,
+            swing_peak_pct,
+            data_swing_peak_deg,
+            data_swing_peak_pct,
             walk_mean_deg: walk.to_vec(),
             data_mean_deg: data.to_vec(),
             target_mean_deg: target.map_or(Vec::new(), <[f64]>::to_vec),
@@ -1023,20 +1036,21 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                 let (nr, nl) = (rows[0].strides, rows[1].strides);
                 writeln!(
                     md,
-                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson), over the whole cycle and over its stance alone (0–58 %, toe-off near 60 %); lag: how much later in its cycle the walk's curve best matches the data's shape (negative: earlier), and the correlation there; the CPG target's: the same of what the network commanded the joint over the same strides. walk.json's rows hold the curves.\n",
+                    "\nAgainst the gait data (the CPG's fit targets: Schwartz et al. 2008, speed {}): {}, its mean gait cycle over its strides from {GAIT_FROM_S:.0} s on ({nr} of the right foot, {nl} of the left), each leg from its own heel strikes (a foot's first contact), against the data's mean (its one leg's curve for both); the pelvis' rotation is its heading over the right foot's strides less each stride's mean, sign turned to the data's (internal rotation of the right side positive). Range: max − min of the mean cycle; RMS: of the difference from the data's mean, sample by sample (2 % apart); correlation: of the two curves' shapes (Pearson), over the whole cycle and over its stance alone (0–58 %, toe-off near 60 %); lag: how much later in its cycle the walk's curve best matches the data's shape (negative: earlier), and the correlation there; swing peak: the mean cycle's largest value from 60 % of the cycle on (the swing; for the knee its swing flexion) and where, the walk's and the data's; the CPG target's: the same of what the network commanded the joint over the same strides. walk.json's rows hold the curves.\n",
                     g.speed, tr.gait_label
                 )?;
                 writeln!(
                     md,
-                    "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | stance correlation | lag (% of cycle) | correlation at lag | CPG target's range (°) | its RMS difference (°) |"
+                    "| signal | side | walk range (°) | data range (°) | RMS difference (°) | correlation | stance correlation | lag (% of cycle) | correlation at lag | swing peak (° at % of cycle) | data's swing peak | CPG target's range (°) | its RMS difference (°) |"
                 )?;
-                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+                writeln!(md, "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+                let peak = |v: f64, at: f64| if v.is_finite() { format!("{v:.1} at {at:.0} %") } else { "–".into() };
                 let num = |x: f64| if x.is_finite() { format!("{x:.1}") } else { "–".into() };
                 for r in rows {
                     let (range, rms) = (num(r.target_range_deg), num(r.target_rms_deg));
                     writeln!(
                         md,
-                        "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {} | {} | {range} | {rms} |",
+                        "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} | {:.2} | {} | {} | {} | {} | {range} | {rms} |",
                         r.signal,
                         r.side,
                         r.walk_range_deg,
@@ -1046,6 +1060,8 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                         r.stance_correlation,
                         if r.lag_pct.is_finite() { format!("{:+.0}", r.lag_pct) } else { "–".into() },
                         if r.lagged_correlation.is_finite() { format!("{:.2}", r.lagged_correlation) } else { "–".into() },
+                        peak(r.swing_peak_deg, r.swing_peak_pct),
+                        peak(r.data_swing_peak_deg, r.data_swing_peak_pct),
                     )?;
                 }
                 let caption =
@@ -1569,6 +1585,12 @@ mod tests {
             } else {
                 assert!(r.rms_deg < 0.3 && (r.walk_range_deg - r.data_range_deg).abs() < 0.3, "{r:?}");
                 assert!((r.target_rms_deg - 1.0).abs() < 0.3, "{r:?}");
+            }
+            // A walk on the data's curves has the data's swing peak, where the data has it.
+            assert!((r.swing_peak_deg - r.data_swing_peak_deg).abs() < 0.3 && r.swing_peak_pct == r.data_swing_peak_pct, "{r:?}");
+            if r.signal == "knee flexion" {
+                // The gait data's knee (data/gait, Free): its swing flexion peaks at 59° at 72 %.
+                assert!((r.data_swing_peak_deg - 59.0).abs() < 1.0 && r.data_swing_peak_pct == 72.0, "{r:?}");
             }
         }
         // The pelvis' heading with its sign kept would swing against the data.

@@ -688,6 +688,10 @@ fn the_default_walker_walks_and_is_set_against_the_gait_data_in_process_and_over
         assert!(lag > -50.0 && lag <= 50.0 && r["lagged_correlation"].as_f64().unwrap() >= r["correlation"].as_f64().unwrap(), "{r}");
         let curve = |k: &str| -> Vec<f64> { serde_json::from_value(r[k].clone()).unwrap_or_else(|e| panic!("{k}: {e}: {r}")) };
         assert_eq!((curve("walk_mean_deg").len(), curve("data_mean_deg").len()), (50, 50), "{r}");
+        // The swing peak is the mean cycle's largest value from 60 % on (sample 30), and where.
+        let walk = curve("walk_mean_deg");
+        let k = (30..50).fold(30, |b, k| if walk[k] > walk[b] { k } else { b });
+        assert_eq!((r["swing_peak_deg"].as_f64(), r["swing_peak_pct"].as_f64()), (Some(walk[k]), Some(2.0 * k as f64)), "{r}");
         r["correlation"].as_f64().unwrap()
     };
     for side in ["right", "left"] {

@@ -95,6 +95,19 @@ pub fn stance_correlation(walk: &[f64], data: &[f64]) -> f64 {
     compare(&walk[..n], &data[..n]).correlation
 }
 
+/// A mean cycle's largest value in its swing, the samples after the stance's
+/// ([`STANCE_SAMPLES`] on: 60–98 % of the cycle), and where, % of the cycle: for the knee the
+/// swing flexion (the gait data's 59° at 72 %), which a walker can lack while its whole-cycle
+/// correlation and range look fair (a knee that flexes in stance instead). The first sample of a
+/// tie; None for a curve of another length than [`SAMPLES`] or with a non-finite swing sample.
+pub fn swing_peak(curve: &[f64]) -> Option<(f64, f64)> {
+    if curve.len() != SAMPLES || curve[STANCE_SAMPLES..].iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let (k, v) = curve.iter().enumerate().skip(STANCE_SAMPLES).fold((STANCE_SAMPLES, f64::MIN), |(bk, bv), (k, &v)| if v > bv { (k, v) } else { (bk, bv) });
+    Some((v, 100.0 * k as f64 / SAMPLES as f64))
+}
+
 /// How late a mean cycle runs against the data's: the circular shift, in samples within
 /// (−[`SAMPLES`]/2, [`SAMPLES`]/2], at which the walk's curve best correlates with the data's
 /// (walk[k + lag] against data[k]: positive, the walk's pattern comes that much later in its
@@ -225,6 +238,25 @@ mod tests {
         assert!(compare(&walk, &data).correlation < 0.5, "{}", compare(&walk, &data).correlation);
         let flipped: Vec<f64> = walk.iter().map(|w| -w).collect();
         assert!((stance_correlation(&flipped, &data) + 1.0).abs() < 1e-12);
+    }
+
+    /// The swing peak is read from 60 % on alone: a curve highest in stance reads its largest
+    /// swing sample and where it lies; a tie goes to the first; another length, or a NaN in the
+    /// swing, reads none.
+    #[test]
+    fn the_swing_peak_reads_the_swing_alone() {
+        let mut c: Vec<f64> = (0..SAMPLES).map(|k| if k < STANCE_SAMPLES { 50.0 } else { k as f64 * 0.1 }).collect();
+        c[36] = 20.0;
+        c[40] = 20.0;
+        assert_eq!(swing_peak(&c), Some((20.0, 72.0)));
+        c[36] = 0.0;
+        assert_eq!(swing_peak(&c), Some((20.0, 80.0)));
+        assert_eq!(swing_peak(&c[..SAMPLES - 1]), None);
+        c[STANCE_SAMPLES] = f64::NAN;
+        assert_eq!(swing_peak(&c), None);
+        c[STANCE_SAMPLES] = 0.0;
+        c[0] = f64::NAN;
+        assert!(swing_peak(&c).is_some(), "a stance sample is not the swing's");
     }
 
     /// A curve that is the data's shape a quarter of a cycle late reads lag +12 samples (24 %)
