@@ -1230,6 +1230,23 @@ mod tests {
         assert_eq!(right, own);
     }
 
+    /// experiments/knee_shape_right_hip.toml (session 28) is toe_off_knee_right_hip.toml but for
+    /// its name and knee_shape.toml's knee charge, which reaches step (vi)'s problem and not the
+    /// experiment's trials.
+    #[test]
+    fn the_knee_charge_on_the_right_hip_config_is_that_config_charged() {
+        use biomim_protocol::ga::PhaseReset;
+        let right = config_file(include_str!("../experiments/toe_off_knee_right_hip.toml"));
+        let mut charged = config_file(include_str!("../experiments/knee_shape_right_hip.toml"));
+        let p = charged.walk.ga_problem();
+        assert_eq!(
+            (charged.name.as_str(), charged.walk.ga_knee_shape_m, p.knee_shape_m, p.phase_reset, charged.walk.problem(60.0).knee_shape_m),
+            ("knee_shape_right_hip", 10.0, 10.0, PhaseReset::ToeOffKneeRightHip, 0.0)
+        );
+        (charged.name, charged.walk.ga_knee_shape_m) = (right.name.clone(), 0.0);
+        assert_eq!(charged, right);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
