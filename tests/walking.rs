@@ -738,9 +738,10 @@ fn the_phase_reset_walks_alike_in_process_and_over_the_bus() {
 /// The toe-off walker (`tests/fixtures/toe-off-knee-walker`: session 25's step (vi) under
 /// `walk.phase_reset = "toe_off_knee"`; docs/walker.md, "The phase reset"): under its own rule its
 /// right knee flexes in swing on the data's time (the mean cycle's peak within 62–82 % of the
-/// cycle, above 30°, correlation with the data above 0.45; README: 35.9° at 74 %, 0.56 over
-/// 60 s), its left knee does not (under 30° in swing); without the reset the right knee peaks
-/// outside the swing and correlates below 0.3 (README: 0.13), as the default walker's.
+/// cycle, its swing peak, walk.md's from 60 % on, above 30°, correlation with the data above
+/// 0.45; README: 35.9° at 74 %, 0.56 over 60 s), its left knee does not (its swing peak under
+/// 30°); without the reset the right knee peaks outside the swing and correlates below 0.3
+/// (README: 0.13), as the default walker's.
 #[test]
 fn the_toe_off_walkers_right_knee_swings_on_time_with_the_reset_and_not_without() {
     let dir = temp_dir("walk-toe-off-knee");
@@ -757,21 +758,21 @@ fn the_toe_off_walkers_right_knee_swings_on_time_with_the_reset_and_not_without(
         assert_eq!(p.wait(Duration::from_secs(180)), 0, "{}", p.logs());
         let v: serde_json::Value = serde_json::from_str(&read(&run.join("walk.json"))).unwrap();
         assert_eq!(v["rows"][0]["metrics"]["fell"], false, "{}", v["rows"][0]);
-        let knee = |side: &str| -> (Vec<f64>, f64) {
+        // A knee's mean cycle, its correlation and its swing peak (walk.md's, from 60 % on).
+        let knee = |side: &str| -> (Vec<f64>, f64, f64) {
             let rows = v["against_gait_data"]["rows"].as_array().unwrap_or_else(|| panic!("no comparison: {v}"));
             let r = rows.iter().find(|r| r["signal"] == "knee flexion" && r["side"] == side).unwrap();
-            (serde_json::from_value(r["walk_mean_deg"].clone()).unwrap(), r["correlation"].as_f64().unwrap())
+            (serde_json::from_value(r["walk_mean_deg"].clone()).unwrap(), r["correlation"].as_f64().unwrap(), r["swing_peak_deg"].as_f64().unwrap())
         };
-        (knee("right"), knee("left").0, read(&run.join("walk.md")))
+        (knee("right"), knee("left"), read(&run.join("walk.md")))
     };
-    // Where a mean cycle (50 samples, 2 % apart) peaks, % of the cycle, and its peak from 62 % on.
+    // Where a mean cycle (50 samples, 2 % apart) peaks, % of the cycle.
     let peak = |c: &[f64]| 2 * c.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap().0;
-    let swing = |c: &[f64]| c[31..].iter().cloned().fold(f64::MIN, f64::max);
-    let ((right, corr), left, md) = walk("reset", &[]);
+    let ((right, corr, swing), (left, _, left_swing), md) = walk("reset", &[]);
     assert!(md.contains("Phase reset: `toe_off_knee` (beyond the paper)"), "{md}");
-    assert!((62..=82).contains(&peak(&right)) && swing(&right) > 30.0 && corr > 0.45, "right knee {right:?}, correlation {corr}");
-    assert!(swing(&left) < 30.0, "the left knee flexes in swing: {left:?}");
-    let ((right, corr), _, _) = walk("no-reset", &["--phase-reset", "none"]);
+    assert!((62..=82).contains(&peak(&right)) && swing > 30.0 && corr > 0.45, "right knee {right:?}, correlation {corr}, swing peak {swing}");
+    assert!(left_swing < 30.0, "the left knee flexes in swing: {left:?}");
+    let ((right, corr, _), _, _) = walk("no-reset", &["--phase-reset", "none"]);
     assert!(!(62..=82).contains(&peak(&right)) && corr < 0.3, "without the reset: right knee {right:?}, correlation {corr}");
 }
 
