@@ -403,6 +403,24 @@ fn a_benchmark_with_nothing_to_measure_names_its_flag() {
     }
 }
 
+/// `biomim walk --help` names every phase reset and stance feed the flags take (the protocol's
+/// names): its `--phase-reset` value names had lacked `toe_off_knee_right_hip` since session 27.
+#[test]
+fn the_walk_help_names_every_rule_its_flags_take() {
+    use biomim_protocol::ga::{PhaseReset, StanceFeed};
+    let dir = temp_dir("walk-help");
+    let mut p = Proc::biomim(&dir, "help", &["walk", "--help"]);
+    assert_eq!(p.wait(Duration::from_secs(30)), 0, "{}", p.logs());
+    let help = p.stdout();
+    let values = |flag: &str| -> Vec<String> {
+        let line = help.lines().find(|l| l.trim_start().starts_with(flag)).unwrap_or_else(|| panic!("no {flag} in {help}"));
+        let names = line.split_once('<').and_then(|(_, r)| r.split_once('>')).unwrap_or_else(|| panic!("no value names: {line}")).0;
+        names.split('|').map(str::to_string).collect()
+    };
+    assert_eq!(values("--phase-reset"), PhaseReset::NAMED.map(|(_, n)| n.to_string()));
+    assert_eq!(values("--stance-feed"), StanceFeed::NAMED.map(|(_, n)| n.to_string()));
+}
+
 #[test]
 fn seconds_no_command_can_take_are_named_errors() {
     // `f64` parses "nan", "inf" and negative numbers; each was a panic (status --timeout nan), a
