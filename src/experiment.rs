@@ -1247,6 +1247,22 @@ mod tests {
         assert_eq!(charged, right);
     }
 
+    /// experiments/toe_off_knee_swing_start.toml (session 28) is toe_off_knee.toml but for its
+    /// name and the phase reset, each knee to where its own swing flexion starts, which reaches
+    /// step (vi)'s problem.
+    #[test]
+    fn the_swing_start_config_is_the_toe_off_knee_config_at_a_fixed_phase() {
+        use biomim_protocol::ga::PhaseReset;
+        let own = config_file(include_str!("../experiments/toe_off_knee.toml"));
+        let mut fixed = config_file(include_str!("../experiments/toe_off_knee_swing_start.toml"));
+        assert_eq!(
+            (fixed.name.as_str(), fixed.walk.phase_reset, fixed.walk.ga_problem().phase_reset),
+            ("toe_off_knee_swing_start", PhaseReset::ToeOffKneeSwingStart, PhaseReset::ToeOffKneeSwingStart)
+        );
+        (fixed.name, fixed.walk.phase_reset) = (own.name.clone(), PhaseReset::ToeOffKnee);
+        assert_eq!(fixed, own);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");

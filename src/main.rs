@@ -159,9 +159,10 @@ enum Cmd {
         /// When the controller sets each leg's knee and ankle oscillators (`touchdown`,
         /// `toe_off`) or its knee alone (`touchdown_knee`, `toe_off_knee`, and
         /// `toe_off_knee_right_hip`, both legs' phase read off the right hip) back in step with
-        /// its hip, or `none`, instead of the run's `walk.phase_reset`: for asking what phase
-        /// resetting does to a walker; walk.md says so.
-        #[arg(long, value_name = "none|touchdown|touchdown_knee|toe_off|toe_off_knee|toe_off_knee_right_hip")]
+        /// its hip, or the knee alone at toe-off to where its own swing flexion starts
+        /// (`toe_off_knee_swing_start`), or `none`, instead of the run's `walk.phase_reset`: for
+        /// asking what phase resetting does to a walker; walk.md says so.
+        #[arg(long, value_name = "none|touchdown|touchdown_knee|toe_off|toe_off_knee|toe_off_knee_right_hip|toe_off_knee_swing_start")]
         phase_reset: Option<biomim_protocol::ga::PhaseReset>,
         /// The controller's slope lean, rad of the torso servo's lean per rad of the slope it
         /// senses (uphill positive; 0: none), within ±5, instead of the run's `walk.slope_lean`:

@@ -269,18 +269,26 @@ pub enum PhaseReset {
     /// toe-off at another point of its rhythm than the right one at the right's (docs/walker.md,
     /// "The phase reset keyed on the right hip").
     ToeOffKneeRightHip,
+    /// The knee alone at toe-off, set to where its own swing flexion starts in the network's
+    /// rhythm (the knee's upward crossing of its mean in the recorded period; the gait data's knee
+    /// crosses its mean upward at 58 % of the cycle, toe-off comes near 60 %), whatever either
+    /// hip's phase: one rule alike for both legs, at a fixed phase of the leg's own rhythm, as the
+    /// phase resets of Aoi & Tsuchiya 2005 (docs/walker.md, "Why the left knee still does not swing
+    /// under the right-hip key").
+    ToeOffKneeSwingStart,
 }
 
 impl PhaseReset {
     /// Every choice and its name, in configs, messages and on the command line alike (serde's
     /// `snake_case` names; a test holds them equal).
-    pub const NAMED: [(PhaseReset, &'static str); 6] = [
+    pub const NAMED: [(PhaseReset, &'static str); 7] = [
         (PhaseReset::None, "none"),
         (PhaseReset::Touchdown, "touchdown"),
         (PhaseReset::TouchdownKnee, "touchdown_knee"),
         (PhaseReset::ToeOff, "toe_off"),
         (PhaseReset::ToeOffKnee, "toe_off_knee"),
         (PhaseReset::ToeOffKneeRightHip, "toe_off_knee_right_hip"),
+        (PhaseReset::ToeOffKneeSwingStart, "toe_off_knee_swing_start"),
     ];
 
     /// For `skip_serializing_if`: no reset stays out of a message or file, which then reads as
@@ -296,7 +304,7 @@ impl PhaseReset {
 
     /// Whether the reset comes at toe-off (else at touchdown, or never).
     pub fn at_toe_off(&self) -> bool {
-        matches!(self, PhaseReset::ToeOff | PhaseReset::ToeOffKnee | PhaseReset::ToeOffKneeRightHip)
+        matches!(self, PhaseReset::ToeOff | PhaseReset::ToeOffKnee | PhaseReset::ToeOffKneeRightHip | PhaseReset::ToeOffKneeSwingStart)
     }
 
     /// The hip whose phase the legs' resets read, 0 the right, 1 the left: `leg`'s own, or the
@@ -1037,15 +1045,16 @@ mod walk_problem_tests {
         assert!(e.contains("unknown variant `heel`") && e.contains("toe_off_knee"), "{e}");
         assert_eq!(
             "heel".parse::<PhaseReset>().unwrap_err(),
-            r#""heel" is no phase reset: "none", "touchdown", "touchdown_knee", "toe_off", "toe_off_knee" or "toe_off_knee_right_hip""#
+            r#""heel" is no phase reset: "none", "touchdown", "touchdown_knee", "toe_off", "toe_off_knee", "toe_off_knee_right_hip" or "toe_off_knee_swing_start""#
         );
         for (choice, name) in PhaseReset::NAMED {
             assert_eq!((serde_json::to_string(&choice).unwrap(), choice.to_string()), (format!("{name:?}"), name.to_string()));
             assert_eq!(name.parse::<PhaseReset>(), Ok(choice));
         }
         let which: Vec<(bool, bool)> = PhaseReset::NAMED.iter().map(|(c, _)| (c.at_toe_off(), c.ankle())).collect();
-        assert_eq!(which, [(false, false), (false, true), (false, false), (true, true), (true, false), (true, false)]);
+        assert_eq!(which, [(false, false), (false, true), (false, false), (true, true), (true, false), (true, false), (true, false)]);
         let keys: Vec<[usize; 2]> = PhaseReset::NAMED.iter().map(|(c, _)| [c.key_hip(0), c.key_hip(1)]).collect();
-        assert_eq!(keys, [[0, 1], [0, 1], [0, 1], [0, 1], [0, 1], [0, 0]], "only the right-hip rule reads the left leg's phase off the right hip");
+        // (The swing-start rule reads no hip; its key is its own leg's, unused.)
+        assert_eq!(keys, [[0, 1], [0, 1], [0, 1], [0, 1], [0, 1], [0, 0], [0, 1]], "only the right-hip rule reads the left leg's phase off the right hip");
     }
 }

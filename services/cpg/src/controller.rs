@@ -43,6 +43,13 @@
 //! (0.06 rad/s, ticks 67–1, where the free left knee is at 0.15 rad, extended), so the left
 //! knee was set extended at the start of its swing (docs/walker.md, "The phase reset keyed on
 //! the right hip").
+//! [`PhaseReset::ToeOffKneeSwingStart`] reads no hip: at a leg's toe-off its knee is set to its
+//! state at the recorded tick where that knee rises through its mean (the start of its swing
+//! flexion; the gait data's knee crosses its mean upward at 58 % of the cycle, toe-off comes near
+//! 60 %), a fixed phase of the leg's own rhythm, alike for both legs (as the resets of Aoi &
+//! Tsuchiya 2005). Under the right-hip key the left foot lifted late against the right hip and
+//! the left knee was set past its flexion (docs/walker.md, "Why the left knee still does not
+//! swing under the right-hip key").
 //!
 //! # Balance (beyond the paper; Yin, Loken & van de Panne 2007, SIMBICON)
 //! Playing the fitted human pattern back on position servos falls within one or two steps
@@ -346,6 +353,10 @@ pub struct CpgController {
     /// Each hip's pattern over `free_cycle`: its centre, half range and largest rate (the phase
     /// estimate's scales).
     hip_scale: [[f64; 3]; 2],
+    /// Where each knee's swing flexion starts in `free_cycle` (the first tick, going round, at
+    /// which it rises through its mean), right and left; None when a knee does not
+    /// ([`PhaseReset::ToeOffKneeSwingStart`]).
+    swing_start: Option<[usize; 2]>,
     /// Whether each foot has been off the ground since its last touchdown, and has carried the
     /// body since its last toe-off (the phase reset's events).
     airborne: [bool; 2],
@@ -359,6 +370,8 @@ pub struct CpgController {
 struct CycleSample {
     hip: [f64; 2],
     hip_rate: [f64; 2],
+    /// The knees' angles, right and left ([`PhaseReset::ToeOffKneeSwingStart`]).
+    knee: [f64; 2],
     u: Vec<f64>,
     v: Vec<f64>,
 }
@@ -404,6 +417,7 @@ impl CpgController {
             footholds: [0; 2],
             free_cycle: Vec::new(),
             hip_scale: [[0.0; 3]; 2],
+            swing_start: None,
             airborne: [false; 2],
             carried: [false; 2],
             resets: [0; 2],
@@ -559,7 +573,12 @@ impl CpgController {
                 let (a, b) = key(c.hip[by], c.hip_rate[by]);
                 (a - x).powi(2) + (b - y).powi(2)
             };
-            let nearest = self.free_cycle.iter().min_by(|a, b| distance(a).total_cmp(&distance(b))).expect("a cycle");
+            let nearest = match (rule, self.swing_start) {
+                // A fixed phase of the leg's own rhythm, whatever the hips' (module docs).
+                (PhaseReset::ToeOffKneeSwingStart, Some(ticks)) => &self.free_cycle[ticks[leg]],
+                (PhaseReset::ToeOffKneeSwingStart, None) => continue,
+                _ => self.free_cycle.iter().min_by(|a, b| distance(a).total_cmp(&distance(b))).expect("a cycle"),
+            };
             let (mut u, mut v) = (self.cpg.net.u().to_vec(), self.cpg.net.v().to_vec());
             let joints = if rule.ankle() { hip + 1..hip + 3 } else { hip + 1..hip + 2 };
             for n in 2 * joints.start..2 * joints.end {
@@ -591,7 +610,7 @@ impl CpgController {
             net.net.step(self.dt);
             net.angles(&mut out);
             let rate = |k: usize| (out[k] - prev[k]) / self.dt;
-            rec.push(CycleSample { hip: [out[0], out[3]], hip_rate: [rate(0), rate(3)], u: net.net.u().to_vec(), v: net.net.v().to_vec() });
+            rec.push(CycleSample { hip: [out[0], out[3]], hip_rate: [rate(0), rate(3)], knee: [out[1], out[4]], u: net.net.u().to_vec(), v: net.net.v().to_vec() });
         }
         let ups = crate::mean_rises(&rec.iter().map(|r| r.hip[0]).collect::<Vec<_>>());
         self.free_cycle = match ups[..] {
@@ -609,6 +628,13 @@ impl CpgController {
             }
             self.hip_scale[leg] = [0.5 * (lo + hi), 0.5 * (hi - lo), top];
         }
+        // The period is a loop: the tick before the first is the last.
+        let n = self.free_cycle.len();
+        let rise = |leg: usize| {
+            let mean = self.free_cycle.iter().map(|c| c.knee[leg]).sum::<f64>() / n as f64;
+            (0..n).find(|&i| self.free_cycle[(i + n - 1) % n].knee[leg] < mean && self.free_cycle[i].knee[leg] >= mean)
+        };
+        self.swing_start = rise(0).zip(rise(1)).map(|(r, l)| [r, l]);
     }
 
     /// The ground's slope between a foot's last two footholds, rad, uphill positive (module

@@ -438,3 +438,53 @@ fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
     let apart = state(&by_own, knee_l).iter().zip(state(&unshifted, knee_l)).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
     assert!(apart > 0.1, "toe_off_knee reads the shifted left hip and sets the left knee elsewhere (apart by {apart})");
 }
+
+/// `toe_off_knee_swing_start` sets a leg's knee at its toe-off to one fixed state of its own
+/// rhythm, whatever either hip's state or the knee's own: with the right hip and knee put half a
+/// cycle off (extensor and flexor swapped), the right knee's reset is the unshifted controller's,
+/// while `toe_off_knee`, reading the shifted right hip, sets it elsewhere; the same for the left
+/// leg with the left hip and knee shifted. The two legs' states differ (each its own rhythm's).
+#[test]
+fn the_swing_start_reset_sets_each_knee_to_a_fixed_phase_of_its_own_rhythm() {
+    use biomim_protocol::ga::PhaseReset;
+    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    let controller = |rule: PhaseReset, shift: &[usize]| {
+        let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        c.warm_up(3.0);
+        let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
+        for &k in shift {
+            u.swap(2 * k, 2 * k + 1);
+            v.swap(2 * k, 2 * k + 1);
+        }
+        c.cpg.net.set_state(&u, &v);
+        c
+    };
+    let mut reset_states = Vec::new();
+    for (leg, hip, knee) in [(0usize, 0usize, 1usize), (1, 3, 4)] {
+        let off = move |i: usize| {
+            let mut load = [1.0, 1.0];
+            if i >= 100 {
+                load[leg] = 0.0;
+            }
+            load
+        };
+        let mut unshifted = controller(PhaseReset::ToeOffKneeSwingStart, &[]);
+        let mut shifted = controller(PhaseReset::ToeOffKneeSwingStart, &[hip, knee]);
+        let mut by_hip = controller(PhaseReset::ToeOffKnee, &[hip, knee]);
+        let mut by_hip_unshifted = controller(PhaseReset::ToeOffKnee, &[]);
+        for c in [&mut unshifted, &mut shifted, &mut by_hip, &mut by_hip_unshifted] {
+            for i in 0..101 {
+                c.tick(&Sensors { load: off(i), ..Default::default() }).unwrap();
+            }
+            let mut want = [0, 0];
+            want[leg] = 1;
+            assert_eq!(c.resets(), want, "leg {leg}'s toe-off");
+        }
+        assert_eq!(state(&shifted, knee), state(&unshifted, knee), "leg {leg}: neither the hip's nor the knee's state moves the reset");
+        let apart = |a: &CpgController, b: &CpgController| state(a, knee).iter().zip(state(b, knee)).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(apart(&by_hip, &by_hip_unshifted) > 0.1, "leg {leg}: toe_off_knee reads the shifted hip and sets the knee elsewhere");
+        reset_states.push(state(&unshifted, knee));
+    }
+    assert_ne!(reset_states[0], reset_states[1], "each leg's knee is set to its own rhythm's state");
+}
