@@ -883,10 +883,10 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                     } else {
                         format!("touchdown (the foot's load rising to {SLOPE_SWING_LOAD} body weights after a swing)")
                     };
-                    let (whose, too) = if rule.key_hip(1) == 0 { ("the right hip's", ", for the left leg too") } else { ("the hip's", "") };
                     if rule == PhaseReset::ToeOffKneeSwingStart {
                         format!("`{rule}` (beyond the paper): at each {event} each leg's {joints} set to {their} state where {their} own swing flexion starts in the network's rhythm (where the knee rises through its mean in one recorded period), whatever the hips' phase, the same rule for both legs; hips and waist untouched")
                     } else {
+                        let (whose, too) = if rule.key_hip(1) == 0 { ("the right hip's", ", for the left leg too") } else { ("the hip's", "") };
                         format!("`{rule}` (beyond the paper): at each {event} each leg's {joints} set to {their} state in the network's own rhythm at {whose} phase (its angle and rate against one recorded period){too}, so as to run in step with the hip as fitted; hips and waist untouched")
                     }
                 }

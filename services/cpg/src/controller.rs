@@ -562,23 +562,16 @@ impl CpgController {
                 continue;
             }
             let hip = 3 * leg;
-            // The hip whose phase is read: the leg's own, or the right's for both legs.
-            let by = rule.key_hip(leg);
-            let [centre, half, top] = self.hip_scale[by];
-            // The phase as a point on the hip's normalised (angle, rate) loop: the nearest tick
-            // of the free rhythm there is the one the hip is at.
-            let key = |angle: f64, rate: f64| ((angle - centre) / half, rate / top);
-            let (x, y) = key(self.out[3 * by], (self.out[3 * by] - before[3 * by]) / self.dt);
-            let distance = |c: &CycleSample| {
-                let (a, b) = key(c.hip[by], c.hip_rate[by]);
-                (a - x).powi(2) + (b - y).powi(2)
-            };
-            let nearest = match (rule, self.swing_start) {
+            let tick = if rule == PhaseReset::ToeOffKneeSwingStart {
                 // A fixed phase of the leg's own rhythm, whatever the hips' (module docs).
-                (PhaseReset::ToeOffKneeSwingStart, Some(ticks)) => &self.free_cycle[ticks[leg]],
-                (PhaseReset::ToeOffKneeSwingStart, None) => continue,
-                _ => self.free_cycle.iter().min_by(|a, b| distance(a).total_cmp(&distance(b))).expect("a cycle"),
+                match self.swing_start {
+                    Some(ticks) => ticks[leg],
+                    None => continue,
+                }
+            } else {
+                self.tick_at_hip_phase(rule.key_hip(leg), before)
             };
+            let nearest = &self.free_cycle[tick];
             let (mut u, mut v) = (self.cpg.net.u().to_vec(), self.cpg.net.v().to_vec());
             let joints = if rule.ankle() { hip + 1..hip + 3 } else { hip + 1..hip + 2 };
             for n in 2 * joints.start..2 * joints.end {
@@ -589,6 +582,20 @@ impl CpgController {
             self.cpg.angles(&mut self.out);
             self.resets[leg] += 1;
         }
+    }
+
+    /// The tick of the recorded free rhythm that hip `by` (0 the right, 1 the left) is at now:
+    /// its phase as a point on its normalised (angle, rate) loop, the nearest recorded tick
+    /// there (module docs, "Phase reset"); `before` the outputs of the tick before.
+    fn tick_at_hip_phase(&self, by: usize, before: &[f64; 9]) -> usize {
+        let [centre, half, top] = self.hip_scale[by];
+        let key = |angle: f64, rate: f64| ((angle - centre) / half, rate / top);
+        let (x, y) = key(self.out[3 * by], (self.out[3 * by] - before[3 * by]) / self.dt);
+        let distance = |c: &CycleSample| {
+            let (a, b) = key(c.hip[by], c.hip_rate[by]);
+            (a - x).powi(2) + (b - y).powi(2)
+        };
+        (0..self.free_cycle.len()).min_by(|&a, &b| distance(&self.free_cycle[a]).total_cmp(&distance(&self.free_cycle[b]))).expect("a cycle")
     }
 
     /// Phase resets so far, right and left (module docs, "Phase reset").
@@ -628,12 +635,7 @@ impl CpgController {
             }
             self.hip_scale[leg] = [0.5 * (lo + hi), 0.5 * (hi - lo), top];
         }
-        // The period is a loop: the tick before the first is the last.
-        let n = self.free_cycle.len();
-        let rise = |leg: usize| {
-            let mean = self.free_cycle.iter().map(|c| c.knee[leg]).sum::<f64>() / n as f64;
-            (0..n).find(|&i| self.free_cycle[(i + n - 1) % n].knee[leg] < mean && self.free_cycle[i].knee[leg] >= mean)
-        };
+        let rise = |leg: usize| crate::mean_rise_round(&self.free_cycle.iter().map(|c| c.knee[leg]).collect::<Vec<_>>());
         self.swing_start = rise(0).zip(rise(1)).map(|(r, l)| [r, l]);
     }
 

@@ -279,6 +279,21 @@ fn the_phased_stance_feed_dorsiflexes_the_ankle_in_single_support_and_flexes_the
     assert_eq!(targets(true, StanceFeed::Phased, single)[3..6], targets(false, StanceFeed::Phased, single)[3..6]);
 }
 
+/// A controller under `rule` with no feed, warmed up 3 s, the joints `shift` put half a cycle
+/// off (extensor and flexor swapped): the phase-reset tests' subjects.
+fn shifted_controller(rule: biomim_protocol::ga::PhaseReset, s: &Structure, shift: &[usize]) -> CpgController {
+    let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
+    let mut c = CpgController::new(&params(), s, &SETTINGS, fb).unwrap();
+    c.warm_up(3.0);
+    let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
+    for &k in shift {
+        u.swap(2 * k, 2 * k + 1);
+        v.swap(2 * k, 2 * k + 1);
+    }
+    c.cpg.net.set_state(&u, &v);
+    c
+}
+
 /// The phase reset (controller docs, "Phase reset"): at a leg's touchdown its knee and ankle
 /// oscillators are set to their state in the network's own rhythm at the hip's phase. Two
 /// controllers share the hips' state (these oscillators are uncoupled, so the knees and ankles
@@ -396,18 +411,7 @@ fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
     use biomim_protocol::ga::PhaseReset;
     let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
     let (knee_r, hip_l, knee_l) = (1usize, 3usize, 4usize);
-    let controller = |rule: PhaseReset, shift: &[usize]| {
-        let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
-        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
-        c.warm_up(3.0);
-        let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
-        for &k in shift {
-            u.swap(2 * k, 2 * k + 1);
-            v.swap(2 * k, 2 * k + 1);
-        }
-        c.cpg.net.set_state(&u, &v);
-        c
-    };
+    let controller = |rule: PhaseReset, shift: &[usize]| shifted_controller(rule, &s, shift);
     let walk = |c: &mut CpgController, load: &dyn Fn(usize) -> [f64; 2], ticks: std::ops::Range<usize>| {
         for i in ticks {
             c.tick(&Sensors { load: load(i), ..Default::default() }).unwrap();
@@ -448,18 +452,7 @@ fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
 fn the_swing_start_reset_sets_each_knee_to_a_fixed_phase_of_its_own_rhythm() {
     use biomim_protocol::ga::PhaseReset;
     let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
-    let controller = |rule: PhaseReset, shift: &[usize]| {
-        let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
-        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
-        c.warm_up(3.0);
-        let (mut u, mut v) = (c.cpg.net.u().to_vec(), c.cpg.net.v().to_vec());
-        for &k in shift {
-            u.swap(2 * k, 2 * k + 1);
-            v.swap(2 * k, 2 * k + 1);
-        }
-        c.cpg.net.set_state(&u, &v);
-        c
-    };
+    let controller = |rule: PhaseReset, shift: &[usize]| shifted_controller(rule, &s, shift);
     let mut reset_states = Vec::new();
     for (leg, hip, knee) in [(0usize, 0usize, 1usize), (1, 3, 4)] {
         let off = move |i: usize| {
