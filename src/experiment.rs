@@ -337,6 +337,10 @@ pub struct CpgConfig {
     pub tau_scale_s: f64,
     pub self_recurrent: bool,
     pub leg_links: LegLinks,
+    /// Step (v) with the legs held mirrored ([`Structure::symmetric_legs`]); absent: false,
+    /// the paper's step (v).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub symmetric_legs: bool,
     pub compare_structures: bool,
 }
 
@@ -443,7 +447,7 @@ impl Experiment {
             ga: self.ga.clone(),
             settings: EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s, tau_scale_s: c.tau_scale_s },
             targets,
-            structure: Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links },
+            structure: Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links, symmetric_legs: c.symmetric_legs },
             compare_structures: c.compare_structures,
             walk: self.walk.ga_step.then_some(biomim_ga::engine::WalkStep {
                 trial: self.walk.ga_problem(),
@@ -1261,6 +1265,20 @@ mod tests {
         );
         (fixed.name, fixed.walk.phase_reset) = (own.name.clone(), PhaseReset::ToeOffKnee);
         assert_eq!(fixed, own);
+    }
+
+    /// experiments/symmetric_legs.toml (session 29) is toe_off_knee.toml but for its name and
+    /// the legs held mirrored in step (v), which reaches the fit's structure (and so every
+    /// scheduled step's, step (v)'s plan the only one it changes).
+    #[test]
+    fn the_symmetric_legs_config_is_the_toe_off_knee_config_mirrored() {
+        let own = config_file(include_str!("../experiments/toe_off_knee.toml"));
+        let mut mirrored = config_file(include_str!("../experiments/symmetric_legs.toml"));
+        let structure = mirrored.fit_config(None).unwrap().structure;
+        assert_eq!((mirrored.name.as_str(), mirrored.cpg.symmetric_legs, structure.symmetric_legs), ("symmetric_legs", true, true));
+        assert!(!own.fit_config(None).unwrap().structure.symmetric_legs);
+        (mirrored.name, mirrored.cpg.symmetric_legs) = (own.name.clone(), false);
+        assert_eq!(mirrored, own);
     }
 
     #[test]

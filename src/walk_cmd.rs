@@ -249,7 +249,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
     let c = &exp.cpg;
     let settings =
         EvalSettings { dt_s: c.dt_s, transient_s: c.transient_s, cycles: c.cycles, u0: c.u0, tau_min_s: c.tau_min_s * tuning.tempo, tau_scale_s: c.tau_scale_s * tuning.tempo };
-    let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links };
+    let structure = Structure { self_recurrent: c.self_recurrent, leg_links: c.leg_links, symmetric_legs: c.symmetric_legs };
     Ok(WalkSetup {
         params,
         structure,

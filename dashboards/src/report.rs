@@ -379,6 +379,9 @@ fn write_staged_table(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
             s.elapsed_s
         )?;
     }
+    if steps.iter().any(|s| s.step == StepId::Whole && s.structure.symmetric_legs) {
+        writeln!(md, "\nStep (v) held the legs mirrored (`cpg.symmetric_legs`, ours): each right-leg parameter also set its left mirror, as in step (iii); the paper's step (v) frees every parameter.")?;
+    }
     writeln!(md)
 }
 

@@ -35,7 +35,7 @@ fn step(index: u32, label: &str, leg_links: LegLinks, best_error: f64, fit: Vec<
         step_index: index,
         step: StepId::OneLeg,
         label: label.into(),
-        structure: Structure { self_recurrent: false, leg_links },
+        structure: Structure { self_recurrent: false, leg_links, symmetric_legs: false },
         generations: 5,
         best_error,
         best_genome: "abc0".into(),
@@ -179,4 +179,22 @@ fn step_i_comparison_is_matched_on_structure() {
     );
     assert!(!md.contains("hip–knee–ankle links"), "{md}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A run whose step (v) held the legs mirrored says so under the staged table; one whose did
+/// not (the paper's) does not.
+#[test]
+fn a_mirrored_step_v_is_named_in_the_report() {
+    let mut v = step(0, "v", LegLinks::Unidirectional, 0.9, Vec::new());
+    v.step = StepId::Whole;
+    for (symmetric, dir) in [(true, "mirrored"), (false, "free")] {
+        v.structure.symmetric_legs = symmetric;
+        let steps = [v.clone()];
+        let summary = summary(&steps);
+        let dir = temp_dir(dir);
+        write_report(&dir, &input(&steps, &summary, &[])).expect("write_report");
+        let md = std::fs::read_to_string(dir.join("report.md")).expect("read report.md");
+        assert_eq!(md.contains("Step (v) held the legs mirrored (`cpg.symmetric_legs`"), symmetric, "{md}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -59,6 +59,12 @@ pub struct Structure {
     /// Self-recurrent connections w_ii (compared in step (i); the paper drops them after).
     pub self_recurrent: bool,
     pub leg_links: LegLinks,
+    /// Ours, beyond the paper: step (v) keeps the legs mirrored as step (iii) fits them (each
+    /// right-leg slot a gene that also sets its left mirror; the waist's slots free), where the
+    /// paper's step (v) frees every slot and lets the two legs' parameters part. Written only
+    /// when set, so that every run before it reads and writes as it did.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub symmetric_legs: bool,
 }
 
 /// One joint's target over one gait cycle: `mean_deg[k]` at phase k / n (heel strike = 0).

@@ -89,6 +89,22 @@ impl StepPlan {
                 let g = active_slots(&all, &structure).into_iter().filter(|s| !lower_slots.contains(s)).map(|s| vec![s]).collect();
                 (all, g)
             }
+            StepId::Whole if structure.symmetric_legs => {
+                // Ours (`Structure::symmetric_legs`): the legs stay mirrored as in step (iii):
+                // a slot that is its own mirror (a waist oscillator, a waist–waist link) is a
+                // gene; a right-side slot is a gene that also sets its left mirror; a left-side
+                // slot has no gene of its own.
+                let mut g = Vec::new();
+                for s in active_slots(&all, &structure) {
+                    let m = mirror_slot(s);
+                    if m == s {
+                        g.push(vec![s]);
+                    } else if is_right_side(s) {
+                        g.push(vec![s, m]);
+                    }
+                }
+                (all, g)
+            }
             StepId::Whole => {
                 let g = active_slots(&all, &structure).into_iter().map(|s| vec![s]).collect();
                 (all, g)
@@ -137,12 +153,28 @@ fn is_right_primary(slot: usize, right_leg: &[usize]) -> bool {
     }
 }
 
+/// A slot of the right side of the whole network, the gene of its mirror pair in the symmetric
+/// step (v): a right-leg oscillator's, or a link from a right-leg joint, or a link to one from a
+/// joint that is not of the left leg (the hip_r → hip_l link, not its hip_l → hip_r mirror; a
+/// waist → hip_r link, not the waist → hip_l).
+fn is_right_side(slot: usize) -> bool {
+    let right = |j: usize| matches!(j, HIP_R | KNEE_R | ANKLE_R);
+    let left = |j: usize| matches!(j, HIP_L | KNEE_L | ANKLE_L);
+    let osc_slots = link_slot(0);
+    if slot < osc_slots {
+        right(slot / (osc_slots / JOINTS.len()))
+    } else {
+        let (f, t, _) = LINKS[(slot - osc_slots) / 4];
+        right(f) || (!left(f) && right(t))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use biomim_protocol::ga::LegLinks;
 
-    const UNI: Structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+    const UNI: Structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
 
     #[test]
     fn gene_counts() {
@@ -160,6 +192,34 @@ mod tests {
         // (iv): waist 3 × 7 + waist links 24 + waist↔hip 48.
         assert_eq!(StepPlan::new(StepId::UpperBody, UNI).genes.len(), 21 + 24 + 48);
         assert_eq!(StepPlan::new(StepId::Whole, UNI).genes.len(), 159);
+    }
+
+    /// The symmetric step (v) sets every slot of the whole step once, and whatever its genes'
+    /// values the network it writes is its own mirror image (the legs alike, half a cycle
+    /// apart only through their targets).
+    #[test]
+    fn the_symmetric_whole_step_keeps_the_legs_mirrored() {
+        let sym = Structure { symmetric_legs: true, ..UNI };
+        let plan = StepPlan::new(StepId::Whole, sym);
+        // Oscillators: 3 waist + 3 right leg, × 7; hip_r → hip_l 4; the right chain 8; waist
+        // links 24; waist ↔ right hip 24 (of the 48 waist ↔ hip).
+        assert_eq!(plan.genes.len(), 42 + 4 + 8 + 24 + 24);
+        let mut set: Vec<usize> = plan.genes.iter().flatten().copied().collect();
+        set.sort_unstable();
+        let free = StepPlan::new(StepId::Whole, UNI);
+        let mut all: Vec<usize> = free.genes.iter().flatten().copied().collect();
+        all.sort_unstable();
+        assert_eq!(set, all, "the same slots as the paper's step (v), each once");
+        let values: Vec<f64> = (0..plan.genes.len()).map(|k| ((k * 37 % 101) as f64 - 50.0) / 10.0).collect();
+        let mut out = Vec::new();
+        plan.apply(&vec![0.0; biomim_cpg::biped::SLOT_COUNT], &values, &mut out);
+        for s in all {
+            assert_eq!(out[s], out[mirror_slot(s)], "slot {s} and its mirror {}", mirror_slot(s));
+        }
+        // The paper's step (v) lets them part.
+        let values: Vec<f64> = (0..free.genes.len()).map(|k| k as f64).collect();
+        free.apply(&vec![0.0; biomim_cpg::biped::SLOT_COUNT], &values, &mut out);
+        assert!(free.genes.iter().flatten().any(|&s| out[s] != out[mirror_slot(s)]));
     }
 
     #[test]

@@ -55,7 +55,7 @@ fn main() {
             }
         }
         let settings = EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02 * tempo, tau_scale_s: 0.2 * tempo };
-        let structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional };
+        let structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
         let mut biped = BipedConfig { mode, initial_speed: speed, slope_deg: slope, joint_kind, solver_iterations: iters, pgs_iterations: sweeps, ..BipedConfig::default() };
         for j in biped.joints.iter_mut() {
             j.k *= stiff;
