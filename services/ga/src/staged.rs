@@ -73,15 +73,7 @@ impl StepPlan {
             StepId::LowerBody => {
                 // Symmetric: every right-side slot (and the hip_r → hip_l link) is a gene that
                 // also sets its mirror; left-side slots have no gene of their own.
-                let right_leg = [HIP_R, KNEE_R, ANKLE_R];
-                let mut g = Vec::new();
-                for s in active_slots(&lower, &structure) {
-                    let m = mirror_slot(s);
-                    let primary = is_right_primary(s, &right_leg);
-                    if primary {
-                        g.push(if m == s { vec![s] } else { vec![s, m] });
-                    }
-                }
+                let g = mirrored_genes(active_slots(&lower, &structure));
                 (lower, g)
             }
             StepId::UpperBody => {
@@ -90,19 +82,9 @@ impl StepPlan {
                 (all, g)
             }
             StepId::Whole if structure.symmetric_legs => {
-                // Ours (`Structure::symmetric_legs`): the legs stay mirrored as in step (iii):
-                // a slot that is its own mirror (a waist oscillator, a waist–waist link) is a
-                // gene; a right-side slot is a gene that also sets its left mirror; a left-side
-                // slot has no gene of its own.
-                let mut g = Vec::new();
-                for s in active_slots(&all, &structure) {
-                    let m = mirror_slot(s);
-                    if m == s {
-                        g.push(vec![s]);
-                    } else if is_right_side(s) {
-                        g.push(vec![s, m]);
-                    }
-                }
+                // Ours (`Structure::symmetric_legs`): the legs stay mirrored as in step (iii),
+                // the waist's own slots (their own mirrors) free.
+                let g = mirrored_genes(active_slots(&all, &structure));
                 (all, g)
             }
             StepId::Whole => {
@@ -140,23 +122,27 @@ impl StepPlan {
     }
 }
 
-/// A slot is a gene of the symmetric step when it belongs to the right leg, or is the right→left
-/// hip link, or a chain link of the right leg.
-fn is_right_primary(slot: usize, right_leg: &[usize]) -> bool {
-    let osc_slots = link_slot(0);
-    if slot < osc_slots {
-        let per = osc_slots / JOINTS.len();
-        right_leg.contains(&(slot / per))
-    } else {
-        let (f, t, _) = LINKS[(slot - osc_slots) / 4];
-        (f == HIP_R && t == HIP_L) || (right_leg.contains(&f) && right_leg.contains(&t))
-    }
+/// The genes of a symmetric step over `slots`: a slot that is its own mirror (a waist
+/// oscillator's, a waist–waist link) is a gene; a right-side slot is a gene that also sets its
+/// left mirror; a left-side slot has no gene of its own.
+fn mirrored_genes(slots: Vec<usize>) -> Vec<Vec<usize>> {
+    slots
+        .into_iter()
+        .filter_map(|s| {
+            let m = mirror_slot(s);
+            if m == s {
+                Some(vec![s])
+            } else {
+                is_right_side(s).then(|| vec![s, m])
+            }
+        })
+        .collect()
 }
 
-/// A slot of the right side of the whole network, the gene of its mirror pair in the symmetric
-/// step (v): a right-leg oscillator's, or a link from a right-leg joint, or a link to one from a
-/// joint that is not of the left leg (the hip_r → hip_l link, not its hip_l → hip_r mirror; a
-/// waist → hip_r link, not the waist → hip_l).
+/// A slot of the right side, the gene of its mirror pair in a symmetric step: a right-leg
+/// oscillator's, or a link from a right-leg joint, or a link to one from a joint that is not of
+/// the left leg (the hip_r → hip_l link, not its hip_l → hip_r mirror; a waist → hip_r link,
+/// not the waist → hip_l).
 fn is_right_side(slot: usize) -> bool {
     let right = |j: usize| matches!(j, HIP_R | KNEE_R | ANKLE_R);
     let left = |j: usize| matches!(j, HIP_L | KNEE_L | ANKLE_L);
