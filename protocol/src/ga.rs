@@ -67,6 +67,12 @@ pub struct Structure {
     pub symmetric_legs: bool,
 }
 
+impl Structure {
+    /// The paper's structure after its comparisons: no self-recurrent connections (step (i)),
+    /// unidirectional leg links (step (ii)), every parameter free in step (v).
+    pub const PAPER: Structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+}
+
 /// One joint's target over one gait cycle: `mean_deg[k]` at phase k / n (heel strike = 0).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct JointTarget {

@@ -282,12 +282,12 @@ mod tests {
     fn parameter_counts() {
         assert_eq!(SLOT_COUNT, 81 + 112);
         let all: Vec<usize> = (0..9).collect();
-        let uni = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
-        let bi = Structure { self_recurrent: false, leg_links: LegLinks::Bidirectional, symmetric_legs: false };
+        let uni = Structure::PAPER;
+        let bi = Structure { leg_links: LegLinks::Bidirectional, ..Structure::PAPER };
         assert_eq!(active_slots(&all, &uni).len(), 159);
         assert_eq!(active_slots(&all, &bi).len(), 175);
         let hips = [HIP_R, HIP_L];
-        let selfr = Structure { self_recurrent: true, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+        let selfr = Structure { self_recurrent: true, ..Structure::PAPER };
         assert_eq!(active_slots(&hips, &uni).len(), 2 * 7 + 8);
         assert_eq!(active_slots(&hips, &selfr).len(), 2 * 9 + 8);
         assert_eq!(slot_names().len(), SLOT_COUNT);

@@ -5,7 +5,7 @@
 
 use biomim_cpg::biped::{osc_slot, BETA, GAIN, SLOT_COUNT, TAU_U, TAU_V, W_EF, W_FE};
 use biomim_cpg::controller::{CpgController, Feedback, Sensors};
-use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
+use biomim_protocol::ga::{EvalSettings, Structure};
 
 const SETTINGS: EvalSettings = EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02, tau_scale_s: 0.2 };
 
@@ -26,7 +26,7 @@ fn params() -> Vec<f64> {
 /// Mean period of the right hip's target over the last 15 s of 40 s, with the right foot loaded
 /// 60 % of every `load_period`.
 fn hip_period(feedback: bool, load_period: f64) -> f64 {
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let fb = Feedback { enabled: feedback, hip: 0.8, knee: 0.0, ankle: 0.0, trunk: 0.0, posture: 0.0, amplitude: 1.0, ..Feedback::default() };
     let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
     let dt = SETTINGS.dt_s;
@@ -59,7 +59,7 @@ fn contact_timing_entrains_the_hip() {
 
 #[test]
 fn non_finite_sensors_are_errors() {
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let mut c = CpgController::new(&params(), &s, &SETTINGS, Feedback::default()).unwrap();
     assert!(c.tick(&Sensors { load: [f64::NAN, 0.0], trunk_pitch: 0.0, ..Default::default() }).is_err());
     assert!(c.tick(&Sensors { load: [0.0, 0.0], trunk_pitch: f64::INFINITY, ..Default::default() }).is_err());
@@ -71,7 +71,7 @@ fn non_finite_sensors_are_errors() {
 /// pelvis is ahead of the stance ankle.
 #[test]
 fn balance_holds_the_trunk_and_places_the_swing_foot() {
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let targets = |enabled: bool, pitch: f64, ahead: f64| {
         let fb = Feedback { enabled, torso: 2.0, place_d: 0.5, ..Feedback::default() };
         let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
@@ -95,7 +95,7 @@ fn balance_holds_the_trunk_and_places_the_swing_foot() {
 /// unloaded left leg is held vertical in the world (its target +roll) and abducts further the more the pelvis has moved toward its side since the start.
 #[test]
 fn coronal_balance_levels_the_pelvis_and_places_the_foot_sideways() {
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let fb = Feedback { roll: 1.5, place_lat_d: 2.0, place_lat_v: 0.0, ..Feedback::default() };
     let run = |roll: f64, lateral_left: f64| {
         let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
@@ -128,7 +128,7 @@ fn coronal_balance_levels_the_pelvis_and_places_the_foot_sideways() {
 /// rad); k_ψ = 0 leaves both targets at 0.
 #[test]
 fn the_heading_servo_turns_back_to_the_line_and_holds_the_planted_heading() {
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let fb = Feedback { yaw: 0.5, yaw_rate: 0.0, steer: 0.2, ..Feedback::default() };
     let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
     let planted = Sensors { load: [1.0, 0.0], heading: 0.2, rotation: [0.0, 0.0], ..Default::default() };
@@ -172,7 +172,7 @@ fn waist_targets_centre_on_zero() {
     // An asymmetric pair: the extensor excites itself, the flexor does not (eq. (1)'s w_ee, w_ff).
     p[osc_slot(rotation, biomim_cpg::biped::W_EE)] = 1.5;
     p[osc_slot(rotation, biomim_cpg::biped::OFFSET)] = 0.3;
-    let s = Structure { self_recurrent: true, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure { self_recurrent: true, ..Structure::PAPER };
     let fb = Feedback { enabled: false, amplitude: 1.0, ..Feedback::default() };
     let mut c = CpgController::new(&p, &s, &SETTINGS, fb).unwrap();
     c.warm_up(3.0);
@@ -197,7 +197,7 @@ fn waist_targets_centre_on_zero() {
 /// it, on the flat, or with k_γ = 0, the targets are those without it, bit for bit.
 #[test]
 fn the_slope_lean_holds_the_trunk_further_back_going_downhill() {
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let fb = Feedback { torso: 2.0, lean: 0.1, slope_lean: 1.0, ..Feedback::default() };
     let down = -6f64.to_radians();
     // Ten steps of 50 ticks: the stance foot carries the body (its hip's target is then the
@@ -244,7 +244,7 @@ fn the_slope_lean_holds_the_trunk_further_back_going_downhill() {
 #[test]
 fn the_phased_stance_feed_dorsiflexes_the_ankle_in_single_support_and_flexes_the_knee_in_double() {
     use biomim_protocol::ga::StanceFeed;
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let targets = |enabled: bool, rule: StanceFeed, load: [f64; 2]| {
         let fb = Feedback { enabled, hip: 0.8, knee: 0.8, ankle: 0.8, trunk: 0.0, stance_feed: rule, ..Feedback::default() };
         let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
@@ -312,7 +312,7 @@ fn state(c: &CpgController, k: usize) -> [f64; 4] {
 #[test]
 fn the_phase_reset_sets_the_knee_and_ankle_back_in_step_with_the_hip() {
     use biomim_protocol::ga::PhaseReset;
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let (knee_r, ankle_r, knee_l) = (1usize, 2usize, 4usize);
     let controller = |rule: PhaseReset| {
         let fb = Feedback { hip: 0.0, knee: 0.0, ankle: 0.0, trunk: 0.0, phase_reset: rule, ..Feedback::default() };
@@ -409,7 +409,7 @@ fn the_phase_reset_sets_the_knee_and_ankle_back_in_step_with_the_hip() {
 #[test]
 fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
     use biomim_protocol::ga::PhaseReset;
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let (knee_r, hip_l, knee_l) = (1usize, 3usize, 4usize);
     let controller = |rule: PhaseReset, shift: &[usize]| shifted_controller(rule, &s, shift);
     let walk = |c: &mut CpgController, load: &dyn Fn(usize) -> [f64; 2], ticks: std::ops::Range<usize>| {
@@ -451,7 +451,7 @@ fn the_right_hip_key_reads_the_left_legs_phase_off_the_right_hip() {
 #[test]
 fn the_swing_start_reset_sets_each_knee_to_a_fixed_phase_of_its_own_rhythm() {
     use biomim_protocol::ga::PhaseReset;
-    let s = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    let s = Structure::PAPER;
     let controller = |rule: PhaseReset, shift: &[usize]| shifted_controller(rule, &s, shift);
     let mut reset_states = Vec::new();
     for (leg, hip, knee) in [(0usize, 0usize, 1usize), (1, 3, 4)] {

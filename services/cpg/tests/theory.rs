@@ -15,7 +15,7 @@
 
 use biomim_cpg::biped::{self, BipedCpg, BipedError, SLOT_COUNT};
 use biomim_cpg::matsuoka::{theory, two_neuron, MatsuokaNetwork};
-use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
+use biomim_protocol::ga::{EvalSettings, Structure};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::f64::consts::PI;
@@ -451,7 +451,7 @@ fn settings() -> EvalSettings {
     EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02, tau_scale_s: 0.2 }
 }
 
-const STRUCTURE: Structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+const STRUCTURE: Structure = Structure::PAPER;
 
 /// Non-finite parameters and wrong-length vectors are errors, not panics.
 #[test]

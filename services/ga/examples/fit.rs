@@ -3,7 +3,7 @@
 use biomim_ga::engine::{Advance, FitConfig, GaConfig, StagedFit};
 use biomim_ga::gait::{load_targets, EMBEDDED_CSV};
 use biomim_ga::Evaluator;
-use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
+use biomim_protocol::ga::{EvalSettings, Structure};
 use std::time::Instant;
 
 fn main() {
@@ -16,7 +16,7 @@ fn main() {
         ga: GaConfig { generations: gens, population: pop, ..GaConfig::default() },
         settings: EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02, tau_scale_s: 0.2 },
         targets: load_targets(EMBEDDED_CSV, "embedded", "Free", 1.0).unwrap(),
-        structure: Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false },
+        structure: Structure::PAPER,
         compare_structures: true,
         walk: None,
     };

@@ -826,13 +826,13 @@ mod tests {
 
     /// A small fit of the embedded gait data (steps (i)–(v), no step (vi)).
     fn test_config() -> crate::engine::FitConfig {
-        use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
+        use biomim_protocol::ga::{EvalSettings, Structure};
         crate::engine::FitConfig {
             seed: 1,
             ga: crate::engine::GaConfig { generations: 1, population: 10, ..crate::engine::GaConfig::default() },
             settings: EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02, tau_scale_s: 0.2 },
             targets: crate::gait::load_targets(crate::gait::EMBEDDED_CSV, "embedded", "Free", 1.0).unwrap(),
-            structure: Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false },
+            structure: Structure::PAPER,
             compare_structures: false,
             walk: None,
         }

@@ -160,7 +160,7 @@ mod tests {
     use super::*;
     use biomim_protocol::ga::LegLinks;
 
-    const UNI: Structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+    const UNI: Structure = Structure::PAPER;
 
     #[test]
     fn gene_counts() {

@@ -10,7 +10,7 @@
 //! E.g. `... 20 fb=0 fb=0,free=1` plays the fitted pattern back in both modes.
 use biomim_cpg::controller::Feedback;
 use biomim_physics::walk::{run_trial, TrialConfig};
-use biomim_protocol::ga::{EvalSettings, LegLinks, Structure};
+use biomim_protocol::ga::{EvalSettings, Structure};
 use biomim_sim_biped::{BipedConfig, Joints, Mode};
 
 fn main() {
@@ -55,7 +55,7 @@ fn main() {
             }
         }
         let settings = EvalSettings { dt_s: 0.01, transient_s: 3.0, cycles: 2, u0: 1.0, tau_min_s: 0.02 * tempo, tau_scale_s: 0.2 * tempo };
-        let structure = Structure { self_recurrent: false, leg_links: LegLinks::Unidirectional, symmetric_legs: false };
+        let structure = Structure::PAPER;
         let mut biped = BipedConfig { mode, initial_speed: speed, slope_deg: slope, joint_kind, solver_iterations: iters, pgs_iterations: sweeps, ..BipedConfig::default() };
         for j in biped.joints.iter_mut() {
             j.k *= stiff;
