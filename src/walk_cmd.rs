@@ -870,7 +870,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     }
     if !f.phase_reset.is_none() || s.phase_reset_set_from.is_some() {
         use biomim_cpg::controller::{SLOPE_PLANT_LOAD, SLOPE_SWING_LOAD};
-        use biomim_protocol::ga::PhaseReset;
+        use biomim_protocol::ga::{PhaseReset, ResetKey};
         let (joints, their) = if f.phase_reset.ankle() { ("knee and ankle oscillators", "their") } else { ("knee oscillator", "its") };
         writeln!(
             md,
@@ -883,11 +883,13 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
                     } else {
                         format!("touchdown (the foot's load rising to {SLOPE_SWING_LOAD} body weights after a swing)")
                     };
-                    if rule == PhaseReset::ToeOffKneeSwingStart {
-                        format!("`{rule}` (beyond the paper): at each {event} each leg's {joints} set to {their} state where {their} own swing flexion starts in the network's rhythm (where the knee rises through its mean in one recorded period), whatever the hips' phase, the same rule for both legs; hips and waist untouched")
-                    } else {
-                        let (whose, too) = if rule.key_hip(1) == 0 { ("the right hip's", ", for the left leg too") } else { ("the hip's", "") };
+                    let hip_keyed = |whose: &str, too: &str| {
                         format!("`{rule}` (beyond the paper): at each {event} each leg's {joints} set to {their} state in the network's own rhythm at {whose} phase (its angle and rate against one recorded period){too}, so as to run in step with the hip as fitted; hips and waist untouched")
+                    };
+                    match rule.key(1) {
+                        ResetKey::SwingStart => format!("`{rule}` (beyond the paper): at each {event} each leg's {joints} set to {their} state where {their} own swing flexion starts in the network's rhythm (where the knee rises through its mean in one recorded period), whatever the hips' phase, the same rule for both legs; hips and waist untouched"),
+                        ResetKey::Hip(0) => hip_keyed("the right hip's", ", for the left leg too"),
+                        ResetKey::Hip(_) => hip_keyed("the hip's", ""),
                     }
                 }
             },

@@ -319,15 +319,25 @@ impl PhaseReset {
         matches!(self, PhaseReset::ToeOff | PhaseReset::ToeOffKnee | PhaseReset::ToeOffKneeRightHip | PhaseReset::ToeOffKneeSwingStart)
     }
 
-    /// The hip whose phase the legs' resets read, 0 the right, 1 the left: `leg`'s own, or the
-    /// right's for both.
-    pub fn key_hip(&self, leg: usize) -> usize {
-        if *self == PhaseReset::ToeOffKneeRightHip {
-            0
-        } else {
-            leg
+    /// What `leg`'s reset (0 the right, 1 the left) reads to find the state it sets: a hip's
+    /// phase (the leg's own, or the right's for both legs), or none (a fixed phase of the
+    /// leg's own rhythm).
+    pub fn key(&self, leg: usize) -> ResetKey {
+        match self {
+            PhaseReset::ToeOffKneeRightHip => ResetKey::Hip(0),
+            PhaseReset::ToeOffKneeSwingStart => ResetKey::SwingStart,
+            _ => ResetKey::Hip(leg),
         }
     }
+}
+
+/// What a phase reset reads ([`PhaseReset::key`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResetKey {
+    /// The phase of this hip (0 the right, 1 the left) on its (angle, rate) loop.
+    Hip(usize),
+    /// No hip: the recorded tick where the leg's own knee rises through its mean.
+    SwingStart,
 }
 
 impl std::str::FromStr for PhaseReset {
@@ -1065,8 +1075,8 @@ mod walk_problem_tests {
         }
         let which: Vec<(bool, bool)> = PhaseReset::NAMED.iter().map(|(c, _)| (c.at_toe_off(), c.ankle())).collect();
         assert_eq!(which, [(false, false), (false, true), (false, false), (true, true), (true, false), (true, false), (true, false)]);
-        let keys: Vec<[usize; 2]> = PhaseReset::NAMED.iter().map(|(c, _)| [c.key_hip(0), c.key_hip(1)]).collect();
-        // (The swing-start rule reads no hip; its key is its own leg's, unused.)
-        assert_eq!(keys, [[0, 1], [0, 1], [0, 1], [0, 1], [0, 1], [0, 0], [0, 1]], "only the right-hip rule reads the left leg's phase off the right hip");
+        let keys: Vec<[ResetKey; 2]> = PhaseReset::NAMED.iter().map(|(c, _)| [c.key(0), c.key(1)]).collect();
+        let (own, right, none) = ([ResetKey::Hip(0), ResetKey::Hip(1)], [ResetKey::Hip(0); 2], [ResetKey::SwingStart; 2]);
+        assert_eq!(keys, [own, own, own, own, own, right, none], "only the right-hip rule reads the left leg's phase off the right hip; the swing-start rule reads no hip");
     }
 }

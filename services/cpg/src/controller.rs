@@ -128,7 +128,7 @@
 //! free biped's upper body was held at its +30° rotation limit from 0.5 s on (90 % of that walk).
 
 use crate::biped::{BipedCpg, BipedError, GAIN, JOINTS};
-use biomim_protocol::ga::{EvalSettings, PhaseReset, StanceFeed, Structure};
+use biomim_protocol::ga::{EvalSettings, PhaseReset, ResetKey, StanceFeed, Structure};
 
 /// Feedback gains (dimensionless: feed per unit body-weight load, per rad of trunk tilt).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -562,14 +562,13 @@ impl CpgController {
                 continue;
             }
             let hip = 3 * leg;
-            let tick = if rule == PhaseReset::ToeOffKneeSwingStart {
+            let tick = match rule.key(leg) {
+                ResetKey::Hip(by) => self.tick_at_hip_phase(by, before),
                 // A fixed phase of the leg's own rhythm, whatever the hips' (module docs).
-                match self.swing_start {
+                ResetKey::SwingStart => match self.swing_start {
                     Some(ticks) => ticks[leg],
                     None => continue,
-                }
-            } else {
-                self.tick_at_hip_phase(rule.key_hip(leg), before)
+                },
             };
             let nearest = &self.free_cycle[tick];
             let (mut u, mut v) = (self.cpg.net.u().to_vec(), self.cpg.net.v().to_vec());
