@@ -908,6 +908,42 @@ mod tests {
         e
     }
 
+    /// The lineage tests' last word: `child`, once `undo` has put back what the test names as its
+    /// changes and its name is its parent's, is `parent`: nothing else in its file differs. A
+    /// failure names the keys that still differ (as `section.key = value` of either's TOML)
+    /// rather than printing both configs whole.
+    #[track_caller]
+    fn assert_child_of(parent: &Experiment, mut child: Experiment, undo: impl FnOnce(&mut Experiment)) {
+        child.name = parent.name.clone();
+        undo(&mut child);
+        if child == *parent {
+            return;
+        }
+        let keys = |e: &Experiment| -> Vec<String> {
+            let mut section = String::new();
+            let mut keys = Vec::new();
+            for line in toml::to_string(e).unwrap().lines() {
+                if line.starts_with('[') {
+                    section = line.trim_matches(|c| c == '[' || c == ']').to_string();
+                } else if !line.trim().is_empty() {
+                    keys.push(if section.is_empty() { line.to_string() } else { format!("{section}.{line}") });
+                }
+            }
+            keys
+        };
+        let (want, got) = (keys(parent), keys(&child));
+        // A key the other lacks (one left out when at its default) shows on one side alone.
+        let only = |a: &[String], b: &[String]| {
+            let lines: Vec<String> = a.iter().filter(|k| !b.contains(k)).cloned().collect();
+            if lines.is_empty() {
+                "(no key of its own)".to_string()
+            } else {
+                lines.join("\n  ")
+            }
+        };
+        panic!("the child differs from its parent beyond what the test puts back:\nparent:\n  {}\nchild:\n  {}", only(&want, &got), only(&got, &want));
+    }
+
     /// The default config of session 19 (paper.toml at commit eb7d126): slopes5.toml under the
     /// default's name; the older defaults below are built from it.
     fn paper_of_session_19() -> Experiment {
@@ -932,12 +968,10 @@ mod tests {
     #[test]
     fn the_hip_rotation_config_is_the_paper_config_but_for_its_walk_keys() {
         let paper = paper_of_sessions_8_to_15();
-        let mut rot = config_file(include_str!("../experiments/hip_rotation.toml"));
+        let rot = config_file(include_str!("../experiments/hip_rotation.toml"));
         assert!(rot.walk.hip_rotation && rot.walk.seed_genome.is_some() && rot.walk.generations == 8 && !rot.walk.friction_in_bias_pass);
         assert_eq!((rot.name.as_str(), paper.walk.hip_rotation, paper.walk.seed_genome.as_deref(), paper.walk.friction_in_bias_pass), ("hip-rotation", false, None, true));
-        (rot.name, rot.walk.hip_rotation, rot.walk.seed_genome, rot.walk.generations, rot.walk.friction_in_bias_pass) =
-            (paper.name.clone(), false, None, paper.walk.generations, true);
-        assert_eq!(rot, paper);
+        assert_child_of(&paper, rot, |c| (c.walk.hip_rotation, c.walk.seed_genome, c.walk.generations, c.walk.friction_in_bias_pass) = (false, None, paper.walk.generations, true));
     }
 
     /// `experiments/straight.toml` is the paper config of sessions 8–15 but for its name, step
@@ -945,11 +979,10 @@ mod tests {
     #[test]
     fn the_straight_config_is_the_paper_config_but_for_its_heading_term_and_solver() {
         let paper = paper_of_sessions_8_to_15();
-        let mut straight = config_file(include_str!("../experiments/straight.toml"));
+        let straight = config_file(include_str!("../experiments/straight.toml"));
         assert_eq!((straight.name.as_str(), straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations), ("straight", 6.0, 0));
         assert_eq!((paper.walk.ga_heading_m_per_rad, paper.walk.stabilization_iterations), (0.0, 1));
-        (straight.name, straight.walk.ga_heading_m_per_rad, straight.walk.stabilization_iterations) = (paper.name.clone(), 0.0, 1);
-        assert_eq!(straight, paper);
+        assert_child_of(&paper, straight, |c| (c.walk.ga_heading_m_per_rad, c.walk.stabilization_iterations) = (0.0, 1));
     }
 
     /// experiments/path.toml is straight.toml but for its path term, its seed (straight.toml's
@@ -957,15 +990,14 @@ mod tests {
     #[test]
     fn the_path_config_is_the_straight_config_but_for_its_path_term_and_seed() {
         let straight = config_file(include_str!("../experiments/straight.toml"));
-        let mut path = config_file(include_str!("../experiments/path.toml"));
+        let path = config_file(include_str!("../experiments/path.toml"));
         assert_eq!((path.name.as_str(), path.walk.ga_path_m_per_m, path.walk.generations), ("path", 1.0, 8));
         assert_eq!(path.walk.ga_problem().path_m_per_m, 1.0);
         let seed = path.walk.seed_genome.clone().expect("a seed genome");
         let coding = biomim_ga::genome::Coding { bits: path.ga.bits, range: path.ga.range };
         biomim_ga::walking::genome_from_hex(&seed, path.walk.sagittal, path.walk.hip_rotation, &coding).unwrap();
         assert_eq!((straight.walk.ga_path_m_per_m, straight.walk.seed_genome.as_deref(), straight.walk.generations), (0.0, None, 27));
-        (path.name, path.walk.ga_path_m_per_m, path.walk.seed_genome, path.walk.generations) = (straight.name.clone(), 0.0, None, 27);
-        assert_eq!(path, straight);
+        assert_child_of(&straight, path, |c| (c.walk.ga_path_m_per_m, c.walk.seed_genome, c.walk.generations) = (0.0, None, 27));
     }
 
     /// experiments/slopes.toml is session 16's default (path.toml with the final pick) but for
@@ -981,8 +1013,7 @@ mod tests {
         assert_eq!(slopes.walk.seed_genome.as_deref(), Some("684c0f42e6eb424d5201597380323de6542040946cff668f4e5db6b1e"), "session 16's default walker (README)");
         let w = &mut slopes.walk;
         (w.ga_slope_deg, w.seed_genome, w.generations, w.ga_pick_candidates, w.ga_pick_trials) = (0.0, path.walk.seed_genome.clone(), 8, 0, 0);
-        slopes.name = path.name.clone();
-        assert_eq!(slopes, path);
+        assert_child_of(&path, slopes, |_| ());
     }
 
     /// The default config of session 17 (paper.toml at commit ed5ba88): session 19's with step (vi)'s
@@ -1002,7 +1033,7 @@ mod tests {
     #[test]
     fn the_paper_config_of_session_17_is_the_slopes_config_with_the_heading_servo() {
         let slopes = config_file(include_str!("../experiments/slopes.toml"));
-        let mut paper = paper_of_session_17();
+        let paper = paper_of_session_17();
         assert!(paper.walk.hip_rotation);
         let (seed, own) = (paper.walk.seed_genome.clone().unwrap(), slopes.walk.seed_genome.clone().unwrap());
         assert!(seed.starts_with(&own), "the first 19 genes are slopes.toml's seed");
@@ -1013,8 +1044,7 @@ mod tests {
             assert!((got - want).abs() < 3e-4, "servo gain {got}, set as {want}");
         }
         assert_eq!(paper.fit_config(None).unwrap().walk.unwrap().pick, Some(biomim_ga::engine::PickConfig { candidates: 20, trials: 21, drawn_slopes: 0 }));
-        (paper.name, paper.walk.hip_rotation, paper.walk.seed_genome) = (slopes.name.clone(), false, Some(own));
-        assert_eq!(paper, slopes);
+        assert_child_of(&slopes, paper, |c| (c.walk.hip_rotation, c.walk.seed_genome) = (false, Some(own)));
     }
 
     /// Checks that `e` is seeded with `hex` (`what` names the walker, in the README) and that the
@@ -1032,21 +1062,19 @@ mod tests {
     #[test]
     fn the_slopes6_config_is_the_paper_config_of_session_17_with_six_degree_slope_trials_from_its_walker() {
         let paper = paper_of_session_17();
-        let mut six = config_file(include_str!("../experiments/slopes6.toml"));
+        let six = config_file(include_str!("../experiments/slopes6.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.ga_problem().slope_replicas_deg), ("slopes6", 6.0, 6.0));
         check_hip_rotation_seed(&six, "684c0f4ae4eb424d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 17's default walker");
-        (six.name, six.walk.ga_slope_deg, six.walk.seed_genome) = (paper.name.clone(), 3.0, paper.walk.seed_genome.clone());
-        assert_eq!(six, paper);
+        assert_child_of(&paper, six, |c| (c.walk.ga_slope_deg, c.walk.seed_genome) = (3.0, paper.walk.seed_genome.clone()));
     }
 
     /// experiments/slopes5.toml is slopes6.toml but for its name and its slope trials (5°).
     #[test]
     fn the_slopes5_config_is_the_slopes6_config_with_five_degree_slope_trials() {
         let six = config_file(include_str!("../experiments/slopes6.toml"));
-        let mut five = config_file(include_str!("../experiments/slopes5.toml"));
+        let five = config_file(include_str!("../experiments/slopes5.toml"));
         assert_eq!((five.name.as_str(), five.walk.ga_slope_deg, five.walk.ga_problem().slope_replicas_deg), ("slopes5", 5.0, 5.0));
-        (five.name, five.walk.ga_slope_deg) = (six.name.clone(), six.walk.ga_slope_deg);
-        assert_eq!(five, six);
+        assert_child_of(&six, five, |c| c.walk.ga_slope_deg = six.walk.ga_slope_deg);
     }
 
     /// experiments/slopelean.toml is session 19's default config (slopes5.toml) but for its
@@ -1055,11 +1083,10 @@ mod tests {
     #[test]
     fn the_slopelean_config_is_the_slopes5_config_with_a_slope_lean_from_its_walker() {
         let five = config_file(include_str!("../experiments/slopes5.toml"));
-        let mut lean = config_file(include_str!("../experiments/slopelean.toml"));
+        let lean = config_file(include_str!("../experiments/slopelean.toml"));
         assert_eq!((lean.name.as_str(), lean.walk.slope_lean, lean.walk.ga_problem().slope_lean), ("slopelean", 0.1, 0.1));
         check_hip_rotation_seed(&lean, "684c0f4ae4eb4a4d5201597380323de6542040946cff668f4e5db6b1ebe094dcb0", "session 19's default walker");
-        (lean.name, lean.walk.slope_lean, lean.walk.seed_genome) = (five.name.clone(), 0.0, five.walk.seed_genome.clone());
-        assert_eq!(lean, five);
+        assert_child_of(&five, lean, |c| (c.walk.slope_lean, c.walk.seed_genome) = (0.0, five.walk.seed_genome.clone()));
     }
 
     /// experiments/slopes6b.toml is session 19's default config (slopes5.toml) but for its name,
@@ -1068,11 +1095,10 @@ mod tests {
     #[test]
     fn the_slopes6b_config_is_the_slopes5_config_on_six_degrees_from_the_slopelean_walker() {
         let five = config_file(include_str!("../experiments/slopes5.toml"));
-        let mut six = config_file(include_str!("../experiments/slopes6b.toml"));
+        let six = config_file(include_str!("../experiments/slopes6b.toml"));
         assert_eq!((six.name.as_str(), six.walk.ga_slope_deg, six.walk.generations, six.walk.slope_lean), ("slopes6b", 6.0, 2, 0.0));
         check_hip_rotation_seed(&six, "684c0f4ae4eb4a4d5201597380323de656244094ecff66bf4e5db6b1ebf094dcb0", "session 19's slopelean walker");
-        (six.name, six.walk.ga_slope_deg, six.walk.generations, six.walk.seed_genome) = (five.name.clone(), 5.0, 4, five.walk.seed_genome.clone());
-        assert_eq!(six, five);
+        assert_child_of(&five, six, |c| (c.walk.ga_slope_deg, c.walk.generations, c.walk.seed_genome) = (5.0, 4, five.walk.seed_genome.clone()));
     }
 
     /// experiments/drawnslopes.toml is session 20's default config (slopes6b.toml) but for its
@@ -1080,13 +1106,12 @@ mod tests {
     #[test]
     fn the_drawnslopes_config_is_the_slopes6b_config_with_drawn_slopes() {
         let six = config_file(include_str!("../experiments/slopes6b.toml"));
-        let mut drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
+        let drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
         assert_eq!((drawn.name.as_str(), drawn.walk.ga_drawn_slopes, drawn.walk.ga_pick_drawn_slopes), ("drawnslopes", 2, 12));
         drawn.check().unwrap();
         let vi = drawn.fit_config(None).unwrap().walk.unwrap();
         assert_eq!((vi.trial.drawn_slopes, vi.pick.unwrap().drawn_slopes), (2, 12));
-        (drawn.name, drawn.walk.ga_drawn_slopes, drawn.walk.ga_pick_drawn_slopes) = (six.name.clone(), 0, 0);
-        assert_eq!(drawn, six);
+        assert_child_of(&six, drawn, |c| (c.walk.ga_drawn_slopes, c.walk.ga_pick_drawn_slopes) = (0, 0));
     }
 
     /// experiments/servoslopes.toml is drawnslopes.toml but for its name, 4 drawn slopes a genome
@@ -1094,11 +1119,10 @@ mod tests {
     #[test]
     fn the_servoslopes_config_is_the_drawnslopes_config_on_four_drawn_slopes_from_the_servo_walker() {
         let drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
-        let mut servo = config_file(include_str!("../experiments/servoslopes.toml"));
+        let servo = config_file(include_str!("../experiments/servoslopes.toml"));
         assert_eq!((servo.name.as_str(), servo.walk.ga_drawn_slopes, servo.walk.ga_pick_drawn_slopes), ("servoslopes", 4, 12));
         check_hip_rotation_seed(&servo, "694c0f4ac4e34a4d5201597380323de656244994ecff66bf4e5db6b1ea18bd0cb0", "drawnslopes' winner from the servo walker");
-        (servo.name, servo.walk.ga_drawn_slopes, servo.walk.seed_genome) = (drawn.name.clone(), 2, drawn.walk.seed_genome.clone());
-        assert_eq!(servo, drawn);
+        assert_child_of(&drawn, servo, |c| (c.walk.ga_drawn_slopes, c.walk.seed_genome) = (2, drawn.walk.seed_genome.clone()));
     }
 
     /// The default config since session 21 (experiments/paper.toml) is drawnslopes.toml but for
@@ -1109,13 +1133,12 @@ mod tests {
     #[test]
     fn the_paper_config_is_the_drawnslopes_config_but_for_its_slope_sweep() {
         let drawn = config_file(include_str!("../experiments/drawnslopes.toml"));
-        let mut paper = config_file(PAPER_TOML);
+        let paper = config_file(PAPER_TOML);
         assert_eq!((paper.name.as_str(), paper.walk.ga_slope_deg, paper.walk.generations, paper.walk.slope_lean), ("paper", 6.0, 2, 0.0));
         assert_eq!((paper.walk.ga_drawn_slopes, paper.walk.ga_pick_drawn_slopes), (2, 12));
         // The report's slope sweep (session 22) changes no step and no walker.
         assert_eq!((paper.walk.slope_sweep, drawn.walk.slope_sweep), (48, 0));
-        (paper.name, paper.walk.slope_sweep) = (drawn.name.clone(), 0);
-        assert_eq!(paper, drawn);
+        assert_child_of(&drawn, paper, |c| c.walk.slope_sweep = 0);
     }
 
     /// experiments/phased.toml (session 24) is the default config but for its name, the phased
@@ -1131,8 +1154,7 @@ mod tests {
         assert_eq!((phased.walk.generations, phased.walk.ga_slope_deg, phased.walk.ga_drawn_slopes, phased.walk.ga_pick_drawn_slopes), (30, 0.0, 0, 0));
         let w = &mut phased.walk;
         (w.stance_feed, w.generations, w.ga_slope_deg, w.ga_drawn_slopes, w.ga_pick_drawn_slopes) = (StanceFeed::Extend, 2, 6.0, 2, 12);
-        phased.name = paper.name.clone();
-        assert_eq!(phased, paper);
+        assert_child_of(&paper, phased, |_| ());
         let bad = PAPER_TOML.replace("friction = 0.9\n", "friction = 0.9\nstance_feed = \"flexed\"\n");
         let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
         assert!(err.contains("stance_feed") && err.contains("unknown variant `flexed`") && err.contains("expected one of `extend`, `phased`, `phased_knee`"), "{err}");
@@ -1144,13 +1166,12 @@ mod tests {
     fn the_phased_knee_config_is_the_phased_config_with_the_knee_alone_phased() {
         use biomim_protocol::ga::StanceFeed;
         let phased = config_file(include_str!("../experiments/phased.toml"));
-        let mut knee = config_file(include_str!("../experiments/phased_knee.toml"));
+        let knee = config_file(include_str!("../experiments/phased_knee.toml"));
         assert_eq!(
             (knee.name.as_str(), knee.walk.ga_problem().stance_feed, knee.walk.problem(60.0).stance_feed, knee.walk.generations),
             ("phased_knee", StanceFeed::PhasedKnee, StanceFeed::PhasedKnee, 20)
         );
-        (knee.name, knee.walk.stance_feed, knee.walk.generations) = (phased.name.clone(), StanceFeed::Phased, 30);
-        assert_eq!(knee, phased);
+        assert_child_of(&phased, knee, |c| (c.walk.stance_feed, c.walk.generations) = (StanceFeed::Phased, 30));
     }
 
     /// experiments/toe_off_knee.toml (session 25) is phased_knee.toml but for its name, Taga's
@@ -1161,15 +1182,14 @@ mod tests {
     fn the_toe_off_knee_config_is_the_phased_knee_config_with_the_phase_reset_for_the_stance_feed() {
         use biomim_protocol::ga::{PhaseReset, StanceFeed};
         let knee = config_file(include_str!("../experiments/phased_knee.toml"));
-        let mut reset = config_file(include_str!("../experiments/toe_off_knee.toml"));
+        let reset = config_file(include_str!("../experiments/toe_off_knee.toml"));
         assert_eq!(
             (reset.name.as_str(), reset.walk.ga_problem().phase_reset, reset.walk.problem(60.0).phase_reset, reset.walk.stance_feed, reset.walk.generations),
             ("toe_off_knee", PhaseReset::ToeOffKnee, PhaseReset::ToeOffKnee, StanceFeed::Extend, 12)
         );
         let paper = config_file(PAPER_TOML);
         assert_eq!((paper.walk.phase_reset, paper.walk.ga_problem().phase_reset), (PhaseReset::None, PhaseReset::None), "the default resets nothing");
-        (reset.name, reset.walk.phase_reset, reset.walk.stance_feed, reset.walk.generations) = (knee.name.clone(), PhaseReset::None, StanceFeed::PhasedKnee, 20);
-        assert_eq!(reset, knee);
+        assert_child_of(&knee, reset, |c| (c.walk.phase_reset, c.walk.stance_feed, c.walk.generations) = (PhaseReset::None, StanceFeed::PhasedKnee, 20));
         let bad = PAPER_TOML.replace("friction = 0.9\n", "friction = 0.9\nphase_reset = \"heel\"\n");
         let line = bad.lines().position(|l| l.starts_with("phase_reset")).unwrap() + 1;
         let err = toml::from_str::<Experiment>(&bad).unwrap_err().to_string();
@@ -1182,12 +1202,11 @@ mod tests {
     #[test]
     fn the_knee_shape_config_is_the_toe_off_knee_config_with_the_knee_charge() {
         let reset = config_file(include_str!("../experiments/toe_off_knee.toml"));
-        let mut knees = config_file(include_str!("../experiments/knee_shape.toml"));
+        let knees = config_file(include_str!("../experiments/knee_shape.toml"));
         assert_eq!((knees.name.as_str(), knees.walk.ga_knee_shape_m, knees.walk.ga_problem().knee_shape_m, knees.walk.problem(60.0).knee_shape_m), ("knee_shape", 10.0, 10.0, 0.0));
         let paper = config_file(PAPER_TOML);
         assert_eq!((paper.walk.ga_knee_shape_m, paper.walk.ga_problem().knee_shape_m), (0.0, 0.0), "the default charges nothing");
-        (knees.name, knees.walk.ga_knee_shape_m) = (reset.name.clone(), 0.0);
-        assert_eq!(knees, reset);
+        assert_child_of(&reset, knees, |c| c.walk.ga_knee_shape_m = 0.0);
         let mut bad = config_file(PAPER_TOML);
         bad.walk.ga_knee_shape_m = 101.0;
         assert_eq!(bad.check().unwrap_err(), "walk.ga_knee_shape_m = 101 must be in [0, 100] m");
@@ -1199,13 +1218,12 @@ mod tests {
     fn the_knee_shape_config_without_the_reset_is_the_knee_shape_config_but_for_the_reset() {
         use biomim_protocol::ga::PhaseReset;
         let knees = config_file(include_str!("../experiments/knee_shape.toml"));
-        let mut free = config_file(include_str!("../experiments/knee_shape_no_reset.toml"));
+        let free = config_file(include_str!("../experiments/knee_shape_no_reset.toml"));
         assert_eq!(
             (free.name.as_str(), free.walk.phase_reset, free.walk.ga_problem().phase_reset, free.walk.ga_problem().knee_shape_m),
             ("knee_shape_no_reset", PhaseReset::None, PhaseReset::None, 10.0)
         );
-        (free.name, free.walk.phase_reset) = (knees.name.clone(), PhaseReset::ToeOffKnee);
-        assert_eq!(free, knees);
+        assert_child_of(&knees, free, |c| c.walk.phase_reset = PhaseReset::ToeOffKnee);
     }
 
     /// experiments/knee_shape_no_reset_k0.toml (session 27) is knee_shape_no_reset.toml but for
@@ -1213,10 +1231,9 @@ mod tests {
     #[test]
     fn the_knee_charge_control_is_the_no_reset_config_without_the_charge() {
         let charged = config_file(include_str!("../experiments/knee_shape_no_reset.toml"));
-        let mut control = config_file(include_str!("../experiments/knee_shape_no_reset_k0.toml"));
+        let control = config_file(include_str!("../experiments/knee_shape_no_reset_k0.toml"));
         assert_eq!((control.name.as_str(), control.walk.ga_knee_shape_m, control.walk.ga_problem().knee_shape_m), ("knee_shape_no_reset_k0", 0.0, 0.0));
-        (control.name, control.walk.ga_knee_shape_m) = (charged.name.clone(), 10.0);
-        assert_eq!(control, charged);
+        assert_child_of(&charged, control, |c| c.walk.ga_knee_shape_m = 10.0);
     }
 
     /// experiments/toe_off_knee_right_hip.toml (session 27) is toe_off_knee.toml but for its name
@@ -1225,13 +1242,12 @@ mod tests {
     fn the_right_hip_config_is_the_toe_off_knee_config_keyed_on_the_right_hip() {
         use biomim_protocol::ga::PhaseReset;
         let own = config_file(include_str!("../experiments/toe_off_knee.toml"));
-        let mut right = config_file(include_str!("../experiments/toe_off_knee_right_hip.toml"));
+        let right = config_file(include_str!("../experiments/toe_off_knee_right_hip.toml"));
         assert_eq!(
             (right.name.as_str(), right.walk.phase_reset, right.walk.ga_problem().phase_reset),
             ("toe_off_knee_right_hip", PhaseReset::ToeOffKneeRightHip, PhaseReset::ToeOffKneeRightHip)
         );
-        (right.name, right.walk.phase_reset) = (own.name.clone(), PhaseReset::ToeOffKnee);
-        assert_eq!(right, own);
+        assert_child_of(&own, right, |c| c.walk.phase_reset = PhaseReset::ToeOffKnee);
     }
 
     /// experiments/knee_shape_right_hip.toml (session 28) is toe_off_knee_right_hip.toml but for
@@ -1241,14 +1257,13 @@ mod tests {
     fn the_knee_charge_on_the_right_hip_config_is_that_config_charged() {
         use biomim_protocol::ga::PhaseReset;
         let right = config_file(include_str!("../experiments/toe_off_knee_right_hip.toml"));
-        let mut charged = config_file(include_str!("../experiments/knee_shape_right_hip.toml"));
+        let charged = config_file(include_str!("../experiments/knee_shape_right_hip.toml"));
         let p = charged.walk.ga_problem();
         assert_eq!(
             (charged.name.as_str(), charged.walk.ga_knee_shape_m, p.knee_shape_m, p.phase_reset, charged.walk.problem(60.0).knee_shape_m),
             ("knee_shape_right_hip", 10.0, 10.0, PhaseReset::ToeOffKneeRightHip, 0.0)
         );
-        (charged.name, charged.walk.ga_knee_shape_m) = (right.name.clone(), 0.0);
-        assert_eq!(charged, right);
+        assert_child_of(&right, charged, |c| c.walk.ga_knee_shape_m = 0.0);
     }
 
     /// experiments/toe_off_knee_swing_start.toml (session 28) is toe_off_knee.toml but for its
@@ -1258,13 +1273,12 @@ mod tests {
     fn the_swing_start_config_is_the_toe_off_knee_config_at_a_fixed_phase() {
         use biomim_protocol::ga::PhaseReset;
         let own = config_file(include_str!("../experiments/toe_off_knee.toml"));
-        let mut fixed = config_file(include_str!("../experiments/toe_off_knee_swing_start.toml"));
+        let fixed = config_file(include_str!("../experiments/toe_off_knee_swing_start.toml"));
         assert_eq!(
             (fixed.name.as_str(), fixed.walk.phase_reset, fixed.walk.ga_problem().phase_reset),
             ("toe_off_knee_swing_start", PhaseReset::ToeOffKneeSwingStart, PhaseReset::ToeOffKneeSwingStart)
         );
-        (fixed.name, fixed.walk.phase_reset) = (own.name.clone(), PhaseReset::ToeOffKnee);
-        assert_eq!(fixed, own);
+        assert_child_of(&own, fixed, |c| c.walk.phase_reset = PhaseReset::ToeOffKnee);
     }
 
     /// experiments/symmetric_legs.toml (session 29) is toe_off_knee.toml but for its name and
@@ -1273,12 +1287,11 @@ mod tests {
     #[test]
     fn the_symmetric_legs_config_is_the_toe_off_knee_config_mirrored() {
         let own = config_file(include_str!("../experiments/toe_off_knee.toml"));
-        let mut mirrored = config_file(include_str!("../experiments/symmetric_legs.toml"));
+        let mirrored = config_file(include_str!("../experiments/symmetric_legs.toml"));
         let structure = mirrored.fit_config(None).unwrap().structure;
         assert_eq!((mirrored.name.as_str(), mirrored.cpg.symmetric_legs, structure.symmetric_legs), ("symmetric_legs", true, true));
         assert!(!own.fit_config(None).unwrap().structure.symmetric_legs);
-        (mirrored.name, mirrored.cpg.symmetric_legs) = (own.name.clone(), false);
-        assert_eq!(mirrored, own);
+        assert_child_of(&own, mirrored, |c| c.cpg.symmetric_legs = false);
     }
 
     #[test]
