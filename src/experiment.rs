@@ -900,6 +900,48 @@ mod tests {
         assert!(no_vi.check().unwrap_err().contains("without step (vi)"));
     }
 
+    /// The seed genome's error in step (vi)'s first generation is kept (through a checkpoint
+    /// taken after it) into the step's result, and only that genome's: not the generation's best,
+    /// not a later generation's score of it; a step without a seed keeps none.
+    #[test]
+    fn step_vi_keeps_its_seed_genomes_first_generation_error() {
+        use biomim_ga::engine::{Advance, StagedFit};
+        let coding = biomim_ga::genome::Coding::PAPER;
+        let seed = biomim_ga::genome::Genome::from_codes(&(0..22).map(|i| 100 * i as u32 + 7).collect::<Vec<_>>(), &coding).to_hex();
+        let run = |seed_genome: Option<String>| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+            (e.walk.population, e.walk.generations, e.walk.seed_genome, e.walk.ga_pick_candidates) = (10, 2, seed_genome, 0);
+            let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+            loop {
+                let vi = fit.current().label == "vi";
+                // Genome 0 (the seed, in step (vi)) scores 0.3 in generation 0, 0.05 after; the
+                // best of generation 0 is another genome's 0.1.
+                for i in fit.pending() {
+                    let e = match (vi, fit.generation(), i) {
+                        (true, 0, 0) => 0.3,
+                        (true, _, 0) => 0.05,
+                        (true, 0, 1) => 0.1,
+                        _ => 0.5 + i as f64 * 0.01,
+                    };
+                    fit.record(i, e);
+                }
+                let adv = fit.advance();
+                if vi && fit.generation() == 1 {
+                    // Resumed from the checkpoint written after generation 0.
+                    fit = StagedFit::restore(serde_json::from_str(&serde_json::to_string(&fit.checkpoint()).unwrap()).unwrap()).unwrap();
+                }
+                if let Advance::StepDone { result, .. } = adv {
+                    if vi {
+                        return result.seed_error;
+                    }
+                }
+            }
+        };
+        assert_eq!(run(Some(seed)), Some(0.3));
+        assert_eq!(run(None), None);
+    }
+
     /// A config file of experiments/ as read and checked (what `biomim run FILE` starts from):
     /// the lineage tests below compare these.
     fn config_file(text: &str) -> Experiment {

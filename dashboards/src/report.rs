@@ -382,6 +382,19 @@ fn write_staged_table(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
     if steps.iter().any(|s| s.step == StepId::Whole && s.structure.symmetric_legs) {
         writeln!(md, "\nStep (v) held the legs mirrored (`cpg.symmetric_legs`, ours): each right-leg parameter also set its left mirror, as in step (iii); the paper's step (v) frees every parameter.")?;
     }
+    for s in steps.iter().filter(|s| s.step == StepId::Walk) {
+        if let Some(e) = s.seed_error {
+            // E = 1 / (1 + mean trial credit), `biomim_ga::walking::score`.
+            let credit = |e: f64| 1.0 / e - 1.0;
+            writeln!(
+                md,
+                "\nStep (vi) started from `walk.seed_genome`: its error in generation 0 on this run's network was {e:.4} (a mean credit of {:.1} a trial: metres walked, 0.5 a second upright and 10 for ending upright, less the heading and path charges), the step's walker's {:.4} ({:.1}). A seed tuned on another network need not walk on this one.",
+                credit(e),
+                s.best_error,
+                credit(s.best_error)
+            )?;
+        }
+    }
     writeln!(md)
 }
 

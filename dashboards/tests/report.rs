@@ -44,6 +44,7 @@ fn step(index: u32, label: &str, leg_links: LegLinks, best_error: f64, fit: Vec<
         logbook,
         hall_of_fame: vec![best_error],
         pick: None,
+        seed_error: None,
         elapsed_s: 1.5,
     }
 }
@@ -195,6 +196,29 @@ fn a_mirrored_step_v_is_named_in_the_report() {
         write_report(&dir, &input(&steps, &summary, &[])).expect("write_report");
         let md = std::fs::read_to_string(dir.join("report.md")).expect("read report.md");
         assert_eq!(md.contains("Step (v) held the legs mirrored (`cpg.symmetric_legs`"), symmetric, "{md}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+/// A step (vi) that started from a seed genome gives that genome's first-generation error and
+/// its credit under the staged table (so that a seed that does not walk on this network shows);
+/// one without a seed says nothing of it.
+#[test]
+fn a_seeded_step_vi_gives_its_seed_genomes_first_error() {
+    let mut vi = step(0, "vi", LegLinks::Unidirectional, 0.0089, Vec::new());
+    vi.step = StepId::Walk;
+    for (seed_error, dir) in [(Some(0.2), "seeded"), (None, "unseeded")] {
+        vi.seed_error = seed_error;
+        let steps = [vi.clone()];
+        let summary = summary(&steps);
+        let dir = temp_dir(dir);
+        write_report(&dir, &input(&steps, &summary, &[])).expect("write_report");
+        let md = std::fs::read_to_string(dir.join("report.md")).expect("read report.md");
+        let line = "Step (vi) started from `walk.seed_genome`: its error in generation 0 on this run's network was 0.2000 (a mean credit of 4.0 a trial";
+        assert_eq!(md.contains(line), seed_error.is_some(), "{md}");
+        if seed_error.is_some() {
+            assert!(md.contains("the step's walker's 0.0089 (111.4)"), "{md}");
+        }
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -813,6 +813,10 @@ pub struct StepSummary {
     /// trials. Absent: the GA's best of the last generation, as in every run before the option.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pick: Option<Pick>,
+    /// Step (vi) started from `walk.seed_genome`: that genome's error in the step's first
+    /// generation, on this run's network (absent: no seed genome, or another step).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed_error: Option<f64>,
 }
 
 /// Step (vi)'s final pick: the GA's best of a generation is the best on one draw of a few trials,

@@ -293,6 +293,11 @@ pub struct StepResult {
     /// `best_error` the winner's error on the pick's trials.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pick: Option<Pick>,
+    /// Step (vi) started from `walk.seed_genome`: that genome's error in the step's first
+    /// generation, on this run's network and that generation's trials (absent: no seed, or
+    /// not step (vi)). A seed tuned on another network may not walk on this one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed_error: Option<f64>,
 }
 
 /// The whole state of a staged fit, as written after every generation.
@@ -315,6 +320,10 @@ pub struct Checkpoint {
     /// past the step's last).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pick: Option<PickState>,
+    /// The step's seed genome's error in its first generation ([`StepResult::seed_error`]),
+    /// once that generation has ended.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed_error: Option<f64>,
 }
 
 /// What [`StagedFit::advance`] did.
@@ -358,6 +367,7 @@ pub struct StagedFit {
     plan: StepPlan,
     finished: bool,
     picking: Option<PickState>,
+    seed_error: Option<f64>,
 }
 
 impl StagedFit {
@@ -398,6 +408,7 @@ impl StagedFit {
             step_elapsed_s: 0.0,
             finished: false,
             picking: None,
+            seed_error: None,
         };
         // Validate the problem once here so that workers never see a bad one from us.
         Evaluator::new(&fit.problem)?;
@@ -432,6 +443,11 @@ impl StagedFit {
     /// Generations of scheduled step `pos`.
     pub fn generations_of(&self, pos: usize) -> u32 {
         self.schedule[pos].generations.unwrap_or(self.config.ga.generations)
+    }
+    /// The seed genome's error in the current step's first generation, once it has ended
+    /// ([`StepResult::seed_error`]).
+    pub fn seed_error(&self) -> Option<f64> {
+        self.seed_error
     }
     pub fn is_finished(&self) -> bool {
         self.finished
@@ -522,6 +538,10 @@ impl StagedFit {
             let mut result = self.finish_step(order[0], errs[order[0]]);
             result.pick = Some(pick);
             return self.end_step(step_index, stats, result);
+        }
+        if self.generation == 0 && self.seeded() {
+            // `start_step` put the seed genome first.
+            self.seed_error = Some(errs[0]);
         }
         self.logbook.push(stats);
         self.update_hall_of_fame(&order, &errs);
@@ -618,6 +638,7 @@ impl StagedFit {
             evaluations: self.step_evaluations,
             elapsed_s: self.step_elapsed_s,
             pick: None,
+            seed_error: self.seed_error,
         }
     }
 
@@ -648,6 +669,11 @@ impl StagedFit {
         }
     }
 
+    /// Whether the current step starts from a seed genome (step (vi) with `walk.seed_genome`).
+    fn seeded(&self) -> bool {
+        self.schedule[self.pos].step == StepId::Walk && self.config.walk.as_ref().is_some_and(|w| w.seed_genome.is_some())
+    }
+
     /// The initial population of scheduled step `pos` (paper, step (ii)): inherited genes at
     /// their parent's value + U(−p, p), new genes uniform over the code.
     fn start_step(&mut self, pos: usize) {
@@ -655,6 +681,7 @@ impl StagedFit {
         self.generation = 0;
         self.step_evaluations = 0;
         self.step_elapsed_s = 0.0;
+        self.seed_error = None;
         self.logbook.clear();
         self.hall_of_fame.clear();
         let sched = self.schedule[pos].clone();
@@ -772,6 +799,7 @@ impl StagedFit {
             step_elapsed_s: self.step_elapsed_s,
             finished: self.finished,
             pick: self.picking.clone(),
+            seed_error: self.seed_error,
         }
     }
 
@@ -815,6 +843,7 @@ impl StagedFit {
         fit.step_evaluations = c.step_evaluations;
         fit.step_elapsed_s = c.step_elapsed_s;
         fit.finished = c.finished;
+        fit.seed_error = c.seed_error;
         Ok(fit)
     }
 }

@@ -528,6 +528,18 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     };
                     put_reliable(session, &progress_key, &report).await?;
                     c.set_work(format!("step {label} generation {generation}: best error {:.4}", stats.min));
+                    // Whether the seed genome walks on this network shows at once, not only in
+                    // the report at the step's end (a seed tuned on another network may not).
+                    let seed_error = match &adv {
+                        Advance::StepDone { result, .. } => result.seed_error,
+                        _ => fit.seed_error(),
+                    };
+                    if let (0, Some(e)) = (generation, seed_error) {
+                        tracing::info!(
+                            "step {label}: the seed genome (walk.seed_genome) scored error {e:.4} in generation 0 on this run's network (the generation's best {:.4})",
+                            stats.min
+                        );
+                    }
                 }
                 if fit.is_picking() {
                     let (n, w) = (fit.pending().len(), fit.problem().walk);
@@ -791,6 +803,7 @@ fn step_summary(fit: &StagedFit, r: &crate::engine::StepResult, run_id: &str) ->
         hall_of_fame: r.hall_of_fame.iter().map(|h| h.0).collect(),
         elapsed_s: r.elapsed_s,
         pick: r.pick.clone(),
+        seed_error: r.seed_error,
     }
 }
 
