@@ -1336,6 +1336,21 @@ mod tests {
         assert_child_of(&own, mirrored, |c| c.cpg.symmetric_legs = false);
     }
 
+    /// experiments/knee_shape_symmetric.toml (session 30) is symmetric_legs.toml but for its name
+    /// and knee_shape.toml's knee charge, which reaches step (vi)'s problem and not the
+    /// experiment's trials.
+    #[test]
+    fn the_knee_charge_on_the_mirrored_network_is_the_symmetric_legs_config_charged() {
+        let mirrored = config_file(include_str!("../experiments/symmetric_legs.toml"));
+        let charged = config_file(include_str!("../experiments/knee_shape_symmetric.toml"));
+        let p = charged.walk.ga_problem();
+        assert_eq!(
+            (charged.name.as_str(), charged.cpg.symmetric_legs, charged.walk.ga_knee_shape_m, p.knee_shape_m, charged.walk.problem(60.0).knee_shape_m),
+            ("knee_shape_symmetric", true, 10.0, 10.0, 0.0)
+        );
+        assert_child_of(&mirrored, charged, |c| c.walk.ga_knee_shape_m = 0.0);
+    }
+
     #[test]
     fn typo_is_named() {
         let bad = PAPER_TOML.replace("population = 500", "populaton = 500");
