@@ -539,7 +539,7 @@ impl StagedFit {
             result.pick = Some(pick);
             return self.end_step(step_index, stats, result);
         }
-        if self.generation == 0 && self.seeded() {
+        if self.generation == 0 && self.seed_genome().is_some() {
             // `start_step` put the seed genome first.
             self.seed_error = Some(errs[0]);
         }
@@ -669,9 +669,12 @@ impl StagedFit {
         }
     }
 
-    /// Whether the current step starts from a seed genome (step (vi) with `walk.seed_genome`).
-    fn seeded(&self) -> bool {
-        self.schedule[self.pos].step == StepId::Walk && self.config.walk.as_ref().is_some_and(|w| w.seed_genome.is_some())
+    /// The seed genome the current step starts from (step (vi) with `walk.seed_genome`; hex).
+    fn seed_genome(&self) -> Option<&str> {
+        match self.schedule[self.pos].step {
+            StepId::Walk => self.config.walk.as_ref().and_then(|w| w.seed_genome.as_deref()),
+            _ => None,
+        }
     }
 
     /// The initial population of scheduled step `pos` (paper, step (ii)): inherited genes at
@@ -709,7 +712,7 @@ impl StagedFit {
                 .collect();
             pop.push(Genome::from_codes(&codes, &self.coding));
         }
-        if let (StepId::Walk, Some(hex)) = (sched.step, self.config.walk.as_ref().and_then(|w| w.seed_genome.as_ref())) {
+        if let Some(hex) = self.seed_genome() {
             // Checked in `new`.
             if let Ok(codes) = seed_codes(hex, self.plan.genes.len(), &self.coding) {
                 pop[0] = Genome::from_codes(&codes, &self.coding);
