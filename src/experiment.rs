@@ -843,8 +843,9 @@ mod tests {
         let fit = biomim_ga::engine::StagedFit::new(e.fit_config(None).unwrap()).unwrap();
         let genomes: Vec<String> = (0..10).map(|i| fit.genome(i).to_hex()).collect();
         let all = evaluate_batch_while(fit.problem(), &genomes, || true).unwrap().expect("not stopped");
-        assert_eq!(all.len(), 10);
-        assert!(all.iter().all(|x| x.is_finite()));
+        assert_eq!(all.errors.len(), 10);
+        assert!(all.errors.iter().all(|x| x.is_finite()));
+        assert_eq!(all.simulated_s, None, "a fitting step walks no simulated time");
         let asked = std::cell::Cell::new(0);
         let two = evaluate_batch_while(fit.problem(), &genomes, || {
             asked.set(asked.get() + 1);
@@ -854,6 +855,33 @@ mod tests {
         assert_eq!(asked.get(), 3, "asked before each genome, and not after the no");
         let bad = evaluate_batch_while(fit.problem(), &["zz".to_string()], || true).unwrap_err();
         assert!(bad.contains("genome 0"), "{bad}");
+    }
+
+    /// A step-(vi) batch says the simulated seconds its trials walked (the watchdog's unit of
+    /// work): more than none, at most every trial's whole `trial_s`, and a batch's the sum of its
+    /// genomes' (each genome's trials alone, not the batch's so far).
+    #[test]
+    fn a_walk_batch_says_the_simulated_seconds_its_trials_walked() {
+        use biomim_ga::engine::StagedFit;
+        use biomim_ga::evaluation::evaluate_batch_while;
+        let (mut e, _, _) = Experiment::load(None).unwrap();
+        (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+        (e.walk.population, e.walk.generations, e.walk.ga_trial_s, e.walk.seed_genome) = (4, 1, 2.0, None);
+        let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+        while fit.current().label != "vi" {
+            for i in fit.pending() {
+                fit.record(i, 0.5 + i as f64 * 0.01);
+            }
+            fit.advance();
+        }
+        let w = fit.problem().walk.expect("step (vi) walks");
+        let trials = biomim_ga::walking::replica_trials(1.0, &w).len();
+        let genomes: Vec<String> = (0..4).map(|i| fit.genome(i).to_hex()).collect();
+        let walked = |g: &[String]| evaluate_batch_while(fit.problem(), g, || true).unwrap().expect("not stopped").simulated_s.expect("a walk says its seconds");
+        let all = walked(&genomes);
+        assert!(all > 0.0 && all <= (4 * trials) as f64 * 2.0, "{all} s walked by 4 genomes of {trials} trials of 2 s");
+        let each: f64 = genomes.chunks(1).map(walked).sum();
+        assert!((all - each).abs() < 1e-9, "{all} s in one batch, {each} s genome by genome");
     }
 
     /// `walk.seed_genome`: step (vi)'s first population starts with that genome (a 19-gene one

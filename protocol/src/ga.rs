@@ -727,6 +727,12 @@ pub struct EvalResult {
     pub batch_id: u64,
     pub worker: String,
     pub errors: Vec<f64>,
+    /// Step (vi): the simulated seconds the batch's trials walked in all, each until its fall or
+    /// its whole `trial_s`. The coordinator's watchdog learns a worker's speed from it, per
+    /// simulated second, and bounds a batch's time by the worst case, every trial walked to its
+    /// end. Absent for a fitting step and from a worker that predates it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simulated_s: Option<f64>,
 }
 
 impl Message for EvalResult {
@@ -736,6 +742,11 @@ impl Message for EvalResult {
         check_finite("errors", &self.errors)?;
         if self.errors.iter().any(|&e| e < 0.0) {
             return Err("an error is negative".into());
+        }
+        if let Some(s) = self.simulated_s {
+            if !(s.is_finite() && s >= 0.0) {
+                return Err(format!("simulated_s = {s} must be finite and at least 0"));
+            }
         }
         Ok(())
     }
@@ -966,6 +977,23 @@ mod walk_problem_tests {
         let empty = EvalRefusal { error: String::new(), ..r };
         assert!(crate::decode::<EvalRefusal>(&crate::encode(&empty)).is_err(), "an empty error is invalid");
         assert!(crate::decode::<EvalRefusal>(b"the worker is stopping").is_err(), "plain text is not a refusal");
+    }
+
+    /// A worker's answer says the simulated seconds it walked only for a walk (a fitting step's
+    /// JSON has no such key, and one from before it reads as none); seconds below 0 are refused
+    /// with their name (JSON has no infinite or NaN number: serde_json writes them as null, which
+    /// reads as none).
+    #[test]
+    fn an_answer_says_its_simulated_seconds_only_for_a_walk() {
+        let fitting = EvalResult { run_id: "r1".into(), batch_id: 3, worker: "w".into(), errors: vec![0.5, 0.25], simulated_s: None };
+        let bytes = crate::encode(&fitting);
+        assert!(!String::from_utf8_lossy(&bytes).contains("simulated_s"));
+        let walk = EvalResult { simulated_s: Some(361.5), ..fitting.clone() };
+        assert_eq!(crate::decode::<EvalResult>(&crate::encode(&walk)).unwrap().simulated_s, Some(361.5));
+        for bad in [-1.0, -1e-9] {
+            let e = crate::decode::<EvalResult>(&crate::encode(&EvalResult { simulated_s: Some(bad), ..fitting.clone() })).unwrap_err().to_string();
+            assert!(e.contains("simulated_s") && e.contains("ga.eval_result"), "{e}");
+        }
     }
 
     /// A problem written before the joint and solver options reads as that model: impulse

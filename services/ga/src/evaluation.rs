@@ -48,6 +48,8 @@ pub struct Evaluator {
     t2: Vec<f64>,
     weight: Vec<f64>,
     folded: Vec<Vec<f64>>,
+    /// Simulated seconds walked by the walk trials scored so far ([`Evaluator::simulated_s`]).
+    simulated_s: f64,
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -95,7 +97,7 @@ impl Evaluator {
         let t2 = target.iter().map(|t| t.iter().map(|x| x * x).sum()).collect();
         let weight = mean_sd.iter().map(|sd| 1.0 / (sd * sd)).collect();
         let folded = vec![vec![0.0; SAMPLES]; plan.joints.len()];
-        Ok(Self { plan, problem: problem.clone(), target, mean_sd, params: Vec::new(), samples, target2, t2, weight, folded })
+        Ok(Self { plan, problem: problem.clone(), target, mean_sd, params: Vec::new(), samples, target2, t2, weight, folded, simulated_s: 0.0 })
     }
 
     pub fn genes(&self) -> usize {
@@ -111,6 +113,12 @@ impl Evaluator {
         let mut out = Vec::new();
         self.plan.apply(&self.problem.base_params, values, &mut out);
         out
+    }
+
+    /// Simulated seconds the walk trials scored so far have walked (0 for a fitting step, which
+    /// simulates no physics).
+    pub fn simulated_s(&self) -> f64 {
+        self.simulated_s
     }
 
     /// Error E of the network with these decoded gene values.
@@ -164,7 +172,8 @@ impl Evaluator {
             return Err(EvalError::Genes { found: values.len(), expected: self.plan.genes.len(), step: self.plan.step.roman() });
         }
         if let Some(w) = &self.problem.walk {
-            let e = crate::walking::score(&self.problem, w, values).map_err(|e| EvalError::Problem(e.to_string()))?;
+            let (e, simulated_s) = crate::walking::score(&self.problem, w, values).map_err(|e| EvalError::Problem(e.to_string()))?;
+            self.simulated_s += simulated_s;
             return Ok((e, 0));
         }
         let mut params = std::mem::take(&mut self.params);
@@ -266,7 +275,7 @@ impl Evaluator {
 /// before each genome and returns `Ok(None)` when it says no: a worker shutting down stops
 /// within one genome, not one batch (a batch of step-(vi) walkers that stay up takes tens of
 /// seconds), and its coordinator re-queues what was not answered, so nothing is lost.
-pub fn evaluate_batch_while(problem: &EvalProblem, genomes: &[String], go: impl Fn() -> bool) -> Result<Option<Vec<f64>>, String> {
+pub fn evaluate_batch_while(problem: &EvalProblem, genomes: &[String], go: impl Fn() -> bool) -> Result<Option<Scored>, String> {
     let mut ev = Evaluator::new(problem).map_err(|e| e.to_string())?;
     let coding = crate::genome::Coding { bits: problem.bits, range: problem.range };
     let bits = ev.plan.bits(problem.bits);
@@ -284,7 +293,15 @@ pub fn evaluate_batch_while(problem: &EvalProblem, genomes: &[String], go: impl 
         }
         out.push(e);
     }
-    Ok(Some(out))
+    Ok(Some(Scored { errors: out, simulated_s: problem.walk.is_some().then(|| ev.simulated_s()) }))
+}
+
+/// A batch's errors, in its genomes' order, and for a walk step the simulated seconds its
+/// trials walked in all (`EvalResult::simulated_s`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scored {
+    pub errors: Vec<f64>,
+    pub simulated_s: Option<f64>,
 }
 
 fn resample_sd(sd: &[f64]) -> Vec<f64> {

@@ -9,7 +9,7 @@
 //! is the same whoever computed it.
 
 use crate::engine::{Advance, StagedFit};
-use crate::evaluation::evaluate_batch_while;
+use crate::evaluation::{evaluate_batch_while, Scored};
 use anyhow::{anyhow, Result};
 use biomim_protocol::ga::{EvalBatch, EvalProblem, EvalRefusal, EvalResult, GenerationReport, Refusal, RunSummary, StepSummary};
 use biomim_protocol::{decode, encode, keys, ENCODING_JSON};
@@ -79,12 +79,12 @@ pub async fn run_worker(ctx: ServiceCtx, shutdown: Shutdown, opts: WorkerOptions
                             .reply_err(refusal(batch.batch_id, Refusal::Stopping, format!("{reply_key}: the worker is stopping: batch {} not finished", batch.batch_id)))
                             .wait();
                     }
-                    Ok(Ok(Some(mut errors))) => {
+                    Ok(Ok(Some(Scored { mut errors, simulated_s }))) => {
                         if negative {
                             errors.iter_mut().for_each(|e| *e = -1.0);
                         }
                         counters.handled();
-                        let reply = EvalResult { run_id: batch.run_id, batch_id: batch.batch_id, worker: instance.clone(), errors };
+                        let reply = EvalResult { run_id: batch.run_id, batch_id: batch.batch_id, worker: instance.clone(), errors, simulated_s };
                         if let Err(e) = query.reply(reply_key.as_str(), encode(&reply)).encoding(ENCODING_JSON).express(true).wait() {
                             tracing::warn!("reply to batch {}: {e}", batch.batch_id);
                         }
@@ -209,14 +209,39 @@ struct InFlight {
     /// The step and generation the genome indices belong to.
     step: usize,
     generation: u32,
-    /// Trials each genome of the batch walks (1 for a fitting step): the watchdog's unit of work.
+    /// Trials each genome of the batch walks (1 for a fitting step).
     trials: usize,
+    /// Step (vi): the simulated seconds of one trial (`walk.trial_s`), which a trial walks at
+    /// most; `None` for a fitting step.
+    trial_s: Option<f64>,
 }
 
 impl InFlight {
-    /// The batch's work in the watchdog's unit: genome-trials.
-    fn trials(&self) -> f64 {
-        (self.indices.len().max(1) * self.trials.max(1)) as f64
+    /// The most work the batch can be, in the watchdog's unit: evaluations for a fitting step
+    /// (each costs the same), simulated seconds for a walk (every trial walked to its end).
+    fn work_bound(&self) -> f64 {
+        let genome_trials = (self.indices.len().max(1) * self.trials.max(1)) as f64;
+        genome_trials * self.trial_s.unwrap_or(1.0)
+    }
+
+    /// The work its answer says it was: a walk's simulated seconds walked, when the worker says
+    /// them (`EvalResult::simulated_s`); else the bound, which a fitting batch always is.
+    fn work_done(&self, simulated_s: Option<f64>) -> f64 {
+        match (self.trial_s, simulated_s) {
+            (Some(_), Some(s)) => s,
+            _ => self.work_bound(),
+        }
+    }
+
+    /// How many times the cost so measured the batch may take: a fitting batch's work is what
+    /// it is and its cost is a mean ([`SLACK`]); a walk's bound is already its worst case
+    /// ([`WALK_SLACK`]).
+    fn slack(&self) -> f64 {
+        if self.trial_s.is_some() {
+            WALK_SLACK
+        } else {
+            SLACK
+        }
     }
 }
 
@@ -224,15 +249,24 @@ impl InFlight {
 ///
 /// A worker evaluates its batches one at a time in arrival order, and up to `in_flight` wait
 /// there, so a batch's clock starts when its worker could start it: at the answer to the batch
-/// ahead of it, or at its sending if none is ahead. Timing from the sending instead re-sent
+/// ahead of it, or at its sending if none is ahead, or when the batch ahead timed out (else the
+/// one queued behind a slow batch timed out with it, half a second later, as in session 30's
+/// default run, having waited its whole limit behind it). Timing from the sending instead re-sent
 /// batches that were merely queued: in free-mode step (vi) on two workers, where a batch of 25
 /// genomes walks up to 3 × 60 s of simulated time, batches timed out at 60 s and were computed
 /// twice (4 in session 7's long free generations; in session 8 a resume near the step's end made
 /// no progress for 12 minutes, every batch re-sent). And a batch of walkers that all walk the whole trial
 /// takes longer than one whose genomes fall at once, so the limit also grows with the cost per
-/// trial measured on recent answers: `max(batch_timeout, SLACK × cost × genomes × trials)`. Per
-/// trial, not per genome, so that step (vi)'s final pick, whose genomes walk 21 trials against
-/// the generations' 3, is timed from what the generations measured.
+/// unit of work measured on recent answers. A fitting step's unit is an evaluation, and the
+/// limit `max(batch_timeout, SLACK × cost × genomes)`. Step (vi)'s unit is a simulated second:
+/// its workers say how many their batch walked, and the limit is `max(batch_timeout, WALK_SLACK
+/// × cost × genomes × trials × trial_s)`, the worst case, every trial walked to its end. A cost
+/// per trial instead (sessions 16–30) was learnt in generation 0, whose genomes mostly fall in
+/// a second or two, and the next generation's batches of walkers outlasted it: in session 30's
+/// default run two batches of 25 genomes of 7 trials took 85 and 91 s against a limit of 60 s
+/// and were re-queued. Per trial (and per second), not per genome, so that step (vi)'s final
+/// pick, whose genomes walk 21 trials against the generations' 3, is timed from what the
+/// generations measured.
 #[derive(Debug, Default)]
 struct Watchdog {
     /// Each worker's last answer (any outcome).
@@ -241,54 +275,78 @@ struct Watchdog {
     costs: VecDeque<f64>,
     /// Workers whose batch timed out and that have not answered since: sent nothing more.
     suspect: BTreeSet<String>,
+    /// Each worker's last batch timed out, when it was: the clock of the batch behind it starts
+    /// no earlier.
+    last_timeout: BTreeMap<String, Instant>,
 }
 
 /// The watchdog's costs as `watchdog.json` keeps them ([`Watchdog::memo`]).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct WatchdogMemo {
     step_index: usize,
-    /// Seconds per genome-trial of the last answered batches.
+    /// Seconds per unit of work of the last answered batches ([`Watchdog::costs`]).
     costs: Vec<f64>,
+    /// Whether the unit is a simulated second (step (vi)); a memo without it is of sessions
+    /// 16–30, whose walk costs were per genome-trial, and teaches a walk step nothing.
+    #[serde(default)]
+    per_simulated_s: bool,
 }
 
 /// The watchdog's file in the run folder.
 const WATCHDOG_FILE: &str = "watchdog.json";
 
-/// How many times the measured cost a batch may take before it counts as lost.
+/// How many times the measured cost a fitting batch may take before it counts as lost.
 const SLACK: f64 = 4.0;
+/// The same for a walk batch, whose limit is from its worst case already: twice, for the
+/// machine's speed (a second job on its cores halves it).
+const WALK_SLACK: f64 = 2.0;
 /// Answers the cost estimate remembers (its maximum is taken).
 const COSTS_KEPT: usize = 16;
 
 impl Watchdog {
-    /// When batch `b`'s clock started: its worker's last answer, if that came after its sending.
+    /// When batch `b`'s clock started: its sending, its worker's last answer or the time out of
+    /// the batch ahead of it, whichever came last.
     fn clock_start(&self, b: &InFlight) -> Instant {
-        self.last_answer.get(&b.worker).map_or(b.sent, |&t| t.max(b.sent))
+        [self.last_answer.get(&b.worker), self.last_timeout.get(&b.worker)].into_iter().flatten().fold(b.sent, |s, &t| s.max(t))
     }
 
-    /// The limit of a batch of `trials` genome-trials ([`InFlight::trials`]).
-    fn limit(&self, floor: Duration, trials: f64) -> Duration {
+    /// The limit of batch `b`: `b.slack()` times the largest recent cost times its work bound.
+    fn limit(&self, floor: Duration, b: &InFlight) -> Duration {
         let cost = self.costs.iter().copied().fold(0.0, f64::max);
-        floor.max(Duration::from_secs_f64(SLACK * cost * trials))
+        floor.max(Duration::from_secs_f64(b.slack() * cost * b.work_bound()))
     }
 
-    /// Worker `w` answered batch `b` (or an earlier one, late) now.
-    fn answered(&mut self, w: &str, b: Option<&InFlight>, ok: bool) {
+    /// Worker `w` answered batch `b` (or an earlier one, late) now: `done` is `Some` with the
+    /// simulated seconds its trials walked if it answered with errors (`None` inside for a
+    /// fitting batch), `None` if it failed.
+    fn answered(&mut self, w: &str, b: Option<&InFlight>, done: Option<Option<f64>>) {
         let now = Instant::now();
-        if let (Some(b), true) = (b, ok) {
-            let cost = (now - self.clock_start(b)).as_secs_f64() / b.trials();
-            self.costs.push_back(cost);
-            if self.costs.len() > COSTS_KEPT {
-                self.costs.pop_front();
+        if let (Some(b), Some(simulated_s)) = (b, done) {
+            let work = b.work_done(simulated_s);
+            // A batch that walked no simulated time at all (every trial down at its start) says
+            // nothing about the worker's speed per second.
+            if work > 0.0 && work.is_finite() {
+                self.costs.push_back((now - self.clock_start(b)).as_secs_f64() / work);
+                if self.costs.len() > COSTS_KEPT {
+                    self.costs.pop_front();
+                }
             }
         }
         self.last_answer.insert(w.to_string(), now);
         self.suspect.remove(w);
     }
 
+    /// Batch `b` of worker `b.worker` timed out now: the worker gets no more batches until it
+    /// answers, and the batch behind it starts its clock now.
+    fn timed_out(&mut self, b: &InFlight) {
+        self.suspect.insert(b.worker.clone());
+        self.last_timeout.insert(b.worker.clone(), Instant::now());
+    }
+
     /// What the watchdog has learned, for `watchdog.json` beside the checkpoint: the cost of a
     /// trial of the step in progress.
     fn memo(&self, fit: &StagedFit) -> WatchdogMemo {
-        WatchdogMemo { step_index: fit.step_index(), costs: self.costs.iter().copied().collect() }
+        WatchdogMemo { step_index: fit.step_index(), costs: self.costs.iter().copied().collect(), per_simulated_s: fit.problem().walk.is_some() }
     }
 
     /// A watchdog that knows `memo`'s costs if they are of the step `fit` is in:
@@ -297,7 +355,7 @@ impl Watchdog {
     /// it, its first four batches were re-queued after 60 s, session 16).
     fn resumed(memo: WatchdogMemo, fit: &StagedFit) -> Watchdog {
         let mut w = Watchdog::default();
-        if memo.step_index == fit.step_index() {
+        if memo.step_index == fit.step_index() && memo.per_simulated_s == fit.problem().walk.is_some() {
             let kept: Vec<f64> = memo.costs.into_iter().filter(|c| c.is_finite() && *c >= 0.0).collect();
             w.costs = kept[kept.len().saturating_sub(COSTS_KEPT)..].iter().copied().collect();
         }
@@ -307,6 +365,7 @@ impl Watchdog {
     /// Worker `w` left or joined: nothing it did before counts.
     fn forget(&mut self, w: &str) {
         self.last_answer.remove(w);
+        self.last_timeout.remove(w);
         self.suspect.remove(w);
     }
 
@@ -318,7 +377,7 @@ impl Watchdog {
             .filter_map(|id| in_flight.get(id).map(|b| (*id, b)))
             .filter_map(|(id, b)| {
                 let waited = now - self.clock_start(b);
-                (waited > self.limit(floor, b.trials())).then_some((id, waited))
+                (waited > self.limit(floor, b)).then_some((id, waited))
             })
             .collect()
     }
@@ -408,7 +467,9 @@ impl Dispatcher<'_> {
                 };
                 self.busy.entry(w.clone()).or_default().insert(batch_id);
                 let trials = trials_per_genome(fit.problem());
-                self.in_flight.insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now(), step: fit.step_index(), generation: fit.generation(), trials });
+                let trial_s = fit.problem().walk.map(|w| w.trial_s);
+                self.in_flight
+                    .insert(batch_id, InFlight { indices, worker: w.clone(), sent: Instant::now(), step: fit.step_index(), generation: fit.generation(), trials, trial_s });
                 let (tx, key, timeout, w) = (self.tx.clone(), keys::ga_worker_eval(w), QUERY_BACKSTOP, w.clone());
                 let sent = send_to_worker(self.session, &key, encode(&batch), timeout);
                 tokio::spawn(async move {
@@ -586,7 +647,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 // A late answer, for a batch already re-queued: its time teaches the watchdog
                 // the cost all the same, and its errors count if its generation is current.
                 let late = if flight.is_none() { d.timed_out.remove(&batch_id) } else { None };
-                d.watchdog.answered(&worker, flight.as_ref().or(late.as_ref()), result.is_ok());
+                d.watchdog.answered(&worker, flight.as_ref().or(late.as_ref()), result.as_ref().ok().map(|r| r.simulated_s));
                 // A late answer of a generation already done, or of a batch never sent, has
                 // nothing to record (the worker lives: it gets work again). A late one's
                 // genomes are back in the queue already: they are not re-queued again.
@@ -670,18 +731,19 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     let w = flight.worker.clone();
                     tracing::warn!(
                         batch_id = id,
-                        "batch re-queued: no answer from {w} {:.2} s after it could start the batch (limit {:.2} s for {} genomes of {} trials); no more batches to {w} until it answers",
+                        "batch re-queued: no answer from {w} {:.2} s after it could start the batch (limit {:.2} s for {} genomes of {} trials{}); no more batches to {w} until it answers",
                         waited.as_secs_f64(),
-                        d.watchdog.limit(opts.batch_timeout, flight.trials()).as_secs_f64(),
+                        d.watchdog.limit(opts.batch_timeout, &flight).as_secs_f64(),
                         flight.indices.len(),
-                        flight.trials
+                        flight.trials,
+                        flight.trial_s.map_or(String::new(), |_| format!(", at most {:.0} simulated s", flight.work_bound()))
                     );
                     c.reject(&keys::ga_worker_eval(&w), &format!("batch {id} unanswered after {:.2} s: re-queued", waited.as_secs_f64()));
                     if let Some(b) = d.busy.get_mut(&w) {
                         b.remove(&id);
                     }
                     d.has_problem.remove(&w);
-                    d.watchdog.suspect.insert(w);
+                    d.watchdog.timed_out(&flight);
                     requeue(&mut queue, flight.indices.clone());
                     d.timed_out.insert(id, flight);
                 }
@@ -811,30 +873,104 @@ fn step_summary(fit: &StagedFit, r: &crate::engine::StepResult, run_id: &str) ->
 mod tests {
     use super::*;
 
+    /// A batch of `genomes` genomes of `trials` trials (of `trial_s` simulated seconds each, for
+    /// a walk) sent to `w` `ago` before now.
+    fn batch(w: &str, genomes: usize, trials: usize, trial_s: Option<f64>, ago: Duration) -> InFlight {
+        InFlight { indices: vec![0; genomes], worker: w.into(), sent: Instant::now() - ago, step: 5, generation: 1, trials, trial_s }
+    }
+
+    /// Within `tol` of `want` seconds (the watchdog reads the clock itself).
+    fn near(d: Duration, want: f64, tol: f64) -> bool {
+        (d.as_secs_f64() - want).abs() <= tol
+    }
+
     /// A resumed coordinator's watchdog knows the costs its run had measured, if they are of the
-    /// step the fit is in, so its batch limits are the run's; a memo of another step teaches it
-    /// nothing; bad costs are dropped, and at most the last [`COSTS_KEPT`] are kept. Costs are per
-    /// genome-trial: a batch of genomes that walk 7 times the trials gets 7 times the limit.
+    /// step the fit is in and in its unit, so its batch limits are the run's; a memo of another
+    /// step teaches it nothing, nor one of a walk step's simulated seconds in a fitting step (or
+    /// one without the unit, of sessions 16-30, in a walk step); bad costs are dropped, and at
+    /// most the last [`COSTS_KEPT`] are kept. A fitting step's costs are per evaluation.
     #[test]
     fn a_resumed_watchdog_knows_the_costs_of_its_step() {
         let fit = crate::engine::StagedFit::new(test_config()).unwrap();
         let floor = Duration::from_secs(60);
+        let b = batch("w", 25, 1, None, Duration::ZERO);
         let mut w = Watchdog::default();
-        assert_eq!(w.limit(floor, 75.0), floor, "nothing measured: the floor");
+        assert_eq!(w.limit(floor, &b), floor, "nothing measured: the floor");
         w.costs.extend([2.0, 3.0]);
         let memo = w.memo(&fit);
-        assert_eq!(memo.step_index, 0);
+        assert_eq!((memo.step_index, memo.per_simulated_s), (0, false));
         let back: WatchdogMemo = serde_json::from_slice(&serde_json::to_vec(&memo).unwrap()).unwrap();
         let r = Watchdog::resumed(back.clone(), &fit);
-        assert_eq!(r.limit(floor, 75.0), Duration::from_secs_f64(SLACK * 3.0 * 75.0), "the run's limit: 4 × 3 s × 25 genomes × 3 trials");
-        assert_eq!(r.limit(floor, 525.0), Duration::from_secs_f64(SLACK * 3.0 * 525.0), "the pick's 21 trials: 7 times the limit");
-        assert_eq!(Watchdog::resumed(WatchdogMemo { step_index: 1, ..back.clone() }, &fit).limit(floor, 75.0), floor, "another step's costs");
+        assert_eq!(r.limit(floor, &b), Duration::from_secs_f64(SLACK * 3.0 * 25.0), "the run's limit: 4 × 3 s × 25 genomes");
+        assert_eq!(Watchdog::resumed(WatchdogMemo { step_index: 1, ..back.clone() }, &fit).limit(floor, &b), floor, "another step's costs");
+        assert_eq!(Watchdog::resumed(WatchdogMemo { per_simulated_s: true, ..back.clone() }, &fit).limit(floor, &b), floor, "a walk's costs");
+        let old: WatchdogMemo = serde_json::from_str(r#"{"step_index": 0, "costs": [2.0, 3.0]}"#).unwrap();
+        assert_eq!(old, back, "a memo of sessions 16-30: costs per evaluation (per genome-trial in a walk step)");
         let many = WatchdogMemo { costs: (0..40).map(|i| i as f64).chain([f64::NAN, -1.0]).collect(), ..back };
         let r = Watchdog::resumed(many, &fit);
         assert_eq!(r.costs.len(), COSTS_KEPT);
         assert_eq!((r.costs.front(), r.costs.back()), (Some(&24.0), Some(&39.0)), "the last 16 finite, non-negative costs");
-        let batch = InFlight { indices: vec![0; 25], worker: "w".into(), sent: Instant::now(), step: 5, generation: 0, trials: 21 };
-        assert_eq!(batch.trials(), 525.0);
+    }
+
+    /// Step (vi)'s limit is its worst case measured in simulated seconds: a batch of 25 genomes
+    /// of 7 trials of 60 s walks at most 10,500 s. Answered in 10 s having walked 1,050 of them
+    /// (generation 0's genomes fall early), it teaches 10/1,050 s per simulated second, and a
+    /// batch like it, which may walk all 10,500, gets 2 × 100 s. A cost per genome-trial (the
+    /// watchdog of sessions 16-30) gave 4 × 10 s and the floor of 60 s, and generation 1's
+    /// batches of walkers, 85 and 91 s long, were re-queued (session 30's default run). The
+    /// final pick's 35 trials a genome get 5 times the limit; a worker that does not say the
+    /// seconds walked counts as having walked them all; a batch that walked none teaches nothing.
+    #[test]
+    fn a_walk_batch_is_given_its_worst_case_from_the_seconds_walked() {
+        let floor = Duration::from_secs(60);
+        let answered = |b: &InFlight, simulated_s: Option<f64>| {
+            let mut w = Watchdog::default();
+            w.answered("w", Some(b), Some(simulated_s));
+            w
+        };
+        let first = batch("w", 25, 7, Some(60.0), Duration::from_secs(10));
+        assert_eq!(first.work_bound(), 10_500.0);
+        let next = batch("w", 25, 7, Some(60.0), Duration::ZERO);
+        let w = answered(&first, Some(1_050.0));
+        assert!(near(w.limit(floor, &next), WALK_SLACK * 100.0, 0.5), "{:?}", w.limit(floor, &next));
+        let pick = batch("w", 25, 35, Some(60.0), Duration::ZERO);
+        assert!(near(w.limit(floor, &pick), 5.0 * WALK_SLACK * 100.0, 2.5), "{:?}", w.limit(floor, &pick));
+        let walked_all = answered(&first, Some(10_500.0));
+        assert_eq!(walked_all.limit(floor, &next), floor, "2 × 10 s: the floor");
+        let unsaid = answered(&first, None);
+        assert_eq!(unsaid.limit(floor, &next), floor, "counted as all 10,500 s walked");
+        let none = answered(&first, Some(0.0));
+        assert!(none.costs.is_empty(), "no seconds walked: no cost");
+        assert!(none.last_answer.contains_key("w"), "but an answer all the same");
+        // A fitting batch: per evaluation, 4 times.
+        let fitting = answered(&batch("w", 25, 1, None, Duration::from_secs(20)), None);
+        assert!(near(fitting.limit(Duration::ZERO, &batch("w", 50, 1, None, Duration::ZERO)), SLACK * 40.0, 0.5));
+        // A failed answer teaches nothing.
+        let mut failed = Watchdog::default();
+        failed.answered("w", Some(&first), None);
+        assert!(failed.costs.is_empty());
+    }
+
+    /// The batch queued behind one that timed out starts its clock at that time out: it was
+    /// waiting behind the slow batch, not being computed. Before, both timed out together (in
+    /// session 30's default run, 0.5 s apart). A worker that answers, or joins again, starts clean.
+    #[test]
+    fn the_batch_behind_a_timed_out_one_starts_its_clock_then() {
+        let floor = Duration::from_secs(60);
+        let mut in_flight: BTreeMap<u64, InFlight> = BTreeMap::new();
+        in_flight.insert(1, batch("w", 25, 7, Some(60.0), Duration::from_secs(61)));
+        in_flight.insert(2, batch("w", 25, 7, Some(60.0), Duration::from_secs(61)));
+        let busy: BTreeMap<String, BTreeSet<u64>> = [("w".to_string(), BTreeSet::from([1, 2]))].into();
+        let mut w = Watchdog::default();
+        let out = w.expired(&in_flight, &busy, floor);
+        assert_eq!(out.iter().map(|e| e.0).collect::<Vec<_>>(), vec![1], "the worker's oldest only");
+        let b1 = in_flight.remove(&1).unwrap();
+        w.timed_out(&b1);
+        let busy: BTreeMap<String, BTreeSet<u64>> = [("w".to_string(), BTreeSet::from([2]))].into();
+        assert!(w.expired(&in_flight, &busy, floor).is_empty(), "batch 2's clock started at batch 1's time out");
+        assert!(w.suspect.contains("w"));
+        w.forget("w");
+        assert_eq!(w.expired(&in_flight, &busy, floor).len(), 1, "a worker that joins again: from the sending");
     }
 
     /// A small fit of the embedded gait data (steps (i)–(v), no step (vi)).

@@ -211,15 +211,16 @@ impl WalkTuning {
 /// `heading_m_per_rad` and `path_m_per_m`, Δψ the range the pelvis' heading swung over in the
 /// trial (`TrialMetrics::heading_range_rad`; charged to trials that end upright, at most their
 /// 10·u) and s the farthest the pelvis strayed sideways from its line (`sideways_max_m`)
-/// ([`trial_credit`]).
-pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, String> {
+/// ([`trial_credit`]). Returned with the simulated seconds its trials walked (each until its fall,
+/// or its whole `trial_s`): the work the coordinator's watchdog measures a worker's speed by.
+pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<(f64, f64), String> {
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
     // The knees are traced only where they are charged: without the term every trial runs as
     // it did before the option.
     let knee_data = if w.knee_shape_m > 0.0 { Some(&p.targets.signal("knee_flexion").map_err(|e| format!("walk.knee_shape_m: {e}"))?.mean_deg) } else { None };
-    let mut credit = 0.0;
+    let (mut credit, mut simulated_s) = (0.0, 0.0);
     let trials = replica_trials(t.initial_speed, w);
     for (speed, slope_deg) in &trials {
         let mut cfg = t.trial(w, p.settings.dt_s, posture);
@@ -234,8 +235,9 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<f64, St
         .map_err(|e| e.to_string())?;
         let r = knee_data.map_or(1.0, |d| knees.correlation(d));
         credit += trial_credit_with_knees(&m, r, Charges::of(w));
+        simulated_s += m.time_s;
     }
-    Ok(1.0 / (1.0 + credit / trials.len() as f64))
+    Ok((1.0 / (1.0 + credit / trials.len() as f64), simulated_s))
 }
 
 /// A trial's knee angles and foot contacts, tick by tick, for the knee shape's charge.
