@@ -211,6 +211,12 @@ fn fresh_walk_trials_and_the_final_pick_score_alike_on_two_workers_and_one() {
     assert_eq!((&va["best_genome"], &va["logbook"], &va["pick"]), (&vb["best_genome"], &vb["logbook"], &vb["pick"]), "two workers differ from one\n{}", logs());
     assert_eq!(best_genomes(&a), best_genomes(&b));
     assert_eq!(a["summary"]["evaluations"], b["summary"]["evaluations"]);
+    // The worker processes said the simulated seconds their batches walked (the watchdog's
+    // unit in step (vi)): at most every trial of every evaluation walked to its 2 s end.
+    let said = coord.stderr().lines().find(|l| l.contains("the workers walked")).map(str::to_string).unwrap_or_else(|| panic!("no seconds walked\n{}", logs()));
+    let walked: f64 = said.split("walked ").nth(1).and_then(|r| r.split(' ').next()).and_then(|x| x.parse().ok()).unwrap_or_else(|| panic!("{said}"));
+    let trials = 30.0 * (3.0 + 2.0 + 2.0) + n as f64 * (5.0 + 2.0 + 12.0);
+    assert!(walked > 0.0 && walked <= trials * 2.0 + 0.5, "{walked} simulated s of at most {trials} trials of 2 s: {said}");
     // zenoh-cli got step (vi)'s summary with the pick the run folder has.
     cli.stop(Duration::from_secs(30));
     let summaries: Vec<serde_json::Value> = cli

@@ -532,6 +532,9 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
     // Time the coordinator spends between generations (report, breeding, checkpoint): the serial
     // part of a distributed run.
     let mut between_generations = Duration::ZERO;
+    // Simulated seconds the workers' answers walked in the step in progress, since this
+    // coordinator started it (or resumed into it): how fast the physics runs in the loop.
+    let (mut walked_s, mut t_step) = (0.0, Instant::now());
     let mut steps: Vec<StepSummary> = fit.results().iter().map(|r| step_summary(&fit, r, &opts.run_id)).collect();
     let t_run = Instant::now();
     let mut t_gen = Instant::now();
@@ -614,8 +617,17 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                     if let Some(line) = result.pick.as_ref().and_then(|p| p.summary()) {
                         tracing::info!("step {} final pick: {line}", s.label);
                     }
+                    if walked_s > 0.0 {
+                        let t = t_step.elapsed().as_secs_f64();
+                        tracing::info!(
+                            "step {}: the workers walked {walked_s:.0} simulated s in the {t:.0} s this coordinator ran the step ({:.1} simulated s a second)",
+                            s.label,
+                            walked_s / t.max(1e-9)
+                        );
+                    }
                     put_reliable(session, &step_key, &s).await?;
                     steps.push(s);
+                    (walked_s, t_step) = (0.0, Instant::now());
                 }
                 write_json_atomic(&checkpoint_path, &fit.checkpoint())?;
                 if step_done {
@@ -657,6 +669,7 @@ pub async fn run_coordinator(ctx: &ServiceCtx, mut fit: StagedFit, opts: &Coordi
                 match result {
                     Ok(r) if r.errors.len() == flight.indices.len() && r.run_id == opts.run_id => {
                         c.handled();
+                        walked_s += r.simulated_s.unwrap_or(0.0);
                         *answered.entry(worker.clone()).or_default() += 1;
                         let fresh = flight.indices.iter().zip(&r.errors).filter(|&(&i, &e)| fit.record(i, e)).count();
                         if is_late {
