@@ -181,6 +181,14 @@ pub struct WalkConfig {
     /// none, every run before the option).
     #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub ga_knee_shape_m: f64,
+    /// A step-(vi) trial that ends upright loses up to this much credit as its knees swing
+    /// through another range than the gait data's: G · ḡ, ḡ the mean over its two knees of
+    /// |range − the data's| / the data's (at most 1), with the heading's and the shape's charges
+    /// at most its completion credit, m (`WalkProblem::knee_range_m`,
+    /// `biomim_ga::walking::trial_credit_with_knees`; absent or 0: none, every run before the
+    /// option).
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
+    pub ga_knee_range_m: f64,
     /// The balance layer measures in the pelvis' heading frame rather than the world's (free
     /// mode; absent: the world's).
     #[serde(default)]
@@ -303,6 +311,7 @@ impl WalkConfig {
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
             knee_shape_m: 0.0,
+            knee_range_m: 0.0,
             slope_lean: self.slope_lean,
             stance_feed: self.stance_feed,
             phase_reset: self.phase_reset,
@@ -321,6 +330,7 @@ impl WalkConfig {
             heading_m_per_rad: self.ga_heading_m_per_rad,
             path_m_per_m: self.ga_path_m_per_m,
             knee_shape_m: self.ga_knee_shape_m,
+            knee_range_m: self.ga_knee_range_m,
             ..self.problem(self.ga_trial_s)
         }
     }
@@ -390,6 +400,7 @@ impl Experiment {
         biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
         biomim_protocol::ga::check_path_weight("walk.ga_path_m_per_m", self.walk.ga_path_m_per_m)?;
         biomim_protocol::ga::check_knee_shape_weight("walk.ga_knee_shape_m", self.walk.ga_knee_shape_m)?;
+        biomim_protocol::ga::check_knee_shape_weight("walk.ga_knee_range_m", self.walk.ga_knee_range_m)?;
         biomim_protocol::ga::check_slope_lean("walk.slope_lean", self.walk.slope_lean)?;
         for (i, &deg) in self.walk.slopes_deg.iter().enumerate() {
             biomim_protocol::ga::check_slope_deg(&format!("walk.slopes_deg[{i}]"), deg)?;
@@ -1377,6 +1388,25 @@ mod tests {
             ("knee_shape_symmetric", true, 10.0, 10.0, 0.0)
         );
         assert_child_of(&mirrored, charged, |c| c.walk.ga_knee_shape_m = 0.0);
+    }
+
+    /// `experiments/knee_range_symmetric.toml` is `knee_shape_symmetric.toml` with the knees'
+    /// range charged too (session 31), in step (vi)'s problem only, not the walking
+    /// experiment's trials; a weight out of [0, 100] m is named.
+    #[test]
+    fn the_knee_range_charge_is_the_knee_charged_mirrored_config_with_the_range() {
+        let shape = config_file(include_str!("../experiments/knee_shape_symmetric.toml"));
+        let range = config_file(include_str!("../experiments/knee_range_symmetric.toml"));
+        let p = range.walk.ga_problem();
+        assert_eq!(
+            (range.name.as_str(), range.walk.ga_knee_range_m, p.knee_range_m, p.knee_shape_m, range.walk.problem(60.0).knee_range_m),
+            ("knee_range_symmetric", 10.0, 10.0, 10.0, 0.0)
+        );
+        assert_eq!((shape.walk.ga_knee_range_m, shape.walk.ga_problem().knee_range_m), (0.0, 0.0), "none before it");
+        let mut bad = range.clone();
+        bad.walk.ga_knee_range_m = -1.0;
+        assert_eq!(bad.check().unwrap_err(), "walk.ga_knee_range_m = -1 must be in [0, 100] m");
+        assert_child_of(&shape, range, |c| c.walk.ga_knee_range_m = 0.0);
     }
 
     #[test]

@@ -237,6 +237,15 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
             } else {
                 String::new()
             };
+            let knees = if w.ga_knee_range_m > 0.0 {
+                format!(
+                    "{knees}, a trial that ends upright losing {} m × g of credit, g its knees' gap |range − the data's| / the data's (at most 1) from {} s on (with the heading's and the shape's, at most its completion credit)",
+                    w.ga_knee_range_m,
+                    biomim_physics::stride::COMPARE_FROM_S
+                )
+            } else {
+                knees
+            };
             let seed = w.ga_seed.map(|s| format!(" on its own seed {s} (`walk.ga_seed`)")).unwrap_or_default();
             let source = format!("GA step (vi){seed}{note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}{knees}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)

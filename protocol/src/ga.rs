@@ -444,6 +444,12 @@ pub struct WalkProblem {
     /// the data's (docs/walker.md, "The walk against the gait data").
     #[serde(default, skip_serializing_if = "is_zero")]
     pub knee_shape_m: f64,
+    /// Step (vi): a trial that ends upright loses up to this much credit, m, as its knees swing
+    /// through another range than the gait data's: G · ḡ, ḡ the mean over both knees of |R − R_d|
+    /// / R_d at most 1 (`biomim_ga::walking::trial_credit_with_knees`; absent or 0: none, every
+    /// run before the option). The shape's charge is blind to the knees' height.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub knee_range_m: f64,
     /// The controller's slope lean, rad of lean per rad of sensed slope (`Feedback::slope_lean`;
     /// absent or 0: none, every run before the option). Not a gene: every genome walks with it.
     #[serde(default, skip_serializing_if = "is_zero")]
@@ -607,6 +613,7 @@ impl WalkProblem {
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
         check_knee_shape_weight("walk.knee_shape_m", self.knee_shape_m)?;
+        check_knee_shape_weight("walk.knee_range_m", self.knee_range_m)?;
         check_slope_lean("walk.slope_lean", self.slope_lean)?;
         check_drawn_slopes("walk.drawn_slopes", self.drawn_slopes, self.slope_replicas_deg)?;
         if self.drawn_slopes > 0 && !self.fresh_trials {

@@ -70,6 +70,16 @@
 //! correlate 0.1 loses 4.5 m, one whose knees correlate 0.6 loses 2 m. A knee without two
 //! strides from [`biomim_physics::stride::COMPARE_FROM_S`] on, or flat, counts r = −1.
 //!
+//! Knee range (`walk.ga_knee_range_m`, G; absent: 0): a trial that ends upright loses G·ḡ of
+//! its credit, ḡ the mean over its two knees of |R − R_d| / R_d (at most 1), R the range (max −
+//! min) of the knee's mean gait cycle, taken as the shape's, and R_d the data's (55.1°); with
+//! the heading's and the shape's charge at most the completion credit. The shape's charge is a
+//! correlation, blind to the knees' height: a knee of any amplitude with the data's shape scores
+//! it in full, and the knees of every walker swing 26–28° against the data's 55° (docs/walker.md,
+//! "The knees' targets against their walk"). With G = 10 such a knee (ḡ ≈ 0.5) loses 5 m, one
+//! of 40° 2.7 m; a knee without two strides from [`biomim_physics::stride::COMPARE_FROM_S`] on,
+//! or flat, counts ḡ = 1.
+//!
 //! Stepping: d⁺ counts at most 1 m per stride, and all but 0.1 m/s of the survival credit and
 //! the completion credit are scaled by the stepping rate r = min(1, n · 3 s / t) (n strides in
 //! t seconds; the goal, 20 strides in 60 s, is one per 3 s). A stride is a right heel
@@ -217,9 +227,13 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<(f64, f
     let t = WalkTuning::decode(values)?;
     let settings = t.settings(&p.settings);
     let posture = pattern_posture(&p.base_params, &p.structure, &settings, t.feedback, w.warm_up_s).map_err(|e| e.to_string())?;
-    // The knees are traced only where they are charged: without the term every trial runs as
-    // it did before the option.
-    let knee_data = if w.knee_shape_m > 0.0 { Some(&p.targets.signal("knee_flexion").map_err(|e| format!("walk.knee_shape_m: {e}"))?.mean_deg) } else { None };
+    // The knees are traced only where they are charged: without the terms every trial runs as
+    // it did before the options.
+    let knee_data = if w.knee_shape_m > 0.0 || w.knee_range_m > 0.0 {
+        Some(&p.targets.signal("knee_flexion").map_err(|e| format!("walk.knee_shape_m / knee_range_m: {e}"))?.mean_deg)
+    } else {
+        None
+    };
     let (mut credit, mut simulated_s) = (0.0, 0.0);
     let trials = replica_trials(t.initial_speed, w);
     for (speed, slope_deg) in &trials {
@@ -233,8 +247,8 @@ pub fn score(p: &EvalProblem, w: &WalkProblem, values: &[f64]) -> Result<(f64, f
             }
         })
         .map_err(|e| e.to_string())?;
-        let r = knee_data.map_or(1.0, |d| knees.correlation(d));
-        credit += trial_credit_with_knees(&m, r, Charges::of(w));
+        let fit = knee_data.map_or(KneeFit::DATA, |d| knees.fit(d));
+        credit += trial_credit_with_knees(&m, fit, Charges::of(w));
         simulated_s += m.time_s;
     }
     Ok((1.0 / (1.0 + credit / trials.len() as f64), simulated_s))
@@ -270,15 +284,43 @@ impl KneeTrace {
     /// [`biomim_physics::stride::COMPARE_FROM_S`] on with `data` (walk.md's figure); a knee with no stride there, a
     /// non-finite angle or a flat cycle counts −1.
     pub fn correlation(&self, data: &[f64]) -> f64 {
+        self.fit(data).correlation
+    }
+
+    /// The knees against `data` ([`KneeFit`]), each from its own foot's heel strikes from
+    /// [`biomim_physics::stride::COMPARE_FROM_S`] on, as walk.md's figures: a knee with no
+    /// stride there, a non-finite angle or a flat cycle counts a correlation of −1 and a range
+    /// gap of 1.
+    pub fn fit(&self, data: &[f64]) -> KneeFit {
         use biomim_physics::stride::{compare, profile, strikes_from, COMPARE_FROM_S};
-        let mut sum = 0.0;
+        let (mut r_sum, mut gap_sum) = (0.0, 0.0);
         for leg in 0..2 {
             let from = strikes_from(&self.t, &self.down[leg], COMPARE_FROM_S);
-            let r = profile(&self.t, &self.knees[leg], &from, false).map(|p| compare(&p.mean, data).correlation);
-            sum += r.filter(|r| r.is_finite()).unwrap_or(-1.0);
+            let c = profile(&self.t, &self.knees[leg], &from, false).map(|p| compare(&p.mean, data));
+            r_sum += c.map(|c| c.correlation).filter(|r| r.is_finite()).unwrap_or(-1.0);
+            let gap =
+                c.filter(|c| c.correlation.is_finite() && c.walk_range.is_finite() && c.data_range > 0.0).map(|c| ((c.walk_range - c.data_range).abs() / c.data_range).min(1.0));
+            gap_sum += gap.unwrap_or(1.0);
         }
-        sum / 2.0
+        KneeFit { correlation: r_sum / 2.0, range_gap: gap_sum / 2.0 }
     }
+}
+
+/// A trial's knees against the gait data's, for the knees' charges ([`trial_credit_with_knees`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KneeFit {
+    /// The mean over both knees of the correlation of the knee's mean cycle with the data's
+    /// (−1 to 1; walk.md's knee correlation).
+    pub correlation: f64,
+    /// The mean over both knees of |range − the data's range| / the data's range, at most 1 (0:
+    /// the data's 55° of flexion over the cycle; the walkers of sessions 21–30 swing 26–28°, a
+    /// gap of about 0.5).
+    pub range_gap: f64,
+}
+
+impl KneeFit {
+    /// Knees like the data's: no charge.
+    pub const DATA: KneeFit = KneeFit { correlation: 1.0, range_gap: 0.0 };
 }
 
 /// One trial's credit, m: min(d⁺, 1 m · n) + (0.1 + 0.4·r)·t + 10·r·u, with the stepping rate
@@ -301,13 +343,16 @@ pub struct Charges {
     pub path_m_per_m: f64,
     /// m of credit at most for knees unlike the data's, for a trial that ends upright.
     pub knee_shape_m: f64,
+    /// m of credit at most for knees that swing through another range than the data's, for a
+    /// trial that ends upright.
+    pub knee_range_m: f64,
 }
 
 impl Charges {
-    pub const NONE: Charges = Charges { heading_m_per_rad: 0.0, path_m_per_m: 0.0, knee_shape_m: 0.0 };
+    pub const NONE: Charges = Charges { heading_m_per_rad: 0.0, path_m_per_m: 0.0, knee_shape_m: 0.0, knee_range_m: 0.0 };
 
     pub fn of(w: &WalkProblem) -> Charges {
-        Charges { heading_m_per_rad: w.heading_m_per_rad, path_m_per_m: w.path_m_per_m, knee_shape_m: w.knee_shape_m }
+        Charges { heading_m_per_rad: w.heading_m_per_rad, path_m_per_m: w.path_m_per_m, knee_shape_m: w.knee_shape_m, knee_range_m: w.knee_range_m }
     }
 }
 
@@ -328,21 +373,22 @@ impl Charges {
 /// heading held (28–42° from 11 starts) but which walked crabwise, 13.5–26.3 m off its line in
 /// 60 s (session 14's generation-23 best on 400 m wide ground; README).
 pub fn trial_credit(m: &biomim_physics::walk::TrialMetrics, charges: Charges) -> f64 {
-    trial_credit_with_knees(m, 1.0, charges)
+    trial_credit_with_knees(m, KneeFit::DATA, charges)
 }
 
-/// [`trial_credit`] with the knee shape's charge (module docs, "Knee shape"): a trial that ends
-/// upright also loses `knee_shape_m`·(1 − r)/2, r its knees' correlation with the data's
-/// ([`KneeTrace::correlation`]), the heading's and the knees' charges together at most its
-/// completion credit. With `knee_shape_m` = 0 it is [`trial_credit`] bit for bit (a charge of
-/// +0.0 added).
-pub fn trial_credit_with_knees(m: &biomim_physics::walk::TrialMetrics, knee_r: f64, charges: Charges) -> f64 {
+/// [`trial_credit`] with the knees' charges (module docs, "Knee shape", "Knee range"): a trial
+/// that ends upright also loses `knee_shape_m`·(1 − r)/2, r its knees' correlation with the
+/// data's, and `knee_range_m`·g, g their range's gap from the data's ([`KneeTrace::fit`]), the
+/// heading's and the knees' charges together at most its completion credit. With both weights
+/// 0 it is [`trial_credit`] bit for bit (a charge of +0.0 added).
+pub fn trial_credit_with_knees(m: &biomim_physics::walk::TrialMetrics, knees: KneeFit, charges: Charges) -> f64 {
     let mut c = credit(m);
     if !m.fell {
-        // A correlation that could not be read counts as the worst (−1); with no weight the
-        // charge is +0.0 whatever r is.
-        let r = if knee_r.is_finite() { knee_r.clamp(-1.0, 1.0) } else { -1.0 };
-        let knees = charges.knee_shape_m * (1.0 - r) / 2.0;
+        // A correlation or gap that could not be read counts as the worst (−1, 1); with no
+        // weight the charge is +0.0 whatever they are.
+        let r = if knees.correlation.is_finite() { knees.correlation.clamp(-1.0, 1.0) } else { -1.0 };
+        let g = if knees.range_gap.is_finite() { knees.range_gap.clamp(0.0, 1.0) } else { 1.0 };
+        let knees = charges.knee_shape_m * (1.0 - r) / 2.0 + charges.knee_range_m * g;
         c -= (charges.heading_m_per_rad * m.heading_range_rad + knees).min(completion_credit(m));
     }
     (c - charges.path_m_per_m * m.sideways_max_m).max(0.0)
@@ -496,24 +542,42 @@ mod tests {
         assert!((trial_credit(&weave_drift, both) - (57.0 - 6.5 - 21.0)).abs() < 1e-12);
         // The knee shape: without its weight nothing changes, bit for bit, whatever r is.
         let k = |knee_shape_m: f64| Charges { knee_shape_m, ..Charges::NONE };
+        let kr = |correlation: f64| KneeFit { correlation, range_gap: 0.0 };
         for r in [1.0, 0.3, -1.0, f64::NAN] {
-            assert_eq!(trial_credit_with_knees(&weave_drift, r, both).to_bits(), trial_credit(&weave_drift, both).to_bits(), "r = {r}");
+            for range_gap in [0.0, 0.5, 1.0, f64::NAN] {
+                let fit = KneeFit { correlation: r, range_gap };
+                assert_eq!(trial_credit_with_knees(&weave_drift, fit, both).to_bits(), trial_credit(&weave_drift, both).to_bits(), "r = {r}, gap {range_gap}");
+            }
         }
         // The walker above: knees correlating 0.1 cost 10 · 0.45 m, like the data's nothing,
         // opposite the whole 10 m (its completion credit), unread as opposite.
         let walker = m(false, 60.0, 17.0, 46);
-        assert!((trial_credit_with_knees(&walker, 0.1, k(10.0)) - (57.0 - 4.5)).abs() < 1e-12);
-        assert_eq!(trial_credit_with_knees(&walker, 1.0, k(10.0)), 57.0);
-        assert!((trial_credit_with_knees(&walker, -1.0, k(10.0)) - 47.0).abs() < 1e-12);
-        assert_eq!(trial_credit_with_knees(&walker, f64::NAN, k(10.0)), trial_credit_with_knees(&walker, -1.0, k(10.0)));
+        assert!((trial_credit_with_knees(&walker, kr(0.1), k(10.0)) - (57.0 - 4.5)).abs() < 1e-12);
+        assert_eq!(trial_credit_with_knees(&walker, kr(1.0), k(10.0)), 57.0);
+        assert!((trial_credit_with_knees(&walker, kr(-1.0), k(10.0)) - 47.0).abs() < 1e-12);
+        assert_eq!(trial_credit_with_knees(&walker, kr(f64::NAN), k(10.0)), trial_credit_with_knees(&walker, kr(-1.0), k(10.0)));
         // Better knees score higher; a fall pays nothing for its knees.
-        assert!(trial_credit_with_knees(&walker, 0.6, k(10.0)) > trial_credit_with_knees(&walker, 0.1, k(10.0)));
+        assert!(trial_credit_with_knees(&walker, kr(0.6), k(10.0)) > trial_credit_with_knees(&walker, kr(0.1), k(10.0)));
         let fall = m(true, 8.0, 4.0, 3);
-        assert_eq!(trial_credit_with_knees(&fall, -1.0, k(10.0)), credit(&fall));
+        assert_eq!(trial_credit_with_knees(&fall, kr(-1.0), k(10.0)), credit(&fall));
         // With the heading's, at most the completion credit together: 6.5 + 4.5 m capped at 10.
         let bad_knees_weave = Charges { heading_m_per_rad: 5.0, knee_shape_m: 10.0, ..Charges::NONE };
-        assert!((trial_credit_with_knees(&weave, 0.1, bad_knees_weave) - 47.0).abs() < 1e-12);
-        assert!((trial_credit_with_knees(&weave, 0.8, bad_knees_weave) - (57.0 - 6.5 - 1.0)).abs() < 1e-12);
+        assert!((trial_credit_with_knees(&weave, kr(0.1), bad_knees_weave) - 47.0).abs() < 1e-12);
+        assert!((trial_credit_with_knees(&weave, kr(0.8), bad_knees_weave) - (57.0 - 6.5 - 1.0)).abs() < 1e-12);
+        // The knee range: knees swinging half the data's range (a gap of 0.5) cost 10 · 0.5 m;
+        // the data's range nothing; a gap unread as the whole; the shape's charge adds; a fall
+        // pays nothing; with the heading's, at most the completion credit.
+        let g = |range_gap: f64| KneeFit { correlation: 1.0, range_gap };
+        let kg = Charges { knee_range_m: 10.0, ..Charges::NONE };
+        assert!((trial_credit_with_knees(&walker, g(0.5), kg) - (57.0 - 5.0)).abs() < 1e-12);
+        assert_eq!(trial_credit_with_knees(&walker, g(0.0), kg), 57.0);
+        assert_eq!(trial_credit_with_knees(&walker, g(f64::NAN), kg), trial_credit_with_knees(&walker, g(1.0), kg));
+        assert!(trial_credit_with_knees(&walker, g(0.3), kg) > trial_credit_with_knees(&walker, g(0.5), kg), "higher knees, nearer the data's range, score more");
+        let shape_and_range = Charges { knee_shape_m: 10.0, knee_range_m: 10.0, ..Charges::NONE };
+        assert!((trial_credit_with_knees(&walker, KneeFit { correlation: 0.6, range_gap: 0.5 }, shape_and_range) - (57.0 - 2.0 - 5.0)).abs() < 1e-12);
+        assert_eq!(trial_credit_with_knees(&fall, g(1.0), kg), credit(&fall));
+        let all = Charges { heading_m_per_rad: 5.0, knee_range_m: 10.0, ..Charges::NONE };
+        assert!((trial_credit_with_knees(&weave, g(0.5), all) - 47.0).abs() < 1e-12, "6.5 + 5 m capped at 10");
     }
 
     /// The knees' correlation with the data: a knee that walks the data's cycle from its own
@@ -552,6 +616,23 @@ mod tests {
         }
         let r = flat.correlation(&data);
         assert!((r - (-1.0 + 1.0) / 2.0).abs() < 0.01, "{r}: a flat knee (−1) and one in step (1)");
+        // The range gap: knees swinging the data's range (55°) none, a flat one the whole gap.
+        let in_step = trace(0.0, 30.0).fit(&data);
+        assert!(in_step.range_gap < 0.02, "{in_step:?}");
+        let flat_fit = flat.fit(&data);
+        assert!((flat_fit.range_gap - 0.5).abs() < 0.02, "{flat_fit:?}: a flat knee (1) and one in step (about 0)");
+        assert_eq!(flat_fit.correlation, r, "fit's correlation is correlation()'s");
+        // Knees swinging half the data's range: a gap of a half; their shape the same (r ~ 1).
+        let mut half = KneeTrace::default();
+        for i in 0..3000 {
+            let t = i as f64 * 0.01;
+            let (pr, pl) = (t / 0.9, t / 0.9 - 0.5);
+            half.record(t, [5.0 + (at(pr) - 5.0) / 2.0, 5.0 + (at(pl) - 5.0) / 2.0], [pr.rem_euclid(1.0) < 0.6, pl.rem_euclid(1.0) < 0.6]);
+        }
+        let h = half.fit(&data);
+        assert!((h.range_gap - 0.5).abs() < 0.02 && h.correlation > 0.99, "{h:?}");
+        // 9.5 s: no stride counts: the whole gap.
+        assert_eq!(trace(0.0, 9.5).fit(&data).range_gap, 1.0);
     }
 
     #[test]
@@ -633,6 +714,7 @@ mod tests {
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
             knee_shape_m: 0.0,
+            knee_range_m: 0.0,
             slope_lean: 0.0,
             stance_feed: biomim_protocol::ga::StanceFeed::Extend,
             phase_reset: biomim_protocol::ga::PhaseReset::None,

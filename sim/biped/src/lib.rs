@@ -621,28 +621,21 @@ impl Biped {
         let waist_links = if sagittal {
             None
         } else {
-            let w1 = add_body(
-                &mut world,
-                "waist_1",
-                v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0),
-                q[6],
-                ColliderBuilder::cuboid(0.03, 0.03, 0.03),
-                link_mass,
-                [0.03; 3],
-                LockedAxes::empty(),
-                true,
-            );
-            let w2 = add_body(
-                &mut world,
-                "waist_2",
-                v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0),
-                q[6],
-                ColliderBuilder::cuboid(0.03, 0.03, 0.03),
-                link_mass,
-                [0.03; 3],
-                LockedAxes::empty(),
-                true,
-            );
+            // The waist's two links (3 kg each, taken from the upper body), one per hinge after
+            // the first, inserted in this order (the handles, and so the trajectory, follow it).
+            let [w1, w2] = ["waist_1", "waist_2"].map(|name| {
+                add_body(
+                    &mut world,
+                    name,
+                    v3(0.0, pelvis_y + pelvis_h / 2.0, 0.0),
+                    q[6],
+                    ColliderBuilder::cuboid(0.03, 0.03, 0.03),
+                    link_mass,
+                    [0.03; 3],
+                    LockedAxes::empty(),
+                    true,
+                )
+            });
             Some((w1, w2))
         };
         let (tx, ty) = rot(q[6], 0.0, upper_h / 2.0);
