@@ -388,7 +388,7 @@ fn write_staged_table(md: &mut String, steps: &[StepSummary]) -> fmt::Result {
             let credit = |e: f64| 1.0 / e - 1.0;
             writeln!(
                 md,
-                "\nStep (vi) started from `walk.seed_genome`: its error in generation 0 on this run's network was {e:.4} (a mean credit of {:.1} a trial: metres walked, 0.5 a second upright and 10 for ending upright, less the run's charges on heading, path and, if set, the knees' shape), the step's walker's {:.4} ({:.1}). A seed tuned on another network need not walk on this one.",
+                "\nStep (vi) started from `walk.seed_genome`: its error in generation 0 on this run's network was {e:.4} (a mean credit of {:.1} a trial: metres walked, 0.5 a second upright and 10 for ending upright, less the run's charges on heading, path and, if set, the knees' shape and range), the step's walker's {:.4} ({:.1}). A seed tuned on another network need not walk on this one.",
                 credit(e),
                 s.best_error,
                 credit(s.best_error)

@@ -251,7 +251,7 @@ impl InFlight {
 /// there, so a batch's clock starts when its worker could start it: at the answer to the batch
 /// ahead of it, or at its sending if none is ahead, or when the batch ahead timed out (else the
 /// one queued behind a slow batch timed out with it, half a second later, as in session 30's
-/// default run, having waited its whole limit behind it). Timing from the sending instead re-sent
+/// default run, though it had only been waiting behind it). Timing from the sending instead re-sent
 /// batches that were merely queued: in free-mode step (vi) on two workers, where a batch of 25
 /// genomes walks up to 3 × 60 s of simulated time, batches timed out at 60 s and were computed
 /// twice (4 in session 7's long free generations; in session 8 a resume near the step's end made
