@@ -399,8 +399,8 @@ impl Experiment {
         }
         biomim_protocol::ga::check_heading_weight("walk.ga_heading_m_per_rad", self.walk.ga_heading_m_per_rad)?;
         biomim_protocol::ga::check_path_weight("walk.ga_path_m_per_m", self.walk.ga_path_m_per_m)?;
-        biomim_protocol::ga::check_knee_shape_weight("walk.ga_knee_shape_m", self.walk.ga_knee_shape_m)?;
-        biomim_protocol::ga::check_knee_shape_weight("walk.ga_knee_range_m", self.walk.ga_knee_range_m)?;
+        biomim_protocol::ga::check_knee_weight("walk.ga_knee_shape_m", self.walk.ga_knee_shape_m)?;
+        biomim_protocol::ga::check_knee_weight("walk.ga_knee_range_m", self.walk.ga_knee_range_m)?;
         biomim_protocol::ga::check_slope_lean("walk.slope_lean", self.walk.slope_lean)?;
         for (i, &deg) in self.walk.slopes_deg.iter().enumerate() {
             biomim_protocol::ga::check_slope_deg(&format!("walk.slopes_deg[{i}]"), deg)?;

@@ -1616,9 +1616,11 @@ mod tests {
         assert!(e.contains("fewer than two strides") && e.contains("from 19 s on"), "{e}");
     }
 
-    /// Step (vi)'s knee shape charge reads the knees as walk.md does: on 25 s of the committed
-    /// default walker's flat walk with feedback, `KneeTrace::correlation` is the mean of walk.md's
-    /// two knee correlations, to the last bits; both stiff-kneed (walk.md's 60 s: 0.10 / 0.02).
+    /// Step (vi)'s knee charges read the knees as walk.md does: on 25 s of the committed default
+    /// walker's flat walk with feedback, `KneeTrace::fit` gives the mean of walk.md's two knee
+    /// correlations and of its two knees' |walk range − data range| / data range, to the last
+    /// bits; both stiff-kneed (walk.md's 60 s: 0.10 / 0.02) and swinging about half the data's
+    /// range.
     #[test]
     fn the_knee_charge_reads_the_knees_as_walk_md_does() {
         let s = setup_from_run(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/default-walker"))).unwrap();
@@ -1634,9 +1636,12 @@ mod tests {
         let (rows, _) = against_gait_data(&g, &targets, GAIT_FROM_S).unwrap();
         let r: Vec<f64> = rows.iter().filter(|r| r.signal == "knee flexion").map(|r| r.correlation).collect();
         assert_eq!(r.len(), 2);
-        let charge = knees.correlation(&targets.signal("knee_flexion").unwrap().mean_deg);
-        assert_eq!(charge, (r[0] + r[1]) / 2.0, "walk.md's knees {r:?}");
+        let fit = knees.fit(&targets.signal("knee_flexion").unwrap().mean_deg);
+        assert_eq!(fit.correlation, (r[0] + r[1]) / 2.0, "walk.md's knees {r:?}");
         assert!(r.iter().all(|r| r.abs() < 0.3), "{r:?}");
+        let gaps: Vec<f64> = rows.iter().filter(|r| r.signal == "knee flexion").map(|r| ((r.walk_range_deg - r.data_range_deg).abs() / r.data_range_deg).min(1.0)).collect();
+        assert_eq!(fit.range_gap, (gaps[0] + gaps[1]) / 2.0, "walk.md's knee ranges: gaps {gaps:?}");
+        assert!(gaps.iter().all(|g| (0.3..0.7).contains(g)), "{gaps:?}");
     }
 
     /// The committed default walker's CPG at rest (`tests/fixtures/default-walker`) commands

@@ -494,9 +494,9 @@ pub fn check_path_weight(what: &str, w: f64) -> Result<(), String> {
     check_credit_weight(what, w, "m/m")
 }
 
-/// Checks the knee shape's weight in step (vi)'s credit, m (the config key and the problem's
-/// field alike); `what` names it in the error.
-pub fn check_knee_shape_weight(what: &str, w: f64) -> Result<(), String> {
+/// Checks a knee charge's weight in step (vi)'s credit, m: the knees' shape's and their
+/// range's (the config key and the problem's field alike); `what` names it in the error.
+pub fn check_knee_weight(what: &str, w: f64) -> Result<(), String> {
     check_credit_weight(what, w, "m")
 }
 
@@ -612,8 +612,8 @@ impl WalkProblem {
         check_stabilization_iterations("walk.stabilization_iterations", self.stabilization_iterations)?;
         check_heading_weight("walk.heading_m_per_rad", self.heading_m_per_rad)?;
         check_path_weight("walk.path_m_per_m", self.path_m_per_m)?;
-        check_knee_shape_weight("walk.knee_shape_m", self.knee_shape_m)?;
-        check_knee_shape_weight("walk.knee_range_m", self.knee_range_m)?;
+        check_knee_weight("walk.knee_shape_m", self.knee_shape_m)?;
+        check_knee_weight("walk.knee_range_m", self.knee_range_m)?;
         check_slope_lean("walk.slope_lean", self.slope_lean)?;
         check_drawn_slopes("walk.drawn_slopes", self.drawn_slopes, self.slope_replicas_deg)?;
         if self.drawn_slopes > 0 && !self.fresh_trials {

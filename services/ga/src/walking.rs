@@ -280,13 +280,6 @@ impl KneeTrace {
         }
     }
 
-    /// The mean over both knees of the correlation of the knee's mean cycle from
-    /// [`biomim_physics::stride::COMPARE_FROM_S`] on with `data` (walk.md's figure); a knee with no stride there, a
-    /// non-finite angle or a flat cycle counts −1.
-    pub fn correlation(&self, data: &[f64]) -> f64 {
-        self.fit(data).correlation
-    }
-
     /// The knees against `data` ([`KneeFit`]), each from its own foot's heel strikes from
     /// [`biomim_physics::stride::COMPARE_FROM_S`] on, as walk.md's figures: a knee with no
     /// stride there, a non-finite angle or a flat cycle counts a correlation of −1 and a range
@@ -601,12 +594,12 @@ mod tests {
             }
             tr
         };
-        let in_step = trace(0.0, 30.0).correlation(&data);
+        let in_step = trace(0.0, 30.0).fit(&data).correlation;
         assert!(in_step > 0.99, "{in_step}");
-        let late = trace(0.25, 30.0).correlation(&data);
+        let late = trace(0.25, 30.0).fit(&data).correlation;
         assert!(late < 0.6 && late > -0.5, "{late}: one knee in step (1), one a quarter late");
         // 9.5 s: every stride before 10 s, none counts: both −1.
-        assert_eq!(trace(0.0, 9.5).correlation(&data), -1.0);
+        assert_eq!(trace(0.0, 9.5).fit(&data).correlation, -1.0);
         // Heel strikes found only from 10 s on: a trace whose right knee is flat is −1 for it.
         let mut flat = KneeTrace::default();
         for i in 0..3000 {
@@ -614,14 +607,13 @@ mod tests {
             let (pr, pl) = (t / 0.9, t / 0.9 - 0.5);
             flat.record(t, [10.0, at(pl)], [pr.rem_euclid(1.0) < 0.6, pl.rem_euclid(1.0) < 0.6]);
         }
-        let r = flat.correlation(&data);
+        let r = flat.fit(&data).correlation;
         assert!((r - (-1.0 + 1.0) / 2.0).abs() < 0.01, "{r}: a flat knee (−1) and one in step (1)");
         // The range gap: knees swinging the data's range (55°) none, a flat one the whole gap.
         let in_step = trace(0.0, 30.0).fit(&data);
         assert!(in_step.range_gap < 0.02, "{in_step:?}");
         let flat_fit = flat.fit(&data);
         assert!((flat_fit.range_gap - 0.5).abs() < 0.02, "{flat_fit:?}: a flat knee (1) and one in step (about 0)");
-        assert_eq!(flat_fit.correlation, r, "fit's correlation is correlation()'s");
         // Knees swinging half the data's range: a gap of a half; their shape the same (r ~ 1).
         let mut half = KneeTrace::default();
         for i in 0..3000 {
