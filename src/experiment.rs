@@ -223,6 +223,12 @@ pub struct WalkConfig {
     /// genome of every run before the option; docs/walker.md, "Hip rotation").
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub hip_rotation: bool,
+    /// Step (vi) has the knees' own two genes, after every other: their targets' amplitude and
+    /// their joints' stiffness, each × exp(x/6) on top of the shared genes
+    /// (`WalkProblem::knee_genes`, `biomim_ga::walking::WalkTuning`; absent: false, the genome of
+    /// every run before the option). A seed genome without them walks with both at 1, exactly.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub knee_genes: bool,
     /// Step (vi) starts with this genome (hex, a run's `results.json` `steps[…].best_genome` of
     /// step vi) among its first population, so that it tunes on from a walker found before; a
     /// genome of fewer genes (a run without hip rotation) gets 0 for the missing ones (absent:
@@ -307,6 +313,7 @@ impl WalkConfig {
             draw: 0,
             heading_frame: self.heading_frame,
             hip_rotation: self.hip_rotation,
+            knee_genes: self.knee_genes,
             ground_half_width_m: self.ground_half_width_m,
             heading_m_per_rad: 0.0,
             path_m_per_m: 0.0,
@@ -1076,7 +1083,7 @@ mod tests {
         assert_eq!(path.walk.ga_problem().path_m_per_m, 1.0);
         let seed = path.walk.seed_genome.clone().expect("a seed genome");
         let coding = biomim_ga::genome::Coding { bits: path.ga.bits, range: path.ga.range };
-        biomim_ga::walking::genome_from_hex(&seed, path.walk.sagittal, path.walk.hip_rotation, &coding).unwrap();
+        biomim_ga::walking::genome_from_hex(&seed, path.walk.sagittal, path.walk.hip_rotation, path.walk.knee_genes, &coding).unwrap();
         assert_eq!((straight.walk.ga_path_m_per_m, straight.walk.seed_genome.as_deref(), straight.walk.generations), (0.0, None, 27));
         assert_child_of(&straight, path, |c| (c.walk.ga_path_m_per_m, c.walk.seed_genome, c.walk.generations) = (0.0, None, 27));
     }
@@ -1119,7 +1126,7 @@ mod tests {
         let (seed, own) = (paper.walk.seed_genome.clone().unwrap(), slopes.walk.seed_genome.clone().unwrap());
         assert!(seed.starts_with(&own), "the first 19 genes are slopes.toml's seed");
         let coding = biomim_ga::genome::Coding { bits: paper.ga.bits, range: paper.ga.range };
-        let g = biomim_ga::walking::genome_from_hex(&seed, false, true, &coding).unwrap();
+        let g = biomim_ga::walking::genome_from_hex(&seed, false, true, false, &coding).unwrap();
         let f = biomim_ga::walking::WalkTuning::decode(&g.values(&coding)).unwrap().feedback;
         for (got, want) in [(f.yaw, 0.5), (f.yaw_rate, 0.05), (f.steer, 0.3)] {
             assert!((got - want).abs() < 3e-4, "servo gain {got}, set as {want}");
@@ -1134,7 +1141,7 @@ mod tests {
         let seed = e.walk.seed_genome.as_deref().expect("a seed genome");
         assert_eq!(seed, hex, "{what} (README)");
         let coding = biomim_ga::genome::Coding { bits: e.ga.bits, range: e.ga.range };
-        biomim_ga::walking::genome_from_hex(seed, false, true, &coding).unwrap();
+        biomim_ga::walking::genome_from_hex(seed, false, true, false, &coding).unwrap();
     }
 
     /// experiments/slopes6.toml is session 17's default but for its name, step (vi)'s slope
@@ -1407,6 +1414,75 @@ mod tests {
         bad.walk.ga_knee_range_m = -1.0;
         assert_eq!(bad.check().unwrap_err(), "walk.ga_knee_range_m = -1 must be in [0, 100] m");
         assert_child_of(&shape, range, |c| c.walk.ga_knee_range_m = 0.0);
+    }
+
+    /// `experiments/knee_genes_symmetric.toml` is `knee_range_symmetric.toml` with the knees' own
+    /// genes (session 32), for step (vi) and the walking experiment alike (its walker's genome
+    /// has them); its seed genome, without them, is taken.
+    #[test]
+    fn the_knee_genes_config_is_the_range_charged_mirrored_config_with_the_knees_genes() {
+        let range = config_file(include_str!("../experiments/knee_range_symmetric.toml"));
+        let genes = config_file(include_str!("../experiments/knee_genes_symmetric.toml"));
+        assert_eq!(
+            (genes.name.as_str(), genes.walk.knee_genes, genes.walk.ga_problem().knee_genes, genes.walk.problem(60.0).knee_genes, range.walk.knee_genes),
+            ("knee_genes_symmetric", true, true, true, false)
+        );
+        biomim_ga::engine::StagedFit::new(genes.fit_config(None).unwrap()).expect("the seed genome pads");
+        assert_child_of(&range, genes, |c| c.walk.knee_genes = false);
+    }
+
+    /// With `walk.knee_genes` a seed genome without them scores in step (vi) what it scores
+    /// without the option, bit for bit (its knee genes padded to a factor of exactly 1), in the
+    /// same simulated seconds; the knee genes set otherwise change the walk. A coding whose value
+    /// nearest 0 is not neutral is refused for such a seed, with what it would scale the knees by.
+    #[test]
+    fn a_seed_without_the_knee_genes_walks_as_it_did_and_the_genes_change_the_walk() {
+        use biomim_ga::engine::StagedFit;
+        use biomim_ga::evaluation::evaluate_batch_while;
+        let at_vi = |knee_genes: bool| {
+            let (mut e, _, _) = Experiment::load(None).unwrap();
+            (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
+            (e.walk.population, e.walk.generations, e.walk.ga_trial_s, e.walk.knee_genes) = (4, 1, 3.0, knee_genes);
+            assert!(e.walk.seed_genome.is_some(), "the default config seeds step (vi)");
+            let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
+            while fit.current().label != "vi" {
+                for i in fit.pending() {
+                    fit.record(i, 0.5 + i as f64 * 0.01);
+                }
+                fit.advance();
+            }
+            fit
+        };
+        let (plain, knees) = (at_vi(false), at_vi(true));
+        let coding = biomim_ga::genome::Coding::PAPER;
+        let (seed, padded) = (plain.genome(0), knees.genome(0));
+        assert_eq!(padded.genes(&coding), seed.genes(&coding) + biomim_ga::walking::KNEE_GENES);
+        // On the committed default walker's network (the genomes' own: the seed is its walker),
+        // where the seed walks the trials, not on this test's unfitted one, where it falls at once.
+        let fixture: serde_json::Value = serde_json::from_str(include_str!("../tests/fixtures/default-walker/results.json")).unwrap();
+        let network: Vec<f64> = serde_json::from_value(fixture["summary"]["final_params"].clone()).unwrap();
+        let score = |fit: &StagedFit, hex: String| {
+            let problem = biomim_protocol::ga::EvalProblem { base_params: network.clone(), ..fit.problem().clone() };
+            let s = evaluate_batch_while(&problem, &[hex], || true).unwrap().expect("not stopped");
+            (s.errors[0].to_bits(), s.simulated_s.unwrap().to_bits())
+        };
+        let before = score(&plain, seed.to_hex());
+        assert!(f64::from_bits(before.0) < 0.2, "the seed walks its trials: error {}", f64::from_bits(before.0));
+        assert_eq!(score(&knees, padded.to_hex()), before, "the padded seed walks as the seed");
+        for (gene, code) in [(0, 3100), (1, 3100)] {
+            let mut codes: Vec<u32> = (0..padded.genes(&coding)).map(|i| padded.code(i, &coding)).collect();
+            codes[seed.genes(&coding) + gene] = code;
+            let other = biomim_ga::genome::Genome::from_codes(&codes, &coding);
+            assert_ne!(score(&knees, other.to_hex()).0, before.0, "knee gene {gene} at code {code}");
+        }
+        let (mut coarse, _, _) = Experiment::load(None).unwrap();
+        coarse.walk.knee_genes = true;
+        let mut c = coarse.fit_config(None).unwrap();
+        // 22 genes of 4 bits (the hip-rotation genome without the knees'), all 0.
+        c.ga.bits = 4;
+        c.walk.as_mut().unwrap().seed_genome = Some("0".repeat(22));
+        let e = StagedFit::new(c).err().expect("refused").to_string();
+        assert!(e.contains("walk.seed_genome") && e.contains("ga.bits = 4") && e.contains("not 1"), "{e}");
     }
 
     #[test]

@@ -210,7 +210,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
     let coding = Coding { bits: exp.ga.bits, range: exp.ga.range };
     let (tuning, tuning_source) = match genome {
         Some(StepViGenome { hex, note, origin }) => {
-            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, &coding).map_err(|e| anyhow!("{origin}: {e}"))?;
+            let g = biomim_ga::walking::genome_from_hex(&hex, exp.walk.sagittal, exp.walk.hip_rotation, exp.walk.knee_genes, &coding).map_err(|e| anyhow!("{origin}: {e}"))?;
             let w = &exp.walk;
             let slopes = match (w.ga_slope_deg > 0.0, w.ga_drawn_slopes) {
                 (false, _) => String::new(),
@@ -250,7 +250,10 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
             let source = format!("GA step (vi){seed}{note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}{knees}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
         }
-        None => (WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0 }, "defaults (the run has no step vi)".to_string()),
+        None => (
+            WalkTuning { feedback: Feedback::default(), initial_speed: 0.0, ramp_s: 1.0, stiffness_scale: 1.0, tempo: 1.0, knee_stiffness: 1.0 },
+            "defaults (the run has no step vi)".to_string(),
+        ),
     };
     // The controller side walks under the trials' feedback (the problem's frame and slope lean).
     let mut tuning = tuning;
@@ -820,7 +823,7 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
     )?;
     writeln!(
         md,
-        "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}{}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}.\n",
+        "Tuning ({}): feedback hip {:.2}, knee {:.2}, ankle {:.2}{}, trunk {:.2}, posture {:.2}, amplitude {:.2}; start speed {:.2} m/s, ramp {:.2} s, stiffness ×{:.2}, tempo ×{:.2}{}.\n",
         s.tuning_source,
         f.hip,
         f.knee,
@@ -835,7 +838,9 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         t.initial_speed,
         t.ramp_s,
         t.stiffness_scale,
-        t.tempo
+        t.tempo,
+        // The knees' own genes (`walk.knee_genes`), on top of the amplitude and the stiffness.
+        if s.exp.walk.knee_genes { format!("; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top", f.knee_amplitude, t.knee_stiffness) } else { String::new() }
     )?;
     writeln!(
         md,
@@ -1413,7 +1418,7 @@ mod tests {
         let (setup, generation) = setup_from_checkpoint(&dir, None).unwrap();
         assert_eq!(generation, 0);
         let coding = Coding { bits: e.ga.bits, range: e.ga.range };
-        let g = biomim_ga::walking::genome_from_hex(&best, e.walk.sagittal, e.walk.hip_rotation, &coding).unwrap();
+        let g = biomim_ga::walking::genome_from_hex(&best, e.walk.sagittal, e.walk.hip_rotation, e.walk.knee_genes, &coding).unwrap();
         let mut want = WalkTuning::decode(&g.values(&coding)).unwrap();
         want.feedback.heading_frame = e.walk.heading_frame;
         assert_eq!(setup.tuning, want, "generation 0's best genome");
@@ -1423,7 +1428,7 @@ mod tests {
         // `--genome`: another genome on the same network, said so; a bad one named as the flag's.
         let other = fit.genome(3).to_hex();
         let (given, _) = setup_from_checkpoint(&dir, Some(&other)).unwrap();
-        let g = biomim_ga::walking::genome_from_hex(&other, e.walk.sagittal, e.walk.hip_rotation, &coding).unwrap();
+        let g = biomim_ga::walking::genome_from_hex(&other, e.walk.sagittal, e.walk.hip_rotation, e.walk.knee_genes, &coding).unwrap();
         let mut want = WalkTuning::decode(&g.values(&coding)).unwrap();
         want.feedback.heading_frame = e.walk.heading_frame;
         assert_eq!((given.tuning, &given.params), (want, &setup.params));

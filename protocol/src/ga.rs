@@ -450,6 +450,14 @@ pub struct WalkProblem {
     /// run before the option). The shape's charge is blind to the knees' height.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub knee_range_m: f64,
+    /// Step (vi) has two genes more, the knees' own: the amplitude of their targets' oscillation
+    /// and their joints' stiffness, each × exp(x/6) on top of the shared amplitude and stiffness
+    /// genes (`biomim_ga::walking::WalkTuning`; absent or false: neither, the genome of every run
+    /// before the option). The shared genes move every joint alike, and with them every walker's
+    /// knees swung 24–28° against the data's 55° whatever the knees' charge
+    /// (docs/walker.md, "A charge on the knees' range").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub knee_genes: bool,
     /// The controller's slope lean, rad of lean per rad of sensed slope (`Feedback::slope_lean`;
     /// absent or 0: none, every run before the option). Not a gene: every genome walks with it.
     #[serde(default, skip_serializing_if = "is_zero")]

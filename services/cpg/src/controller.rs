@@ -182,6 +182,11 @@ pub struct Feedback {
     /// under the feed: with 1 it held the free walker's upper body at its ±30° rotation limit.
     #[serde(default = "one")]
     pub waist: f64,
+    /// Scales the knees' oscillation on top of `amplitude` (a step-(vi) gene with
+    /// `walk.knee_genes`; 1: as `amplitude` alone, every walker before the gene). Absent from
+    /// every file before it.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub knee_amplitude: f64,
     /// Measure the balance layer's distances, speeds, pitch and roll in the pelvis' heading
     /// frame (its yaw taken out) rather than the world's (free mode; absent: the world's, as
     /// every run before this option). The free walkers' pelvis faces 0.2–0.4 rad off the walk's
@@ -255,6 +260,10 @@ fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
+}
+
 impl Default for Feedback {
     fn default() -> Self {
         Self {
@@ -274,6 +283,7 @@ impl Default for Feedback {
             place_lat_d: 0.0,
             place_lat_v: 0.0,
             waist: 1.0,
+            knee_amplitude: 1.0,
             heading_frame: false,
             yaw: 0.0,
             yaw_rate: 0.0,
@@ -500,7 +510,10 @@ impl CpgController {
         }
         let mut t = self.out;
         for k in 0..9 {
-            t[k] = self.offset[k] + f.amplitude * (self.out[k] - self.offset[k]);
+            // The knees' own scale on top (a × 1 is a, so a walker without it keeps its targets
+            // bit for bit).
+            let a = if k == crate::biped::KNEE_R || k == crate::biped::KNEE_L { f.amplitude * f.knee_amplitude } else { f.amplitude };
+            t[k] = self.offset[k] + a * (self.out[k] - self.offset[k]);
         }
         for (i, (k, c)) in crate::biped::WAIST.into_iter().zip(self.waist_center).enumerate() {
             // Tilt, obliquity, rotation: the last two scaled by `waist`.

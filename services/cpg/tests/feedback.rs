@@ -481,3 +481,45 @@ fn the_swing_start_reset_sets_each_knee_to_a_fixed_phase_of_its_own_rhythm() {
     }
     assert_ne!(reset_states[0], reset_states[1], "each leg's knee is set to its own rhythm's state");
 }
+
+/// The knees' own amplitude (`Feedback::knee_amplitude`, a step-(vi) gene with `walk.knee_genes`)
+/// scales the knee targets' swing about their offset and nothing else: every other joint's
+/// target is the same bit for bit, the knees' deviations from the offset × the factor (to
+/// rounding), and at 1 the knees' targets are those without it, bit for bit.
+#[test]
+fn the_knee_amplitude_scales_the_knees_swing_alone() {
+    use biomim_cpg::biped::{KNEE_L, KNEE_R, OFFSET};
+    let mut p = params();
+    for k in 0..9 {
+        p[osc_slot(k, OFFSET)] = 0.1 * k as f64;
+    }
+    let s = Structure::PAPER;
+    let run = |knee_amplitude: f64| {
+        let fb = Feedback { hip: 0.5, knee: 0.4, amplitude: 0.8, knee_amplitude, ..Feedback::default() };
+        let mut c = CpgController::new(&p, &s, &SETTINGS, fb).unwrap();
+        c.warm_up(3.0);
+        // A foot load in turns, so the touch feed acts too: the scale is on the targets, after it.
+        (0..400).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect::<Vec<_>>()
+    };
+    let (one, more) = (run(1.0), run(1.7));
+    let plain = {
+        let fb = Feedback { hip: 0.5, knee: 0.4, amplitude: 0.8, ..Feedback::default() };
+        let mut c = CpgController::new(&p, &s, &SETTINGS, fb).unwrap();
+        c.warm_up(3.0);
+        (0..400).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect::<Vec<_>>()
+    };
+    assert_eq!(one, plain, "knee_amplitude 1 is no knee_amplitude");
+    let mut swing = 0.0f64;
+    for (a, b) in one.iter().zip(&more) {
+        for k in 0..9 {
+            if k == KNEE_R || k == KNEE_L {
+                let off = 0.1 * k as f64;
+                assert!(((b[k] - off) - 1.7 * (a[k] - off)).abs() < 1e-12, "knee {k}: {} against 1.7 × {}", b[k] - off, a[k] - off);
+                swing = swing.max((a[k] - off).abs());
+            } else {
+                assert_eq!(a[k].to_bits(), b[k].to_bits(), "joint {k} moved with the knees' amplitude");
+            }
+        }
+    }
+    assert!(swing > 0.05, "the knees swing: {swing}");
+}

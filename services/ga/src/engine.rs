@@ -379,8 +379,22 @@ impl StagedFit {
                 return Err(FitError::Config(format!("walk: population {} (>= 2) and generations {} (>= 1)", w.population, w.generations)));
             }
             if let Some(hex) = &w.seed_genome {
-                let genes = crate::walking::genes(w.trial.sagittal, w.trial.hip_rotation);
-                seed_codes(hex, genes, &config.ga.coding()).map_err(FitError::Config)?;
+                let t = &w.trial;
+                let coding = config.ga.coding();
+                let codes = seed_codes(hex, crate::walking::genes(t.sagittal, t.hip_rotation, t.knee_genes), &coding).map_err(FitError::Config)?;
+                // A seed without the knees' genes walks as it did only if their padding (the
+                // code nearest 0) decodes to exactly 1 (`crate::walking::knee_factor`).
+                let padded = coding.value(coding.code(0.0));
+                let own = hex.len() * 4 / coding.bits as usize;
+                if t.knee_genes && own < codes.len() && crate::walking::knee_factor(padded) != 1.0 {
+                    return Err(FitError::Config(format!(
+                        "walk.seed_genome: its knee genes would get {padded}, this coding's (ga.bits = {}, ga.range = {}) value nearest 0, which scales the knees by {}, not 1 (a knee gene reads as exactly 1 within ±{} of 0; the paper's coding has ±0.0015)",
+                        coding.bits,
+                        coding.range,
+                        crate::walking::knee_factor(padded),
+                        crate::walking::KNEE_NEUTRAL_X
+                    )));
+                }
             }
             if let Some(pick) = &w.pick {
                 pick.check().map_err(FitError::Config)?;
@@ -854,7 +868,7 @@ impl StagedFit {
 /// The gene layout of a scheduled step (step (vi)'s depends on the biped's mode).
 fn plan_for(c: &FitConfig, s: &ScheduledStep) -> StepPlan {
     match (s.step, &c.walk) {
-        (StepId::Walk, Some(w)) => StepPlan::for_walk(s.structure, w.trial.sagittal, w.trial.hip_rotation),
+        (StepId::Walk, Some(w)) => StepPlan::for_walk(s.structure, &w.trial),
         _ => StepPlan::new(s.step, s.structure),
     }
 }

@@ -71,7 +71,7 @@ impl Evaluator {
             return Err(EvalError::Network(BipedError::Length(problem.base_params.len())));
         }
         let plan = match (problem.step, &problem.walk) {
-            (StepId::Walk, Some(w)) => StepPlan::for_walk(problem.structure, w.sagittal, w.hip_rotation),
+            (StepId::Walk, Some(w)) => StepPlan::for_walk(problem.structure, w),
             _ => StepPlan::new(problem.step, problem.structure),
         };
         let mut target = Vec::new();

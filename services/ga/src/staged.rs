@@ -99,10 +99,11 @@ impl StepPlan {
         Self { step, structure, joints, genes }
     }
 
-    /// Step (vi)'s plan for the mode (the free biped has the coronal genes too).
-    pub fn for_walk(structure: Structure, sagittal: bool, hip_rotation: bool) -> Self {
+    /// Step (vi)'s plan for problem `w`'s mode and genes (the free biped has the coronal genes
+    /// too; `crate::walking::genes`).
+    pub fn for_walk(structure: Structure, w: &biomim_protocol::ga::WalkProblem) -> Self {
         let mut plan = Self::new(StepId::Walk, structure);
-        plan.genes = vec![Vec::new(); crate::walking::genes(sagittal, hip_rotation)];
+        plan.genes = vec![Vec::new(); crate::walking::genes(w.sagittal, w.hip_rotation, w.knee_genes)];
         plan
     }
 

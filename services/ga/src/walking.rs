@@ -27,6 +27,15 @@
 //! | 19 | `walk.hip_rotation` only: heading servo, share of the way to the wanted heading (0–1) | |x| / 6 |
 //! | 20 | `walk.hip_rotation` only: its damping, rad per rad/s of turning | |x| / 20 |
 //! | 21 | `walk.hip_rotation` only: steering back to the line, rad of heading per m off it | |x| / 12 |
+//! | last 2 | `walk.knee_genes` only: the knees' amplitude ×, then their stiffness and damping × | [`knee_factor`] |
+//!
+//! The knee genes (`walk.knee_genes`) come after every other gene of the mode (15 and 16
+//! sagittal, 19 and 20 free, 22 and 23 with hip rotation) and scale the knees on top of genes 5
+//! and 8, which move every joint alike: with those alone every walker's knees swung 24–28°
+//! against the gait data's 55°, whatever the knees' charges asked (docs/walker.md). Each factor
+//! is exp(x/6) (0.36–2.78), and exactly 1 for |x| < [`KNEE_NEUTRAL_X`]: a seed genome without
+//! the genes gets the code nearest 0 for them ([`crate::engine::seed_codes`]) and walks as
+//! it walked, bit for bit.
 //!
 //! Sagittal mode has no ab/adduction joint (and welds the waist's obliquity and rotation), so
 //! its genome is the first 15 genes (and a seeded sagittal run draws the same genomes as before
@@ -103,22 +112,40 @@ pub const GENES_FREE: usize = 19;
 pub const GENES_FREE_V1: usize = 18;
 /// The free biped with hip rotation (`walk.hip_rotation`): the heading servo's three genes more.
 pub const GENES_ROTATION: usize = 22;
+/// The knees' own genes (`walk.knee_genes`), after the mode's others.
+pub const KNEE_GENES: usize = 2;
+/// A knee gene within this of 0 gives a factor of exactly 1: the codes nearest 0 of the paper's
+/// coding are ±0.0015 (half its step of 0.0030; `crate::genome`).
+pub const KNEE_NEUTRAL_X: f64 = 0.004;
+
+/// A knee gene's factor: exp(x/6), from 0.359 to 2.783 over the paper's range, exactly 1 within
+/// [`KNEE_NEUTRAL_X`] of 0.
+pub fn knee_factor(x: f64) -> f64 {
+    if x.abs() < KNEE_NEUTRAL_X {
+        1.0
+    } else {
+        (x / 6.0).exp()
+    }
+}
 
 /// A step-(vi) genome of a run in `sagittal` or free mode from its hex (`results.json`): free
 /// genomes from before the waist gene ([`GENES_FREE_V1`]) read too.
-pub fn genome_from_hex(hex: &str, sagittal: bool, hip_rotation: bool, coding: &crate::genome::Coding) -> Result<crate::genome::Genome, String> {
+pub fn genome_from_hex(hex: &str, sagittal: bool, hip_rotation: bool, knee_genes: bool, coding: &crate::genome::Coding) -> Result<crate::genome::Genome, String> {
     let bits = |genes: usize| genes * coding.bits as usize;
-    let genes = if !sagittal && !hip_rotation && hex.len() == bits(GENES_FREE_V1).div_ceil(4) { GENES_FREE_V1 } else { self::genes(sagittal, hip_rotation) };
+    let v1 = !sagittal && !hip_rotation && !knee_genes && hex.len() == bits(GENES_FREE_V1).div_ceil(4);
+    let genes = if v1 { GENES_FREE_V1 } else { self::genes(sagittal, hip_rotation, knee_genes) };
     crate::genome::Genome::from_hex(hex, bits(genes))
 }
 
-/// Genes of step (vi) for the mode (`hip_rotation` counts in free mode only).
-pub fn genes(sagittal: bool, hip_rotation: bool) -> usize {
-    match (sagittal, hip_rotation) {
+/// Genes of step (vi) for the mode (`hip_rotation` counts in free mode only), with the knees'
+/// own ([`KNEE_GENES`]) after them.
+pub fn genes(sagittal: bool, hip_rotation: bool, knee_genes: bool) -> usize {
+    let mode = match (sagittal, hip_rotation) {
         (true, _) => GENES,
         (false, false) => GENES_FREE,
         (false, true) => GENES_ROTATION,
-    }
+    };
+    mode + if knee_genes { KNEE_GENES } else { 0 }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -128,16 +155,33 @@ pub struct WalkTuning {
     pub ramp_s: f64,
     pub stiffness_scale: f64,
     pub tempo: f64,
+    /// The knees' stiffness and damping on top of `stiffness_scale` (`walk.knee_genes`; absent:
+    /// 1, every walker before the gene).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub knee_stiffness: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 impl WalkTuning {
-    pub fn decode(x: &[f64]) -> Result<Self, String> {
+    /// The tuning of a genome's values; the mode is read from their count (every count of
+    /// [`genes`] is another).
+    pub fn decode(all: &[f64]) -> Result<Self, String> {
+        let knees = [GENES, GENES_FREE, GENES_ROTATION].map(|n| n + KNEE_GENES).contains(&all.len());
+        let x = if knees { &all[..all.len() - KNEE_GENES] } else { all };
         if ![GENES, GENES_FREE_V1, GENES_FREE, GENES_ROTATION].contains(&x.len()) {
             return Err(format!(
-                "{} walk genes, need {GENES} (sagittal), {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene) or {GENES_ROTATION} (free with hip rotation)",
-                x.len()
+                "{} walk genes, need {GENES} (sagittal), {GENES_FREE} (free; {GENES_FREE_V1} before the waist gene) or {GENES_ROTATION} (free with hip rotation), each with {KNEE_GENES} more with the knees' genes",
+                all.len()
             ));
         }
+        let (knee_amplitude, knee_stiffness) = if knees { (knee_factor(all[x.len()]), knee_factor(all[x.len() + 1])) } else { (1.0, 1.0) };
         let coronal = |i: usize, scale: f64| x.get(i).map_or(0.0, |v| v.abs() / scale);
         Ok(Self {
             feedback: Feedback {
@@ -157,6 +201,7 @@ impl WalkTuning {
                 place_lat_d: coronal(16, 3.0),
                 place_lat_v: coronal(17, 12.0),
                 waist: x.get(18).map_or(1.0, |v| v.abs() / 6.0),
+                knee_amplitude,
                 // The problem's, set in `trial` (not a gene).
                 heading_frame: false,
                 yaw: coronal(19, 6.0),
@@ -171,6 +216,7 @@ impl WalkTuning {
             ramp_s: x[7].abs() / 3.0,
             stiffness_scale: (x[8] / 6.0).exp(),
             tempo: (x[9] / 12.0).exp(),
+            knee_stiffness,
         })
     }
 
@@ -210,6 +256,10 @@ impl WalkTuning {
         for j in biped.joints.iter_mut().chain([&mut biped.hip_abduction]).chain(biped.hip_rotation.as_mut()) {
             j.k *= self.stiffness_scale;
             j.c *= self.stiffness_scale;
+        }
+        for k in [biomim_cpg::biped::KNEE_R, biomim_cpg::biped::KNEE_L] {
+            biped.joints[k].k *= self.knee_stiffness;
+            biped.joints[k].c *= self.knee_stiffness;
         }
         let feedback = self.feedback_under(w);
         TrialConfig { duration_s: w.trial_s, warm_up_s: w.warm_up_s, ramp_s: self.ramp_s, biped, feedback, push: None }
@@ -639,24 +689,79 @@ mod tests {
         assert_eq!((free.yaw, free.yaw_rate, free.steer), (0.0, 0.0, 0.0), "no heading servo without its genes");
         let rot = WalkTuning::decode(&x(GENES_ROTATION)).unwrap().feedback;
         assert_eq!((rot.waist, rot.roll, rot.yaw, rot.yaw_rate, rot.steer), (0.5, 0.75, 0.25, 0.075, 0.125));
-        for n in [14, 16, 17, 20, 21, 23] {
+        for n in [14, 16, 20, 23, 25] {
             let e = WalkTuning::decode(&x(n)).unwrap_err();
             assert!(e.contains(&format!("{n} walk genes")), "{e}");
         }
+        // Without the knees' genes the knees are the shared genes' alone.
+        for n in [GENES, GENES_FREE_V1, GENES_FREE, GENES_ROTATION] {
+            let t = WalkTuning::decode(&x(n)).unwrap();
+            assert_eq!((t.feedback.knee_amplitude, t.knee_stiffness), (1.0, 1.0), "{n} genes");
+        }
+        // With them (the last two genes, 1.5 and then -3 here), every other gene reads as
+        // in its mode without them.
+        for (mode, sagittal, rotation) in [(GENES, true, false), (GENES_FREE, false, false), (GENES_ROTATION, false, true)] {
+            let n = genes(sagittal, rotation, true);
+            assert_eq!(n, mode + KNEE_GENES);
+            let mut v = x(mode);
+            v.extend([1.5, -3.0]);
+            let (with, without) = (WalkTuning::decode(&v).unwrap(), WalkTuning::decode(&x(mode)).unwrap());
+            assert_eq!((with.feedback.knee_amplitude, with.knee_stiffness), ((1.5f64 / 6.0).exp(), (-0.5f64).exp()), "{mode} genes and the knees'");
+            let strip = |t: WalkTuning| WalkTuning { knee_stiffness: 1.0, feedback: Feedback { knee_amplitude: 1.0, ..t.feedback }, ..t };
+            assert_eq!(strip(with), without, "{mode} genes and the knees'");
+        }
+    }
+
+    /// The knees' factor is exp(x/6) but exactly 1 at the paper's codes nearest 0 (a seed genome
+    /// without the genes is padded with one of them: `crate::engine::seed_codes`), and no other
+    /// code of that coding gives 1.
+    #[test]
+    fn a_knee_gene_is_neutral_at_the_codes_nearest_zero_alone() {
+        let c = crate::genome::Coding::PAPER;
+        assert_eq!(knee_factor(c.value(c.code(0.0))), 1.0);
+        let neutral: Vec<u32> = (0..c.levels()).filter(|&code| knee_factor(c.value(code)) == 1.0).collect();
+        assert_eq!(neutral, vec![2047, 2048]);
+        assert_eq!(knee_factor(c.value(2049)), (c.value(2049) / 6.0).exp());
+        assert!((knee_factor(6.141) - 2.78292).abs() < 1e-5 && (knee_factor(-6.141) - 0.35934).abs() < 1e-5);
+    }
+
+    /// The knees' stiffness scales the knee joints' k and c on top of the shared scale, and no
+    /// other joint's.
+    #[test]
+    fn the_knee_stiffness_scales_the_knee_joints_alone() {
+        let x: Vec<f64> = (0..genes(false, true, true)).map(|i| if i == GENES_ROTATION + 1 { 3.0 } else { 1.2 }).collect();
+        let t = WalkTuning::decode(&x).unwrap();
+        let plain = WalkTuning { knee_stiffness: 1.0, ..t };
+        let w = WalkProblem { hip_rotation: true, sagittal: false, knee_genes: true, ..problem() };
+        let (a, b) = (t.trial(&w, 0.01, [0.0; 9]).biped, plain.trial(&w, 0.01, [0.0; 9]).biped);
+        for k in 0..9 {
+            let f = if k == biomim_cpg::biped::KNEE_R || k == biomim_cpg::biped::KNEE_L { 0.5f64.exp() } else { 1.0 };
+            assert_eq!((a.joints[k].k, a.joints[k].c), (b.joints[k].k * f, b.joints[k].c * f), "joint {k}");
+            assert_eq!((a.joints[k].tau_max, a.joints[k].min, a.joints[k].max), (b.joints[k].tau_max, b.joints[k].min, b.joints[k].max), "joint {k}");
+        }
+        assert_eq!((a.hip_abduction, a.hip_rotation), (b.hip_abduction, b.hip_rotation));
     }
 
     #[test]
     fn run_genomes_read_from_hex_in_both_modes() {
         let c = crate::genome::Coding::PAPER;
         let hex = |genes: usize| crate::genome::Genome::from_codes(&vec![2048; genes], &c).to_hex();
-        assert_eq!(genome_from_hex(&hex(GENES), true, false, &c).unwrap().genes(&c), GENES);
-        assert_eq!(genome_from_hex(&hex(GENES_FREE), false, false, &c).unwrap().genes(&c), GENES_FREE);
-        assert_eq!(genome_from_hex(&hex(GENES_FREE_V1), false, false, &c).unwrap().genes(&c), GENES_FREE_V1);
-        assert_eq!(genome_from_hex(&hex(GENES_ROTATION), false, true, &c).unwrap().genes(&c), GENES_ROTATION);
+        assert_eq!(genome_from_hex(&hex(GENES), true, false, false, &c).unwrap().genes(&c), GENES);
+        assert_eq!(genome_from_hex(&hex(GENES_FREE), false, false, false, &c).unwrap().genes(&c), GENES_FREE);
+        assert_eq!(genome_from_hex(&hex(GENES_FREE_V1), false, false, false, &c).unwrap().genes(&c), GENES_FREE_V1);
+        assert_eq!(genome_from_hex(&hex(GENES_ROTATION), false, true, false, &c).unwrap().genes(&c), GENES_ROTATION);
+        for (sagittal, rotation) in [(true, false), (false, false), (false, true)] {
+            let n = genes(sagittal, rotation, true);
+            assert_eq!(genome_from_hex(&hex(n), sagittal, rotation, true, &c).unwrap().genes(&c), n);
+            // A run with the knees' genes reads its own genomes only, and one without them not its.
+            assert!(genome_from_hex(&hex(n - KNEE_GENES), sagittal, rotation, true, &c).unwrap_err().contains("hex digits"));
+            assert!(genome_from_hex(&hex(n), sagittal, rotation, false, &c).unwrap_err().contains("hex digits"));
+        }
+        assert!(genome_from_hex(&hex(GENES_FREE_V1), false, false, true, &c).unwrap_err().contains("hex digits"));
         // A hip-rotation run reads its own genomes only (not a 19-gene one as if it were).
-        assert!(genome_from_hex(&hex(GENES_FREE), false, true, &c).unwrap_err().contains("hex digits"));
+        assert!(genome_from_hex(&hex(GENES_FREE), false, true, false, &c).unwrap_err().contains("hex digits"));
         // A sagittal run does not take a free genome.
-        assert!(genome_from_hex(&hex(GENES_FREE), true, false, &c).unwrap_err().contains("hex digits"));
+        assert!(genome_from_hex(&hex(GENES_FREE), true, false, false, &c).unwrap_err().contains("hex digits"));
     }
 
     #[test]
@@ -683,9 +788,8 @@ mod tests {
         assert!(lo < 0.981 && hi > 1.019, "{lo} {hi}");
     }
 
-    #[test]
-    fn slope_replicas_add_a_walk_down_and_one_up() {
-        let w = WalkProblem {
+    fn problem() -> WalkProblem {
+        WalkProblem {
             trial_s: 60.0,
             sagittal: true,
             slope_deg: 0.0,
@@ -707,11 +811,17 @@ mod tests {
             path_m_per_m: 0.0,
             knee_shape_m: 0.0,
             knee_range_m: 0.0,
+            knee_genes: false,
             slope_lean: 0.0,
             stance_feed: biomim_protocol::ga::StanceFeed::Extend,
             phase_reset: biomim_protocol::ga::PhaseReset::None,
             drawn_slopes: 0,
-        };
+        }
+    }
+
+    #[test]
+    fn slope_replicas_add_a_walk_down_and_one_up() {
+        let w = problem();
         let flat = replica_trials(1.0, &w);
         assert_eq!(flat.len(), 3);
         assert!(flat.iter().all(|&(_, s)| s == 0.0));
