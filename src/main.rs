@@ -150,6 +150,11 @@ enum Cmd {
         /// gait; walk.md says so.
         #[arg(long, value_delimiter = ',', value_name = "HIP,KNEE,ANKLE")]
         feed_gains: Option<Vec<f64>>,
+        /// The knees' amplitude and stiffness factors, each in [0.1, 5], on top of the shared
+        /// amplitude and stiffness (e.g. `1.4,1.5`), instead of the run's (step (vi)'s knee genes
+        /// with `walk.knee_genes`, else 1): for asking what higher knees do; walk.md says so.
+        #[arg(long, value_delimiter = ',', value_name = "AMPLITUDE,STIFFNESS")]
+        knees: Option<Vec<f64>>,
         /// The touch feed's rule at the loaded knee and ankle, `extend` (Taga's), `phased` (by
         /// support, as the gait data's stance) or `phased_knee` (the knee alone phased), instead
         /// of the run's `walk.stance_feed`: for asking what the rule does to a walker tuned under
@@ -560,6 +565,7 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             slope_sweep,
             heading_servo,
             feed_gains,
+            knees,
             stance_feed,
             phase_reset,
             slope_lean,
@@ -615,6 +621,9 @@ async fn dispatch(cli: Cli) -> Result<u8> {
             }
             if let Some(g) = feed_gains {
                 setup.set_feed_gains(&g).map_err(|e| anyhow!("--feed-gains: {e}"))?;
+            }
+            if let Some(k) = knees {
+                setup.set_knees(&k).map_err(|e| anyhow!("--knees: {e}"))?;
             }
             if let Some(rule) = stance_feed {
                 setup.set_stance_feed(rule);

@@ -45,6 +45,9 @@ pub struct WalkSetup {
     /// The run's touch-feed gains (hip, knee, ankle) when `biomim walk --feed-gains` set others
     /// ([`WalkSetup::set_feed_gains`]); None: the run's.
     pub feed_gains_set_from: Option<[f64; 3]>,
+    /// The run's knee amplitude and stiffness factors when `biomim walk --knees` set others
+    /// ([`WalkSetup::set_knees`]); None: the run's.
+    pub knees_set_from: Option<[f64; 2]>,
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
@@ -274,6 +277,7 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
         solver_set_from: None,
         slope_lean_set_from: None,
         feed_gains_set_from: None,
+        knees_set_from: None,
         stance_feed_set_from: None,
         phase_reset_set_from: None,
         slopes_set_from: None,
@@ -840,7 +844,14 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         t.stiffness_scale,
         t.tempo,
         // The knees' own genes (`walk.knee_genes`), on top of the amplitude and the stiffness.
-        if s.exp.walk.knee_genes { format!("; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top", f.knee_amplitude, t.knee_stiffness) } else { String::new() }
+        match (s.knees_set_from, s.exp.walk.knee_genes) {
+            (Some([a, k]), _) => format!(
+                "; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top (**set by `--knees`: the run's ×{a:.2} and ×{k:.2}**)",
+                f.knee_amplitude, t.knee_stiffness
+            ),
+            (None, true) => format!("; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top", f.knee_amplitude, t.knee_stiffness),
+            (None, false) => String::new(),
+        }
     )?;
     writeln!(
         md,
@@ -1209,6 +1220,27 @@ impl WalkSetup {
         (f.hip, f.knee, f.ankle) = (hip, knee, ankle);
         if self.feed_gains_set_from.is_none() && run != [hip, knee, ankle] {
             self.feed_gains_set_from = Some(run);
+        }
+        Ok(())
+    }
+
+    /// The knees' amplitude and stiffness factors (`biomim walk --knees`), each in [0.1, 5], on
+    /// top of the shared amplitude and stiffness, instead of the run's (step (vi)'s knee genes
+    /// with `walk.knee_genes`, else 1): for asking what higher knees do to a walker before a GA
+    /// tunes for them. walk.md says what the run had.
+    pub fn set_knees(&mut self, factors: &[f64]) -> Result<(), String> {
+        let &[amplitude, stiffness] = factors else {
+            return Err(format!("{} values: need two, AMPLITUDE,STIFFNESS", factors.len()));
+        };
+        for (name, x) in [("AMPLITUDE", amplitude), ("STIFFNESS", stiffness)] {
+            if !(x.is_finite() && (0.1..=5.0).contains(&x)) {
+                return Err(format!("{name} = {x} must be in [0.1, 5]"));
+            }
+        }
+        let run = [self.tuning.feedback.knee_amplitude, self.tuning.knee_stiffness];
+        (self.tuning.feedback.knee_amplitude, self.tuning.knee_stiffness) = (amplitude, stiffness);
+        if self.knees_set_from.is_none() && run != [amplitude, stiffness] {
+            self.knees_set_from = Some(run);
         }
         Ok(())
     }

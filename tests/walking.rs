@@ -594,6 +594,20 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
         assert!(p.stderr().contains("--feed-gains") && p.stderr().contains(says), "{value}: {}", p.logs());
     }
+    // The knees' factors (`--knees`): said in walk.md with the run's (1 and 1: it has no knee
+    // genes), kept in walk.json's tuning; two factors in [0.1, 5].
+    let mut p = Proc::biomim(&dir, "walk-knees", &["walk", &from, "--seconds", "1", "--sweep", "2", "--knees", "1.2,1.5"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("the knees' amplitude ×1.20 and stiffness ×1.50 on top (**set by `--knees`: the run's ×1.00 and ×1.00**)"), "{md}");
+    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
+    assert_eq!((v["tuning"]["feedback"]["knee_amplitude"].as_f64(), v["tuning"]["knee_stiffness"].as_f64()), (Some(1.2), Some(1.5)), "{v}");
+    for (value, says) in [("1", "1 values"), ("1,6", "STIFFNESS = 6 must be in [0.1, 5]"), ("0,1", "AMPLITUDE = 0")] {
+        let flag = format!("--knees={value}");
+        let mut p = Proc::biomim(&dir, "walk-bad-knees", &["walk", &from, "--seconds", "1", &flag]);
+        assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());
+        assert!(p.stderr().contains("--knees") && p.stderr().contains(says), "{value}: {}", p.logs());
+    }
     // The touch feed's rule (`--stance-feed`) and the phase reset (`--phase-reset`): each said
     // in walk.md with what the run had, kept in walk.json; an unknown name is named.
     for (flag, key, value, says, run_had, bad, bad_says) in [
