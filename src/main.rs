@@ -152,8 +152,10 @@ enum Cmd {
         feed_gains: Option<Vec<f64>>,
         /// The knees' amplitude and stiffness factors, each in [0.1, 5], on top of the shared
         /// amplitude and stiffness (e.g. `1.4,1.5`), instead of the run's (step (vi)'s knee genes
-        /// with `walk.knee_genes`, else 1): for asking what higher knees do; walk.md says so.
-        #[arg(long, value_delimiter = ',', value_name = "AMPLITUDE,STIFFNESS")]
+        /// with `walk.knee_genes`, else 1), and optionally degrees of flexion added to both
+        /// knees' targets, in [-30, 30] (e.g. `1,1,10`; else 0): for asking what higher knees
+        /// do; walk.md says so.
+        #[arg(long, value_delimiter = ',', value_name = "AMPLITUDE,STIFFNESS[,OFFSET_DEG]", allow_negative_numbers = true)]
         knees: Option<Vec<f64>>,
         /// The touch feed's rule at the loaded knee and ankle, `extend` (Taga's), `phased` (by
         /// support, as the gait data's stance) or `phased_knee` (the knee alone phased), instead

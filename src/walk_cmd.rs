@@ -45,9 +45,9 @@ pub struct WalkSetup {
     /// The run's touch-feed gains (hip, knee, ankle) when `biomim walk --feed-gains` set others
     /// ([`WalkSetup::set_feed_gains`]); None: the run's.
     pub feed_gains_set_from: Option<[f64; 3]>,
-    /// The run's knee amplitude and stiffness factors when `biomim walk --knees` set others
-    /// ([`WalkSetup::set_knees`]); None: the run's.
-    pub knees_set_from: Option<[f64; 2]>,
+    /// The run's knee amplitude and stiffness factors and knee offset (degrees) when `biomim
+    /// walk --knees` set others ([`WalkSetup::set_knees`]); None: the run's.
+    pub knees_set_from: Option<[f64; 3]>,
     /// The run's own `walk.slopes_deg` when `biomim walk --slopes` set others
     /// ([`WalkSetup::set_slopes`]); None: the run's.
     pub slopes_set_from: Option<Vec<f64>>,
@@ -845,9 +845,11 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         t.tempo,
         // The knees' own genes (`walk.knee_genes`), on top of the amplitude and the stiffness.
         match (s.knees_set_from, s.exp.walk.knee_genes) {
-            (Some([a, k]), _) => format!(
-                "; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top (**set by `--knees`: the run's ×{a:.2} and ×{k:.2}**)",
-                f.knee_amplitude, t.knee_stiffness
+            (Some([a, k, o]), _) => format!(
+                "; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top, their targets {:+.1}° (**set by `--knees`: the run's ×{a:.2}, ×{k:.2} and {o:+.1}°**)",
+                f.knee_amplitude,
+                t.knee_stiffness,
+                f.knee_offset.to_degrees()
             ),
             (None, true) => format!("; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top", f.knee_amplitude, t.knee_stiffness),
             (None, false) => String::new(),
@@ -1226,20 +1228,27 @@ impl WalkSetup {
 
     /// The knees' amplitude and stiffness factors (`biomim walk --knees`), each in [0.1, 5], on
     /// top of the shared amplitude and stiffness, instead of the run's (step (vi)'s knee genes
-    /// with `walk.knee_genes`, else 1): for asking what higher knees do to a walker before a GA
+    /// with `walk.knee_genes`, else 1), and optionally degrees added to both knees' targets, in
+    /// [−30, 30] (else the run's, 0): for asking what higher knees do to a walker before a GA
     /// tunes for them. walk.md says what the run had.
-    pub fn set_knees(&mut self, factors: &[f64]) -> Result<(), String> {
-        let &[amplitude, stiffness] = factors else {
-            return Err(format!("{} values: need two, AMPLITUDE,STIFFNESS", factors.len()));
+    pub fn set_knees(&mut self, values: &[f64]) -> Result<(), String> {
+        let (amplitude, stiffness, offset_deg) = match *values {
+            [a, s] => (a, s, self.tuning.feedback.knee_offset.to_degrees()),
+            [a, s, o] => (a, s, o),
+            _ => return Err(format!("{} values: need two or three, AMPLITUDE,STIFFNESS[,OFFSET_DEG]", values.len())),
         };
         for (name, x) in [("AMPLITUDE", amplitude), ("STIFFNESS", stiffness)] {
             if !(x.is_finite() && (0.1..=5.0).contains(&x)) {
                 return Err(format!("{name} = {x} must be in [0.1, 5]"));
             }
         }
-        let run = [self.tuning.feedback.knee_amplitude, self.tuning.knee_stiffness];
-        (self.tuning.feedback.knee_amplitude, self.tuning.knee_stiffness) = (amplitude, stiffness);
-        if self.knees_set_from.is_none() && run != [amplitude, stiffness] {
+        if !(offset_deg.is_finite() && (-30.0..=30.0).contains(&offset_deg)) {
+            return Err(format!("OFFSET_DEG = {offset_deg} must be in [-30, 30]"));
+        }
+        let f = &mut self.tuning.feedback;
+        let run = [f.knee_amplitude, self.tuning.knee_stiffness, f.knee_offset.to_degrees()];
+        (f.knee_amplitude, self.tuning.knee_stiffness, f.knee_offset) = (amplitude, stiffness, offset_deg.to_radians());
+        if self.knees_set_from.is_none() && run != [amplitude, stiffness, offset_deg] {
             self.knees_set_from = Some(run);
         }
         Ok(())

@@ -599,10 +599,19 @@ fn bad_inputs_are_clear_errors_or_counted_rejections() {
     let mut p = Proc::biomim(&dir, "walk-knees", &["walk", &from, "--seconds", "1", "--sweep", "2", "--knees", "1.2,1.5"]);
     assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
     let md = read(&ga.join("walk.md"));
-    assert!(md.contains("the knees' amplitude ×1.20 and stiffness ×1.50 on top (**set by `--knees`: the run's ×1.00 and ×1.00**)"), "{md}");
+    assert!(md.contains("the knees' amplitude ×1.20 and stiffness ×1.50 on top, their targets +0.0° (**set by `--knees`: the run's ×1.00, ×1.00 and +0.0°**)"), "{md}");
     let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
     assert_eq!((v["tuning"]["feedback"]["knee_amplitude"].as_f64(), v["tuning"]["knee_stiffness"].as_f64()), (Some(1.2), Some(1.5)), "{v}");
-    for (value, says) in [("1", "1 values"), ("1,6", "STIFFNESS = 6 must be in [0.1, 5]"), ("0,1", "AMPLITUDE = 0")] {
+    assert!(v["tuning"]["feedback"].get("knee_offset").is_none(), "no offset: none written");
+    let mut p = Proc::biomim(&dir, "walk-knees-offset", &["walk", &from, "--seconds", "1", "--sweep", "2", "--knees", "1,1,-12.5"]);
+    assert_eq!(p.wait(Duration::from_secs(120)), 0, "{}", p.logs());
+    let md = read(&ga.join("walk.md"));
+    assert!(md.contains("the knees' amplitude ×1.00 and stiffness ×1.00 on top, their targets -12.5° (**set by `--knees`"), "{md}");
+    let v: serde_json::Value = serde_json::from_str(&read(&ga.join("walk.json"))).unwrap();
+    assert!((v["tuning"]["feedback"]["knee_offset"].as_f64().unwrap() - (-12.5f64).to_radians()).abs() < 1e-15, "{v}");
+    for (value, says) in
+        [("1", "1 values"), ("1,6", "STIFFNESS = 6 must be in [0.1, 5]"), ("0,1", "AMPLITUDE = 0"), ("1,1,31", "OFFSET_DEG = 31 must be in [-30, 30]"), ("1,1,1,1", "4 values")]
+    {
         let flag = format!("--knees={value}");
         let mut p = Proc::biomim(&dir, "walk-bad-knees", &["walk", &from, "--seconds", "1", &flag]);
         assert_eq!(p.wait(Duration::from_secs(60)), 1, "{}", p.logs());

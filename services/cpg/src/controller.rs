@@ -187,6 +187,12 @@ pub struct Feedback {
     /// every file before it.
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub knee_amplitude: f64,
+    /// Rad added to both knees' targets after the scaling (flexion positive; 0: none, every
+    /// walker before it). Not a gene: `biomim walk --knees A,S,OFFSET_DEG` sets it by hand, to
+    /// ask whether knees whose targets run into the knee's 0° limit walk with them raised.
+    /// Absent from every file before it.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub knee_offset: f64,
     /// Measure the balance layer's distances, speeds, pitch and roll in the pelvis' heading
     /// frame (its yaw taken out) rather than the world's (free mode; absent: the world's, as
     /// every run before this option). The free walkers' pelvis faces 0.2–0.4 rad off the walk's
@@ -284,6 +290,7 @@ impl Default for Feedback {
             place_lat_v: 0.0,
             waist: 1.0,
             knee_amplitude: 1.0,
+            knee_offset: 0.0,
             heading_frame: false,
             yaw: 0.0,
             yaw_rate: 0.0,
@@ -514,6 +521,10 @@ impl CpgController {
             // bit for bit).
             let a = if k == crate::biped::KNEE_R || k == crate::biped::KNEE_L { f.amplitude * f.knee_amplitude } else { f.amplitude };
             t[k] = self.offset[k] + a * (self.out[k] - self.offset[k]);
+        }
+        if f.knee_offset != 0.0 {
+            t[crate::biped::KNEE_R] += f.knee_offset;
+            t[crate::biped::KNEE_L] += f.knee_offset;
         }
         for (i, (k, c)) in crate::biped::WAIST.into_iter().zip(self.waist_center).enumerate() {
             // Tilt, obliquity, rotation: the last two scaled by `waist`.

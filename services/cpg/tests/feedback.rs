@@ -523,3 +523,27 @@ fn the_knee_amplitude_scales_the_knees_swing_alone() {
     }
     assert!(swing > 0.05, "the knees swing: {swing}");
 }
+
+/// The knees' offset (`Feedback::knee_offset`, `biomim walk --knees A,S,OFFSET_DEG`) adds to both
+/// knees' targets and to no other joint's.
+#[test]
+fn the_knee_offset_adds_to_the_knees_targets_alone() {
+    use biomim_cpg::biped::{KNEE_L, KNEE_R};
+    let s = Structure::PAPER;
+    let run = |knee_offset: f64| {
+        let fb = Feedback { hip: 0.5, knee: 0.4, knee_offset, ..Feedback::default() };
+        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
+        c.warm_up(3.0);
+        (0..300).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect::<Vec<_>>()
+    };
+    let (none, raised) = (run(0.0), run(0.2));
+    for (a, b) in none.iter().zip(&raised) {
+        for k in 0..9 {
+            if k == KNEE_R || k == KNEE_L {
+                assert!((b[k] - a[k] - 0.2).abs() < 1e-12, "knee {k}: {} against {}", b[k], a[k]);
+            } else {
+                assert_eq!(a[k].to_bits(), b[k].to_bits(), "joint {k} moved with the knees' offset");
+            }
+        }
+    }
+}

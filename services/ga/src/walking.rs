@@ -202,6 +202,8 @@ impl WalkTuning {
                 place_lat_v: coronal(17, 12.0),
                 waist: x.get(18).map_or(1.0, |v| v.abs() / 6.0),
                 knee_amplitude,
+                // Not a gene (`biomim walk --knees A,S,OFFSET_DEG` sets it by hand).
+                knee_offset: 0.0,
                 // The problem's, set in `trial` (not a gene).
                 heading_frame: false,
                 yaw: coronal(19, 6.0),
