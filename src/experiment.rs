@@ -1431,6 +1431,17 @@ mod tests {
         assert_child_of(&range, genes, |c| c.walk.knee_genes = false);
     }
 
+    /// `experiments/knee_genes_random.toml` is `knee_genes_symmetric.toml` from random genomes
+    /// (no seed genome, 30 generations; session 32).
+    #[test]
+    fn the_knee_genes_random_config_is_the_knee_genes_config_without_its_seed() {
+        let seeded = config_file(include_str!("../experiments/knee_genes_symmetric.toml"));
+        let random = config_file(include_str!("../experiments/knee_genes_random.toml"));
+        assert_eq!((random.name.as_str(), random.walk.knee_genes, random.walk.seed_genome.is_none(), random.walk.generations), ("knee_genes_random", true, true, 30));
+        let seed = seeded.walk.seed_genome.clone();
+        assert_child_of(&seeded, random, |c| (c.walk.seed_genome, c.walk.generations) = (seed, 12));
+    }
+
     /// With `walk.knee_genes` a seed genome without them scores in step (vi) what it scores
     /// without the option, bit for bit (its knee genes padded to a factor of exactly 1), in the
     /// same simulated seconds; the knee genes set otherwise change the walk. A coding whose value
