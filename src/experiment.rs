@@ -593,15 +593,7 @@ mod tests {
             (e.walk.population, e.walk.generations, e.walk.ga_fresh_trials) = (10, 3, fresh);
             // Drawn slopes come from a generation's draw: without one, none.
             e.walk.ga_drawn_slopes = if fresh { e.walk.ga_drawn_slopes } else { 0 };
-            let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
-            // Steps (i)–(v), one generation each, on made-up errors (the engine never scores).
-            while fit.current().label != "vi" {
-                for i in fit.pending() {
-                    fit.record(i, 0.5 + i as f64 * 0.01);
-                }
-                assert!(matches!(fit.advance(), Advance::StepDone { .. }));
-            }
-            fit
+            at_step_vi(e.fit_config(None).unwrap())
         };
         let score_all = |fit: &mut StagedFit| {
             for i in fit.pending() {
@@ -688,13 +680,7 @@ mod tests {
             (e.walk.ga_pick_candidates, e.walk.ga_pick_trials) = (candidates, trials);
             e
         };
-        let mut fit = StagedFit::new(config(3, 7).fit_config(None).unwrap()).unwrap();
-        while fit.current().label != "vi" {
-            for i in fit.pending() {
-                fit.record(i, 0.5 + i as f64 * 0.01);
-            }
-            assert!(matches!(fit.advance(), Advance::StepDone { .. }));
-        }
+        let mut fit = at_step_vi(config(3, 7).fit_config(None).unwrap());
         let mut draws = Vec::new();
         let mut last_best = String::new();
         // Generation 0: genome i errs 0.3 − 0.01 i (genome 9 best); generation 1: 0.1 + 0.01 i.
@@ -799,13 +785,7 @@ mod tests {
         let e = config(2, 5);
         e.check().unwrap();
         assert_eq!(e.walk.ga_slope_deg, 6.0);
-        let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
-        while fit.current().label != "vi" {
-            for i in fit.pending() {
-                fit.record(i, 0.5 + i as f64 * 0.01);
-            }
-            assert!(matches!(fit.advance(), Advance::StepDone { .. }));
-        }
+        let mut fit = at_step_vi(e.fit_config(None).unwrap());
         let mut slopes = Vec::new();
         for _ in 0..2 {
             let w = fit.problem().walk.unwrap();
@@ -880,18 +860,11 @@ mod tests {
     /// genomes' (each genome's trials alone, not the batch's so far).
     #[test]
     fn a_walk_batch_says_the_simulated_seconds_its_trials_walked() {
-        use biomim_ga::engine::StagedFit;
         use biomim_ga::evaluation::evaluate_batch_while;
         let (mut e, _, _) = Experiment::load(None).unwrap();
         (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
         (e.walk.population, e.walk.generations, e.walk.ga_trial_s, e.walk.seed_genome) = (4, 1, 2.0, None);
-        let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
-        while fit.current().label != "vi" {
-            for i in fit.pending() {
-                fit.record(i, 0.5 + i as f64 * 0.01);
-            }
-            fit.advance();
-        }
+        let fit = at_step_vi(e.fit_config(None).unwrap());
         let w = fit.problem().walk.expect("step (vi) walks");
         let trials = biomim_ga::walking::replica_trials(1.0, &w).len();
         let genomes: Vec<String> = (0..4).map(|i| fit.genome(i).to_hex()).collect();
@@ -908,7 +881,7 @@ mod tests {
     /// named error.
     #[test]
     fn a_seed_genome_starts_step_vi_and_the_other_genomes_are_drawn_as_ever() {
-        use biomim_ga::engine::{Advance, StagedFit};
+        use biomim_ga::engine::StagedFit;
         let coding = biomim_ga::genome::Coding::PAPER;
         let seed = biomim_ga::genome::Genome::from_codes(&(0..19).map(|i| 100 * i as u32 + 7).collect::<Vec<_>>(), &coding).to_hex();
         let config = |seed_genome: Option<String>, hip_rotation: bool| {
@@ -916,16 +889,6 @@ mod tests {
             (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
             (e.walk.population, e.walk.generations, e.walk.hip_rotation, e.walk.seed_genome) = (10, 2, hip_rotation, seed_genome);
             e.fit_config(None).unwrap()
-        };
-        let at_step_vi = |c| {
-            let mut fit = StagedFit::new(c).unwrap();
-            while fit.current().label != "vi" {
-                for i in fit.pending() {
-                    fit.record(i, 0.5 + i as f64 * 0.01);
-                }
-                assert!(matches!(fit.advance(), Advance::StepDone { .. }));
-            }
-            fit
         };
         let (plain, seeded) = (at_step_vi(config(None, true)), at_step_vi(config(Some(seed.clone()), true)));
         let g = seeded.genome(0);
@@ -986,6 +949,20 @@ mod tests {
         };
         assert_eq!(run(Some(seed)), Some(0.3));
         assert_eq!(run(None), None);
+    }
+
+    /// A staged fit of `config` brought to step (vi): steps (i)–(v), each to its end, on made-up
+    /// errors (the engine never scores).
+    fn at_step_vi(config: biomim_ga::engine::FitConfig) -> biomim_ga::engine::StagedFit {
+        use biomim_ga::engine::{Advance, StagedFit};
+        let mut fit = StagedFit::new(config).unwrap();
+        while fit.current().label != "vi" {
+            for i in fit.pending() {
+                fit.record(i, 0.5 + i as f64 * 0.01);
+            }
+            assert!(matches!(fit.advance(), Advance::StepDone { .. }));
+        }
+        fit
     }
 
     /// A config file of experiments/ as read and checked (what `biomim run FILE` starts from):
@@ -1455,14 +1432,7 @@ mod tests {
             (e.ga.population, e.ga.generations, e.cpg.compare_structures) = (10, 1, false);
             (e.walk.population, e.walk.generations, e.walk.ga_trial_s, e.walk.knee_genes) = (4, 1, 3.0, knee_genes);
             assert!(e.walk.seed_genome.is_some(), "the default config seeds step (vi)");
-            let mut fit = StagedFit::new(e.fit_config(None).unwrap()).unwrap();
-            while fit.current().label != "vi" {
-                for i in fit.pending() {
-                    fit.record(i, 0.5 + i as f64 * 0.01);
-                }
-                fit.advance();
-            }
-            fit
+            at_step_vi(e.fit_config(None).unwrap())
         };
         let (plain, knees) = (at_vi(false), at_vi(true));
         let coding = biomim_ga::genome::Coding::PAPER;

@@ -231,24 +231,17 @@ fn setup_from_parts(exp: Experiment, params: Vec<f64>, genome: Option<StepViGeno
                 String::new()
             };
             let path = if w.ga_path_m_per_m > 0.0 { format!(", every trial losing {} m of credit per metre it strayed from its line", w.ga_path_m_per_m) } else { String::new() };
-            let knees = if w.ga_knee_shape_m > 0.0 {
-                format!(
-                    ", a trial that ends upright losing {} m × (1 − r)/2 of credit, r its knees' correlation with the gait data's from {} s on (with the heading's, at most its completion credit)",
-                    w.ga_knee_shape_m,
-                    biomim_physics::stride::COMPARE_FROM_S
-                )
-            } else {
-                String::new()
-            };
-            let knees = if w.ga_knee_range_m > 0.0 {
-                format!(
-                    "{knees}, a trial that ends upright losing {} m × g of credit, g its knees' gap |range − the data's| / the data's (at most 1) from {} s on (with the heading's and the shape's, at most its completion credit)",
-                    w.ga_knee_range_m,
-                    biomim_physics::stride::COMPARE_FROM_S
-                )
-            } else {
-                knees
-            };
+            // The knees' charges, each where it is weighed: the shape's, then the range's.
+            let knees: String = [
+                (w.ga_knee_shape_m, "(1 − r)/2 of credit, r its knees' correlation with the gait data's", "with the heading's"),
+                (w.ga_knee_range_m, "g of credit, g its knees' gap |range − the data's| / the data's (at most 1)", "with the heading's and the shape's"),
+            ]
+            .into_iter()
+            .filter(|&(weight, ..)| weight > 0.0)
+            .map(|(weight, what, with)| {
+                format!(", a trial that ends upright losing {weight} m × {what} from {} s on ({with}, at most its completion credit)", biomim_physics::stride::COMPARE_FROM_S)
+            })
+            .collect();
             let seed = w.ga_seed.map(|s| format!(" on its own seed {s} (`walk.ga_seed`)")).unwrap_or_default();
             let source = format!("GA step (vi){seed}{note}, genome `{hex}`, each genome scored on {flat}{drawn}{slopes}{heading}{path}{knees}");
             (WalkTuning::decode(&g.values(&coding)).map_err(|e| anyhow!(e))?, source)
@@ -844,15 +837,13 @@ pub fn write_walk_report(run_dir: &Path, s: &WalkSetup, rows: &[WalkRow], traces
         t.stiffness_scale,
         t.tempo,
         // The knees' own genes (`walk.knee_genes`), on top of the amplitude and the stiffness.
-        match (s.knees_set_from, s.exp.walk.knee_genes) {
-            (Some([a, k, o]), _) => format!(
-                "; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top, their targets {:+.1}° (**set by `--knees`: the run's ×{a:.2}, ×{k:.2} and {o:+.1}°**)",
-                f.knee_amplitude,
-                t.knee_stiffness,
-                f.knee_offset.to_degrees()
-            ),
-            (None, true) => format!("; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top", f.knee_amplitude, t.knee_stiffness),
-            (None, false) => String::new(),
+        {
+            let knees = format!("; the knees' amplitude ×{:.2} and stiffness ×{:.2} on top", f.knee_amplitude, t.knee_stiffness);
+            match (s.knees_set_from, s.exp.walk.knee_genes) {
+                (Some([a, k, o]), _) => format!("{knees}, their targets {:+.1}° (**set by `--knees`: the run's ×{a:.2}, ×{k:.2} and {o:+.1}°**)", f.knee_offset.to_degrees()),
+                (None, true) => knees,
+                (None, false) => String::new(),
+            }
         }
     )?;
     writeln!(

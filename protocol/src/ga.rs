@@ -490,6 +490,17 @@ pub fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
+/// For `serde(default)`: a scale factor absent from a file is 1 (as fitted, or as tuned).
+pub fn unit_factor() -> f64 {
+    1.0
+}
+
+/// For `skip_serializing_if`: a scale factor at its default of 1 stays out of the file, so that
+/// a file of a walker without it reads as before, byte for byte.
+pub fn is_unit_factor(x: &f64) -> bool {
+    *x == 1.0
+}
+
 /// Checks the heading range's weight in step (vi)'s credit, m/rad (the config key and the
 /// problem's field alike); `what` names it in the error.
 pub fn check_heading_weight(what: &str, w: f64) -> Result<(), String> {

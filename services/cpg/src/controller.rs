@@ -144,7 +144,7 @@ pub struct Feedback {
     #[serde(default)]
     pub posture: f64,
     /// Scales the oscillating part of every target (1: the fitted amplitude).
-    #[serde(default = "one")]
+    #[serde(default = "biomim_protocol::ga::unit_factor")]
     pub amplitude: f64,
     /// Pitch damping, rad of stance-hip target per rad/s of forward pitching: of the torso servo
     /// when `torso` ≠ 0, else of the posture reflex.
@@ -180,18 +180,18 @@ pub struct Feedback {
     /// Scales the waist obliquity's and rotation's oscillation on top of `amplitude` (free
     /// mode; sagittal mode welds those hinges; 1: as fitted). The fitted rotation pattern drifts
     /// under the feed: with 1 it held the free walker's upper body at its ±30° rotation limit.
-    #[serde(default = "one")]
+    #[serde(default = "biomim_protocol::ga::unit_factor")]
     pub waist: f64,
     /// Scales the knees' oscillation on top of `amplitude` (a step-(vi) gene with
     /// `walk.knee_genes`; 1: as `amplitude` alone, every walker before the gene). Absent from
     /// every file before it.
-    #[serde(default = "one", skip_serializing_if = "is_one")]
+    #[serde(default = "biomim_protocol::ga::unit_factor", skip_serializing_if = "biomim_protocol::ga::is_unit_factor")]
     pub knee_amplitude: f64,
     /// Rad added to both knees' targets after the scaling (flexion positive; 0: none, every
     /// walker before it). Not a gene: `biomim walk --knees A,S,OFFSET_DEG` sets it by hand, to
     /// ask whether knees whose targets run into the knee's 0° limit walk with them raised.
     /// Absent from every file before it.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub knee_offset: f64,
     /// Measure the balance layer's distances, speeds, pitch and roll in the pelvis' heading
     /// frame (its yaw taken out) rather than the world's (free mode; absent: the world's, as
@@ -205,17 +205,17 @@ pub struct Feedback {
     /// turn, 0 to 1 (0: off, the rotation targets stay 0; more acts as 1); k_ψ̇, rad of stance-hip
     /// rotation per rad/s of turning; k_s, rad of wanted heading per m off the walk's line.
     /// Absent from every file before the joint.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub yaw: f64,
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub yaw_rate: f64,
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub steer: f64,
     /// Slope lean (beyond the paper; module docs, "Slope"): rad of the torso servo's lean per
     /// rad of the ground's slope as the walker senses it, uphill positive, so that it leans back
     /// going downhill (0: off, the lean fixed whatever the ground, every walker before it). Not
     /// a gene: the config's `walk.slope_lean`. Absent from every file before it.
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "biomim_protocol::ga::is_zero")]
     pub slope_lean: f64,
     /// The touch feed's rule at the loaded knee and ankle (module docs, "Feedback"): Taga's
     /// extension through the stance, or phased by support. Not a gene: the config's
@@ -257,18 +257,6 @@ pub const SLOPE_MAX_RAD: f64 = std::f64::consts::FRAC_PI_6;
 /// The most the heading servo turns away from the walk's line to steer back onto it, rad (about
 /// 17°: a walker 1 m off the line at k_s = 0.3 heads back at 0.3 rad).
 pub const MAX_STEER_RAD: f64 = 0.3;
-
-fn one() -> f64 {
-    1.0
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
-}
-
-fn is_one(x: &f64) -> bool {
-    *x == 1.0
-}
 
 impl Default for Feedback {
     fn default() -> Self {

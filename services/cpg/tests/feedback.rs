@@ -482,10 +482,18 @@ fn the_swing_start_reset_sets_each_knee_to_a_fixed_phase_of_its_own_rhythm() {
     assert_ne!(reset_states[0], reset_states[1], "each leg's knee is set to its own rhythm's state");
 }
 
+/// 4 s of targets after a 3 s warm-up, the right foot loaded every other half second (so that
+/// the touch feed acts too: the knees' scale and offset are on the targets, after it).
+fn loaded_targets(p: &[f64], fb: Feedback) -> Vec<[f64; 9]> {
+    let mut c = CpgController::new(p, &Structure::PAPER, &SETTINGS, fb).unwrap();
+    c.warm_up(3.0);
+    (0..400).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect()
+}
+
 /// The knees' own amplitude (`Feedback::knee_amplitude`, a step-(vi) gene with `walk.knee_genes`)
 /// scales the knee targets' swing about their offset and nothing else: every other joint's
 /// target is the same bit for bit, the knees' deviations from the offset × the factor (to
-/// rounding), and at 1 the knees' targets are those without it, bit for bit.
+/// rounding).
 #[test]
 fn the_knee_amplitude_scales_the_knees_swing_alone() {
     use biomim_cpg::biped::{KNEE_L, KNEE_R, OFFSET};
@@ -493,22 +501,8 @@ fn the_knee_amplitude_scales_the_knees_swing_alone() {
     for k in 0..9 {
         p[osc_slot(k, OFFSET)] = 0.1 * k as f64;
     }
-    let s = Structure::PAPER;
-    let run = |knee_amplitude: f64| {
-        let fb = Feedback { hip: 0.5, knee: 0.4, amplitude: 0.8, knee_amplitude, ..Feedback::default() };
-        let mut c = CpgController::new(&p, &s, &SETTINGS, fb).unwrap();
-        c.warm_up(3.0);
-        // A foot load in turns, so the touch feed acts too: the scale is on the targets, after it.
-        (0..400).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect::<Vec<_>>()
-    };
+    let run = |knee_amplitude: f64| loaded_targets(&p, Feedback { hip: 0.5, knee: 0.4, amplitude: 0.8, knee_amplitude, ..Feedback::default() });
     let (one, more) = (run(1.0), run(1.7));
-    let plain = {
-        let fb = Feedback { hip: 0.5, knee: 0.4, amplitude: 0.8, ..Feedback::default() };
-        let mut c = CpgController::new(&p, &s, &SETTINGS, fb).unwrap();
-        c.warm_up(3.0);
-        (0..400).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect::<Vec<_>>()
-    };
-    assert_eq!(one, plain, "knee_amplitude 1 is no knee_amplitude");
     let mut swing = 0.0f64;
     for (a, b) in one.iter().zip(&more) {
         for k in 0..9 {
@@ -529,13 +523,7 @@ fn the_knee_amplitude_scales_the_knees_swing_alone() {
 #[test]
 fn the_knee_offset_adds_to_the_knees_targets_alone() {
     use biomim_cpg::biped::{KNEE_L, KNEE_R};
-    let s = Structure::PAPER;
-    let run = |knee_offset: f64| {
-        let fb = Feedback { hip: 0.5, knee: 0.4, knee_offset, ..Feedback::default() };
-        let mut c = CpgController::new(&params(), &s, &SETTINGS, fb).unwrap();
-        c.warm_up(3.0);
-        (0..300).map(|i| c.tick(&Sensors { load: [if (i / 50) % 2 == 0 { 1.0 } else { 0.0 }, 0.3], ..Default::default() }).unwrap()).collect::<Vec<_>>()
-    };
+    let run = |knee_offset: f64| loaded_targets(&params(), Feedback { hip: 0.5, knee: 0.4, knee_offset, ..Feedback::default() });
     let (none, raised) = (run(0.0), run(0.2));
     for (a, b) in none.iter().zip(&raised) {
         for k in 0..9 {

@@ -84,8 +84,8 @@
 //! min) of the knee's mean gait cycle, taken as the shape's, and R_d the data's (55.1°); with
 //! the heading's and the shape's charge at most the completion credit. The shape's charge is a
 //! correlation, blind to the knees' height: a knee of any amplitude with the data's shape scores
-//! it in full, and the knees of every walker swing 26–28° against the data's 55° (docs/walker.md,
-//! "The knees' targets against their walk"). With G = 10 such a knee (ḡ ≈ 0.5) loses 5 m, one
+//! it in full, and the knees of every walker before the charge swung 26–28° against the data's
+//! 55° (docs/walker.md, "The knees' targets against their walk"). With G = 10 such a knee (ḡ ≈ 0.5) loses 5 m, one
 //! of 40° 2.7 m; a knee without two strides from [`biomim_physics::stride::COMPARE_FROM_S`] on,
 //! or flat, counts ḡ = 1.
 //!
@@ -157,16 +157,8 @@ pub struct WalkTuning {
     pub tempo: f64,
     /// The knees' stiffness and damping on top of `stiffness_scale` (`walk.knee_genes`; absent:
     /// 1, every walker before the gene).
-    #[serde(default = "one", skip_serializing_if = "is_one")]
+    #[serde(default = "biomim_protocol::ga::unit_factor", skip_serializing_if = "biomim_protocol::ga::is_unit_factor")]
     pub knee_stiffness: f64,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-fn is_one(x: &f64) -> bool {
-    *x == 1.0
 }
 
 impl WalkTuning {
